@@ -1,0 +1,5 @@
+import sys
+
+from olistvrp.cli import main
+
+sys.exit(main())

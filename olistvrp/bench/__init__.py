@@ -1,0 +1,1 @@
+"""Benchmarks run by `olistvrp bench NAME`; one module each."""

@@ -1,0 +1,57 @@
+"""The `olistvrp` command. Each sub-command is a module in this package with
+`add_parser(subparsers)`; the parser it adds sets `func` to a callable taking
+the parsed args. Parsing only here: the work lives in the pipeline modules.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+from olistvrp import __version__
+
+
+class CommandError(Exception):
+    """A user-facing failure: printed without a traceback, exit status 2."""
+
+
+def _command_modules() -> list[str]:
+    here = importlib.import_module(__name__)
+    names = [m.name for m in pkgutil.iter_modules(here.__path__) if not m.ispkg and not m.name.startswith("_")]
+    return sorted(names)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="olistvrp",
+        description="Benchmark datasets and evaluation for repeated VRP on real delivery data.",
+    )
+    parser.add_argument("--version", action="version", version=f"olistvrp {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in _command_modules():
+        module = importlib.import_module(f"{__name__}.{name}")
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 1
+    try:
+        result = args.func(args)
+    except (CommandError, FileNotFoundError, ValueError) as error:
+        print(f"olistvrp {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"olistvrp {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return int(result or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

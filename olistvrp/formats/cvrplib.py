@@ -1,0 +1,66 @@
+"""CVRPLIB `.vrp` / `.sol` files (e.g. the X instances of Uchoa et al.).
+
+Convention: EUC_2D costs are Euclidean distances rounded to the nearest
+integer (CVRPLIB's rule, which the best-known costs use). CVRPLIB CVRP has no
+fleet limit, so the fleet budget is the number of customers; the instance's
+name suffix `-kK` (the minimal fleet) is kept in the provenance.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import vrplib
+
+from olistvrp.instance import Instance, Solution
+
+
+def read_cvrplib(path: str | Path) -> Instance:
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such CVRPLIB file")
+    try:
+        data = vrplib.read_instance(path, compute_edge_weights=True)
+    except Exception as error:  # vrplib raises bare exceptions on malformed files
+        raise ValueError(f"{path}: not a readable VRPLIB/CVRPLIB file ({error})") from None
+    for key in ("edge_weight", "demand", "capacity"):
+        if key not in data:
+            raise ValueError(f"{path}: missing {key.upper()} section")
+    depots = np.atleast_1d(data.get("depot", [0]))
+    if depots.tolist() != [0]:
+        raise ValueError(f"{path}: only a single depot at node 1 is supported, got {depots + 1}")
+    weights = np.asarray(data["edge_weight"], dtype=np.float64)
+    rounded = data.get("edge_weight_type", "EXPLICIT") in {"EUC_2D", "CEIL_2D", "ATT", "GEO"}
+    cost = np.rint(weights).astype(np.int64)
+    coords = np.asarray(data.get("node_coord", np.zeros((len(cost), 2))), dtype=np.float64)
+    name = str(data.get("name", path.stem))
+    match = re.search(r"-k(\d+)$", name)
+    return Instance(
+        name=name,
+        cost=cost,
+        demand=np.asarray(data["demand"], dtype=np.int64),
+        capacity=int(data["capacity"]),
+        fleet=len(cost) - 1,
+        x=coords[:, 0],
+        y=coords[:, 1],
+        city="cvrplib",
+        split="test",
+        cost_unit="rounded euclidean" if rounded else "explicit",
+        provenance={
+            "source": str(path.name),
+            "format": "cvrplib",
+            "edge_weight_type": str(data.get("edge_weight_type", "")),
+            "min_vehicles_in_name": int(match.group(1)) if match else None,
+            "fleet_method": "unbounded (CVRPLIB sets no fleet limit)",
+        },
+    )
+
+
+def read_cvrplib_solution(path: str | Path) -> tuple[Solution, int]:
+    """The routes and the stated cost of a `.sol` file (node indices match read_cvrplib)."""
+    path = Path(path)
+    data = vrplib.read_solution(path)
+    routes = tuple(tuple(int(c) for c in r) for r in data["routes"])
+    return Solution(routes), int(data["cost"])

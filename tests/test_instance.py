@@ -1,0 +1,49 @@
+import numpy as np
+import pytest
+
+from olistvrp.instance import Instance, Solution, check_solution, solution_cost
+from tests.conftest import make_random_instance
+
+
+def test_cost_is_asymmetric_matrix_sum():
+    inst = make_random_instance(6)
+    sol = Solution(((1, 2), (3, 4, 5)))
+    c = inst.cost
+    expected = c[0, 1] + c[1, 2] + c[2, 0] + c[0, 3] + c[3, 4] + c[4, 5] + c[5, 0]
+    assert sol.cost(inst) == expected
+    reversed_sol = Solution(((2, 1), (5, 4, 3)))
+    assert reversed_sol.cost(inst) != expected  # asymmetric
+
+
+def test_check_solution_finds_each_problem():
+    inst = make_random_instance(6, capacity=50)
+    assert check_solution(inst, Solution(((1, 2), (3, 4, 5)))) == []
+    problems = check_solution(inst, Solution(((1, 2, 2), (3, 4))))
+    assert any("never visited: [5]" in p for p in problems)
+    assert any("more than once: [2]" in p for p in problems)
+    assert any("invalid node 9" in p for p in check_solution(inst, Solution(((1, 2, 3, 4, 5, 9),))))
+    heavy = inst.replace(capacity=int(inst.demand.max()), fleet=5)
+    assert any("capacity" in p for p in check_solution(heavy, Solution(((1, 2, 3, 4, 5),))))
+    one = inst.replace(fleet=1)
+    assert any("fleet budget" in p for p in check_solution(one, Solution(((1,), (2, 3, 4, 5)))))
+
+
+def test_instance_validation_messages():
+    inst = make_random_instance(5)
+    with pytest.raises(ValueError, match="impossible demand: node"):
+        inst.replace(capacity=1)
+    bad = inst.demand.copy()
+    bad[0] = 3
+    with pytest.raises(ValueError, match="depot"):
+        inst.replace(demand=bad)
+    with pytest.raises(ValueError, match="square"):
+        inst.replace(cost=np.zeros((5, 4)))
+
+
+def test_instance_is_frozen_and_comparable():
+    inst = make_random_instance(5)
+    with pytest.raises(ValueError):
+        inst.cost[0, 1] = 7  # read-only array
+    assert inst == make_random_instance(5)
+    assert inst != make_random_instance(5, seed=1)
+    assert solution_cost(inst, [[1, 2, 3, 4]]) == Solution.from_giant_tour([0, 1, 2, 3, 4, 0]).cost(inst)
