@@ -31,14 +31,30 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"olistvrp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in _command_modules():
-        module = importlib.import_module(f"{__name__}.{name}")
-        module.add_parser(sub)
+        try:
+            module = importlib.import_module(f"{__name__}.{name}")
+            module.add_parser(sub)
+        except ImportError as error:
+            # One broken command must not take the others down; it says why when called.
+            _add_broken(sub, name, error)
     return parser
+
+
+def _add_broken(sub: argparse._SubParsersAction, name: str, error: ImportError) -> None:
+    reason = f"{type(error).__name__}: {error}"
+    p = sub.add_parser(name, help=f"(unavailable: {reason})", add_help=False)
+
+    def fail(args: argparse.Namespace) -> int:
+        raise CommandError(f"this command cannot load: {reason}")
+
+    p.set_defaults(func=fail, _broken=True)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra and not getattr(args, "_broken", False):
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
     if not getattr(args, "func", None):
         parser.print_help()
         return 1

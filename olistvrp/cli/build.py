@@ -15,6 +15,7 @@ from olistvrp.paths import default_dataset_dir
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    stages = [stage_module(name) for name in STAGES]  # import first: a broken stage fails cleanly
     p = sub.add_parser("build", help="build a city benchmark: pools, road matrices, instances")
     p.add_argument("--city", default="sao-paulo", help="city preset (sao-paulo, rio, porto-alegre) or a name for --center")
     p.add_argument("--center", default=None, help="custom centre LAT,LNG")
@@ -22,8 +23,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=None, help="dataset folder (default datasets/<city>/)")
     p.add_argument("--seed", type=int, default=0, help="seed for every random draw of the build")
     p.add_argument("--stage", choices=[*STAGES, "all"], default="all", help="run one stage, or all in order")
-    for name in STAGES:
-        stage_module(name).add_arguments(p)
+    for module in stages:
+        module.add_arguments(p)
     p.set_defaults(func=run)
 
 

@@ -1,0 +1,7 @@
+"""DeepACO (Ye et al. 2023) as a complete learned pipeline: a GNN edge heatmap
+guiding ant colony optimisation with local search, trained with REINFORCE.
+
+Modules: graph (sparse kNN graph), gnn (heatmap network), ants (construction,
+pheromone), local_search (PyVRP's local search), model (checkpoints),
+train (REINFORCE), solver (`solve_deepaco`, the solver-registry entry).
+"""

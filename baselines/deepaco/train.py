@@ -1,0 +1,411 @@
+"""Training the heatmap GNN with REINFORCE (`olistvrp train --method deepaco`).
+
+Per step: a batch of instances, `n_ants` tours each sampled from the current
+heatmap, every tour improved by the local search, and the gradient of
+
+    mean over (instance, ant) of  (cost - mean cost of the instance's ants) / that mean * log p(tour)
+
+The baseline is the mean over ants (the reference's); dividing by it makes the
+advantage unit-free, so road seconds and unit-square distances train alike.
+Costs are taken AFTER local search by default (as the reference does):
+the heatmap is then rewarded for tours that the local search turns into good
+solutions, which is how it is used at solve time. `--aco-ls before` trains on
+raw tour costs (faster, used by the tests).
+
+AdamW, cosine learning-rate schedule over the planned steps, gradient norm
+clipped at 3. A checkpoint (model, optimiser, schedule, generator states,
+history) is written atomically after every epoch; `--resume` continues from
+it and reaches the same weights as an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+from baselines.deepaco.ants import AntParams, construct, log_weights, tour_costs
+from baselines.deepaco.gnn import GNNConfig, HeatmapGNN
+from baselines.deepaco.graph import default_k
+from baselines.deepaco.local_search import LocalSearch
+from baselines.deepaco.model import graph_batch, save_checkpoint
+from olistvrp.instance import Instance, Solution
+from olistvrp.io import write_bytes_atomic, write_json_atomic
+
+STATE_FILE = "deepaco-state.pt"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    n_ants: int = 30
+    batch: int = 20
+    steps_per_epoch: int = 20
+    epochs: int = 50
+    lr: float = 1e-4
+    weight_decay: float = 1e-2
+    clip: float = 3.0
+    depth: int = 12
+    width: int = 32
+    k: int | None = None  # None: n // 10 (the reference's training graph)
+    ls: str = "after"  # "after" | "before": which cost REINFORCE sees
+    alpha: float = 1.0
+    beta: float = 1.0
+    val_instances: int = 8
+    threads: int = 1
+
+
+# --------------------------------------------------------------------------- arrays
+
+
+@dataclass(frozen=True)
+class Arrays:
+    cost: np.ndarray  # (B,n,n) int64
+    demand: np.ndarray  # (B,n) int64
+    xy: np.ndarray  # (B,n,2)
+    capacity: np.ndarray  # (B,) int64
+
+
+def arrays_to_instances(arrays: Arrays, name: str = "train") -> list[Instance]:
+    """Instances for the local search; the fleet plays no part in training."""
+    n = arrays.cost.shape[1]
+    return [
+        Instance(
+            name=f"{name}-{b}", cost=arrays.cost[b], demand=arrays.demand[b], capacity=int(arrays.capacity[b]),
+            fleet=n - 1, x=arrays.xy[b, :, 0], y=arrays.xy[b, :, 1],
+        )
+        for b in range(arrays.cost.shape[0])
+    ]
+
+
+def instances_to_arrays(instances: list[Instance]) -> Arrays:
+    return Arrays(
+        cost=np.stack([i.cost for i in instances]),
+        demand=np.stack([i.demand for i in instances]),
+        xy=np.stack([i.coords for i in instances]),
+        capacity=np.array([i.capacity for i in instances], dtype=np.int64),
+    )
+
+
+# --------------------------------------------------------------------------- one step
+
+
+def init_model(config: GNNConfig, seed: int) -> HeatmapGNN:
+    """Initial weights from `seed` without touching torch's global generator."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        return HeatmapGNN(config)
+
+
+def sample_and_score(
+    model: HeatmapGNN, arrays: Arrays, config: TrainConfig, generator: torch.Generator, *, use_ls: bool
+) -> tuple[torch.Tensor, np.ndarray]:
+    """Log-probabilities (B, A) with gradient, and the costs (B, A) they are judged by."""
+    n = arrays.cost.shape[1]
+    k = config.k if config.k is not None else default_k(n, training=True)
+    batch = graph_batch(arrays.cost, arrays.demand, arrays.capacity, k)
+    heat = model(batch)
+    cost_t = torch.from_numpy(arrays.cost.astype(np.float32))
+    weights = log_weights(heat, cost_t, AntParams(config.alpha, config.beta))
+    ants = construct(
+        weights, torch.from_numpy(arrays.demand), torch.from_numpy(arrays.capacity), config.n_ants, generator
+    )
+    if not use_ls:
+        return ants.log_prob, tour_costs(arrays.cost, ants.tours).astype(np.float64)
+    costs = np.zeros(ants.tours.shape[:2], dtype=np.float64)
+    for b, inst in enumerate(arrays_to_instances(arrays)):
+        search = LocalSearch(inst)
+        for a, tour in enumerate(ants.tours[b]):
+            costs[b, a] = search.improve(Solution.from_giant_tour(tour)).cost(inst)
+    return ants.log_prob, costs
+
+
+def reinforce_loss(log_prob: torch.Tensor, costs: np.ndarray) -> torch.Tensor:
+    """REINFORCE with the mean over ants as baseline, advantage relative to that mean."""
+    c = torch.from_numpy(costs)
+    mean = c.mean(dim=1, keepdim=True)
+    advantage = ((c - mean) / mean.clamp_min(1e-12)).to(log_prob.dtype)
+    return (advantage * log_prob).mean()
+
+
+def train_step(
+    model: HeatmapGNN,
+    optimizer: torch.optim.Optimizer,
+    arrays: Arrays,
+    config: TrainConfig,
+    generator: torch.Generator,
+) -> dict[str, float]:
+    model.train()
+    log_prob, costs = sample_and_score(model, arrays, config, generator, use_ls=config.ls == "after")
+    loss = reinforce_loss(log_prob, costs)
+    optimizer.zero_grad()
+    loss.backward()
+    grad_norm = torch.nn.utils.clip_grad_norm_(model.parameters(), config.clip)
+    optimizer.step()
+    return {"loss": float(loss.detach()), "mean_cost": float(costs.mean()), "grad_norm": float(grad_norm)}
+
+
+def validation_cost(model: HeatmapGNN, arrays: Arrays, config: TrainConfig, seed: int) -> float:
+    """Mean over instances of the best ant cost after local search (fixed seed), eval mode."""
+    model.eval()
+    with torch.no_grad():
+        _, costs = sample_and_score(model, arrays, replace(config, k=None), torch.Generator().manual_seed(seed), use_ls=True)
+    model.train()
+    return float(costs.min(axis=1).mean())
+
+
+# --------------------------------------------------------------------------- data
+
+
+def training_source(dataset: str, size: int) -> tuple[Callable[[int, np.random.Generator], Arrays], dict]:
+    """A sampler of training batches for `dataset` ("synthetic" or a dataset folder / city name)."""
+    if dataset == "synthetic":
+        from olistvrp import synthetic
+
+        def draw(n: int, rng: np.random.Generator) -> Arrays:
+            b = synthetic.sample_batch(size, n, rng)
+            return Arrays(b.cost.astype(np.int64), b.demand.astype(np.int64), b.xy, b.capacity.astype(np.int64))
+
+        return draw, {"dataset": "synthetic", "source": "olistvrp.synthetic.sample_batch"}
+    from olistvrp.sampling import PoolSampler
+
+    folder = Path(dataset)
+    if not folder.is_dir():
+        folder = Path("datasets") / dataset
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{dataset}: neither 'synthetic' nor a dataset folder (looked in ./{dataset} and ./datasets/{dataset})")
+    sampler = PoolSampler.from_dataset(folder, "train")
+
+    def draw_pool(n: int, rng: np.random.Generator) -> Arrays:
+        b = sampler.sample(n, size, rng)
+        return Arrays(b.cost.astype(np.int64), b.demand.astype(np.int64), b.xy, b.capacity.astype(np.int64))
+
+    return draw_pool, {"dataset": folder.name, "source": str(folder / "cost-train.npy")}
+
+
+# --------------------------------------------------------------------------- loop
+
+
+def _rng_state(rng: np.random.Generator) -> str:
+    return json.dumps(rng.bit_generator.state)
+
+
+def train(
+    dataset: str,
+    size: int,
+    out: Path,
+    *,
+    seed: int,
+    minutes: float,
+    config: TrainConfig,
+    resume: bool = False,
+    progress: bool = True,
+    stop_after: int | None = None,
+) -> Path:
+    """Train one heatmap network for `size`; returns the path of `<dataset>-<size>.pt` in `out`.
+
+    `stop_after` ends this run after that many epochs as if it had been
+    killed there (the state file stays; used to test `resume`).
+    """
+    from tqdm import tqdm
+
+    torch.set_num_threads(config.threads)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    draw, source = training_source(dataset, size)
+    name = f"{source['dataset']}-{size}"
+    state_path = out / f"{name}-{STATE_FILE}"
+
+    model = init_model(GNNConfig(width=config.width, depth=config.depth), seed)
+    total_steps = config.epochs * config.steps_per_epoch
+    optimizer = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max(total_steps, 1))
+    rng = np.random.default_rng(seed)
+    generator = torch.Generator().manual_seed(seed)
+    val_arrays = draw(config.val_instances, np.random.default_rng([seed, 1]))
+    history: list[dict[str, Any]] = []
+    epoch = 0
+    train_s = 0.0
+    if resume and state_path.exists():
+        state = torch.load(state_path, map_location="cpu", weights_only=False)
+        if state["config"] != asdict(config) or state["seed"] != seed:
+            raise ValueError(f"{state_path}: was written with another config or seed; remove it or drop --resume")
+        model.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        schedule.load_state_dict(state["schedule"])
+        rng.bit_generator.state = json.loads(state["rng"])
+        generator.set_state(state["generator"])
+        history, epoch, train_s = state["history"], state["epoch"], state["train_s"]
+        print(f"deepaco: resuming {name} at epoch {epoch} ({train_s:.0f} s trained)", file=sys.stderr)
+    elif resume:
+        print(f"deepaco: --resume given but {state_path} does not exist; starting fresh", file=sys.stderr)
+    if not history:
+        history.append({"epoch": 0, "step": 0, "train_s": 0.0, "val_cost": validation_cost(model, val_arrays, config, seed)})
+
+    deadline = time.monotonic() + minutes * 60.0 - train_s if minutes > 0 else float("inf")
+    stopped_early = False
+    bar = tqdm(total=total_steps, initial=epoch * config.steps_per_epoch, desc=f"deepaco {name}", file=sys.stderr, disable=not progress)
+    epochs_this_run = 0
+    while epoch < config.epochs:
+        if stop_after is not None and epochs_this_run >= stop_after:
+            bar.close()
+            return state_path
+        if time.monotonic() >= deadline:
+            stopped_early = True
+            break
+        t0 = time.monotonic()
+        stats = []
+        for _ in range(config.steps_per_epoch):
+            stats.append(train_step(model, optimizer, draw(config.batch, rng), config, generator))
+            schedule.step()
+            bar.update(1)
+            bar.set_postfix(cost=f"{stats[-1]['mean_cost']:.4g}")
+        epoch += 1
+        epochs_this_run += 1
+        train_s += time.monotonic() - t0
+        history.append({
+            "epoch": epoch,
+            "step": epoch * config.steps_per_epoch,
+            "train_s": round(train_s, 3),
+            "loss": float(np.mean([s["loss"] for s in stats])),
+            "train_cost": float(np.mean([s["mean_cost"] for s in stats])),
+            "val_cost": validation_cost(model, val_arrays, config, seed),
+            "lr": float(schedule.get_last_lr()[0]),
+        })
+        _write_state(state_path, model, optimizer, schedule, rng, generator, history, epoch, train_s, config, seed)
+        write_json_atomic(out / f"{name}-history.json", history)
+    bar.close()
+    # No wall-clock figures in the checkpoint: same seed and epochs give the
+    # same bytes. Timings live in <name>-history.json.
+    metadata = {
+        "dataset": source["dataset"], "source": source["source"], "size": size, "seed": seed,
+        "epochs_done": epoch, "epochs_planned": config.epochs, "stopped_by_time_limit": stopped_early,
+        "config": asdict(config), "k_train": config.k if config.k is not None else default_k(size, training=True),
+        "history": [{k: v for k, v in h.items() if k != "train_s"} for h in history],
+    }
+    if stopped_early:
+        print(f"deepaco: time limit reached after {epoch}/{config.epochs} epochs (recorded in the checkpoint)", file=sys.stderr)
+    final = out / f"{name}.pt"
+    save_checkpoint(final, model, metadata)
+    write_json_atomic(out / f"{name}-history.json", history)
+    plot_history(history, out / f"{name}-curve.png", title=f"DeepACO training, {name}")
+    return final
+
+
+def _write_state(path, model, optimizer, schedule, rng, generator, history, epoch, train_s, config, seed) -> None:
+    import io
+
+    buffer = io.BytesIO()
+    torch.save({
+        "model": model.state_dict(), "optimizer": optimizer.state_dict(), "schedule": schedule.state_dict(),
+        "rng": _rng_state(rng), "generator": generator.get_state(), "history": history, "epoch": epoch,
+        "train_s": train_s, "config": asdict(config), "seed": seed,
+    }, buffer)
+    write_bytes_atomic(path, buffer.getvalue())
+
+
+def plot_history(history: list[dict], path: Path, *, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.2))
+    ax.plot([h["epoch"] for h in history], [h["val_cost"] for h in history], marker="o", ms=3, label="validation (best ant after LS)")
+    train_rows = [h for h in history if "train_cost" in h]
+    if train_rows:
+        ax.plot([h["epoch"] for h in train_rows], [h["train_cost"] for h in train_rows], alpha=0.7, label="training (mean ant)")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("cost")
+    ax.set_title(title)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    with_suffix = path
+    from olistvrp.io import atomic_path
+
+    with atomic_path(with_suffix) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+
+
+# --------------------------------------------------------------------------- CLI hooks
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """DeepACO's options for `olistvrp train` (the common ones belong to the train command)."""
+    d = TrainConfig()
+    g = parser.add_argument_group("deepaco (with --method deepaco)")
+    g.add_argument("--aco-ants", type=int, default=d.n_ants, help=f"ants per instance (default {d.n_ants})")
+    g.add_argument("--aco-batch", type=int, default=d.batch, help=f"instances per step (default {d.batch})")
+    g.add_argument("--aco-steps-per-epoch", type=int, default=d.steps_per_epoch, help=f"default {d.steps_per_epoch}")
+    g.add_argument("--aco-epochs", type=int, default=d.epochs, help=f"default {d.epochs}")
+    g.add_argument("--aco-lr", type=float, default=d.lr, help=f"AdamW learning rate (default {d.lr})")
+    g.add_argument("--aco-depth", type=int, default=d.depth, help=f"GNN layers (default {d.depth})")
+    g.add_argument("--aco-width", type=int, default=d.width, help=f"GNN width (default {d.width})")
+    g.add_argument("--aco-k", type=int, default=None, help="neighbours per node in training (default n // 10)")
+    g.add_argument("--aco-ls", choices=("after", "before"), default=d.ls,
+                   help="REINFORCE on costs after local search (default, as the reference) or before")
+    g.add_argument("--aco-threads", type=int, default=d.threads, help=f"torch threads (default {d.threads})")
+
+
+def config_from_args(args: argparse.Namespace) -> TrainConfig:
+    config = TrainConfig(
+        n_ants=args.aco_ants, batch=args.aco_batch, steps_per_epoch=args.aco_steps_per_epoch, epochs=args.aco_epochs,
+        lr=args.aco_lr, depth=args.aco_depth, width=args.aco_width, k=args.aco_k, ls=args.aco_ls, threads=args.aco_threads,
+    )
+    for field in ("n_ants", "batch", "steps_per_epoch", "epochs", "depth", "width", "threads"):
+        if getattr(config, field) < 1:
+            raise ValueError(f"--aco-{field.replace('_', '-')} must be at least 1, got {getattr(config, field)}")
+    if config.lr <= 0:
+        raise ValueError(f"--aco-lr must be positive, got {config.lr}")
+    return config
+
+
+def _sizes(value: Any) -> list[int]:
+    if value is None:
+        return [100]
+    if isinstance(value, str):
+        return [int(v) for v in value.replace(",", " ").split()]
+    if isinstance(value, int):
+        return [value]
+    return [int(v) for v in value]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Train one checkpoint per size in args.sizes on args.dataset.
+
+    The common options come from `olistvrp train`: --minutes is split evenly
+    over the sizes (0: no limit); --epochs (one value, or one per size)
+    replaces --aco-epochs and lifts the time limit, for deterministic runs.
+    """
+    config = config_from_args(args)
+    sizes = _sizes(getattr(args, "sizes", None))
+    minutes = float(getattr(args, "minutes", 0) or 0)
+    epochs = getattr(args, "epochs", None)
+    if epochs is not None:
+        epochs = list(epochs) * len(sizes) if len(epochs) == 1 else list(epochs)
+        if len(epochs) != len(sizes) or min(epochs) < 1:
+            raise ValueError(f"--epochs: give one positive value or one per size ({len(sizes)}), got {args.epochs}")
+        minutes = 0.0
+    out = Path(getattr(args, "out", None) or "runs/deepaco")
+    if out == Path("runs/earli"):  # the train command's default is the agent's folder
+        out = Path("runs/deepaco")
+        print(f"deepaco: writing to {out} (the default --out runs/earli is the EARLI agent's)", file=sys.stderr)
+    dataset = str(getattr(args, "dataset", None) or "synthetic")
+    seed = int(getattr(args, "seed", 0) or 0)
+    for i, size in enumerate(sizes):
+        if size < 3:
+            raise ValueError(f"--sizes: DeepACO needs at least 3 nodes, got {size}")
+        cfg = replace(config, epochs=epochs[i]) if epochs is not None else config
+        path = train(
+            dataset, size, out, seed=seed, minutes=minutes / len(sizes) if minutes > 0 else 0.0, config=cfg,
+            resume=bool(getattr(args, "resume", False)), progress=not getattr(args, "no_progress", False),
+        )
+        print(f"deepaco: wrote {path}")
+    return 0

@@ -1,0 +1,144 @@
+"""`olistvrp evaluate`: run the solver x initializer x budget x seed grid on a dataset."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from olistvrp.cli import CommandError
+
+
+def parse_names(text: str) -> list[str] | str:
+    text = text.strip()
+    if text == "all":
+        return "all"
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError("name at least one, or 'all'")
+    if len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"a name is repeated in {text!r}")
+    return names
+
+
+def parse_budgets(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(t) for t in text.split(",") if t.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"budgets must be comma-separated seconds, got {text!r}") from None
+    if not values or any(not v > 0 for v in values):
+        raise argparse.ArgumentTypeError(f"budgets must be positive seconds, got {text!r}")
+    return values
+
+
+def parse_seeds(text: str) -> tuple[int, ...]:
+    """Comma-separated seeds; `a-b` is the inclusive range."""
+    seeds: list[int] = []
+    try:
+        for part in (t.strip() for t in text.split(",")):
+            if not part:
+                continue
+            if "-" in part[1:]:
+                lo, hi = part.split("-", 1) if not part.startswith("-") else (part, part)
+                seeds.extend(range(int(lo), int(hi) + 1))
+            else:
+                seeds.append(int(part))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seeds must be integers like 1 or 0,1,2 or 0-4, got {text!r}") from None
+    if not seeds:
+        raise argparse.ArgumentTypeError("name at least one seed")
+    return tuple(seeds)
+
+
+def parse_tag(text: str) -> tuple[str, object]:
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"a tag is KEY=VALUE, got {text!r}")
+    try:
+        parsed: object = int(value)
+    except ValueError:
+        try:
+            parsed = float(value)
+        except ValueError:
+            parsed = value
+    return key.strip(), parsed
+
+
+def add_grid_arguments(p: argparse.ArgumentParser) -> None:
+    """Grid options, shared with `olistvrp demo` and `olistvrp bench harness`."""
+    p.add_argument("--solvers", type=parse_names, default="all", help="comma list (pyvrp,hgs,ortools,deepaco,...) or all")
+    p.add_argument("--initializers", type=parse_names, default="all", help="comma list (random,nn,tnt,qbl,earli) or all; 'none' = no injection")
+    p.add_argument("--budgets", type=parse_budgets, default=(0.5, 1.0, 2.0, 5.0, 10.0), help="time budgets in seconds (default 0.5,1,2,5,10)")
+    p.add_argument("--seeds", type=parse_seeds, default=(1,), help="seed values: 1, or 0,1,2, or 0-4 (default 1)")
+    p.add_argument("--workers", type=int, default=2, help="local worker processes, at most one per core (default 2)")
+    p.add_argument("--backend", choices=("local", "dask"), default="local", help="where runs execute (default local)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address for --backend dask, e.g. tcp://127.0.0.1:8786")
+    p.add_argument("--n-init", type=int, default=8, help="initial solutions asked of each initializer (default 8, the paper's)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("evaluate", help="run solvers x initializers x budgets x seeds on a dataset, appending results")
+    p.add_argument("--dataset", required=True, type=Path, help="native dataset file/folder, folder of .vrp files, or a published pickle")
+    add_grid_arguments(p)
+    p.add_argument("--out", type=Path, default=Path("results.parquet"), help="results parquet (default results.parquet); reruns skip stored rows")
+    p.add_argument("--limit", type=int, default=None, help="use only the first N instances")
+    p.add_argument("--best-known", type=Path, default=None, help="CSV name,cost or CVRPLIB .sol file/folder; stored in the results' metadata for `olistvrp report`")
+    p.add_argument("--tag", type=parse_tag, action="append", default=[], metavar="KEY=VALUE",
+                   help="label every row (part of the row key), e.g. train_size=40 or reg=capacity; repeatable")
+    p.set_defaults(func=run)
+
+
+def check_workers(workers: int, backend: str) -> None:
+    from olistvrp.evaluate.backends import usable_cores
+
+    if backend == "local" and workers > usable_cores():
+        print(f"olistvrp evaluate: warning: --workers {workers} exceeds the {usable_cores()} usable cores; solver "
+              "timings will be unfair (more than one solver process per core)", file=sys.stderr)
+
+
+def evaluate(args: argparse.Namespace, dataset: str, instances=None, extra_meta=None):
+    """Run the grid described by `args` on `dataset`; returns the GridReport."""
+    from olistvrp.evaluate.backends import make_backend
+    from olistvrp.evaluate.grid import GridConfig, run_grid
+    from olistvrp.evaluate.store import canonical_tags
+
+    if args.workers < 1:
+        raise CommandError(f"--workers must be at least 1, got {args.workers}")
+    check_workers(args.workers, args.backend)
+    config = GridConfig(
+        dataset=dataset, solvers=(), initializers=(), budgets=tuple(args.budgets), seeds=tuple(args.seeds),
+        n_init_solutions=args.n_init, tags=canonical_tags(dict(getattr(args, "tag", []) or [])),
+        limit=getattr(args, "limit", None),
+    )
+    with make_backend(args.backend, args.workers, args.scheduler) as backend:
+        return run_grid(config, args.out, backend, instances=instances, solver_names=args.solvers,
+                        initializer_names=args.initializers, progress=not args.no_progress,
+                        extra_meta=extra_meta)
+
+
+def summary(report, out: Path) -> str:
+    lines = [
+        f"wrote {report.rows_written} rows to {out} ({report.rows_skipped} were already stored)",
+        f"  solver runs {report.jobs}, initializer runs {report.init_jobs}, failed runs {report.failed_jobs}, "
+        f"rows with an initializer fallback {report.fallbacks}",
+        f"  wall {report.wall_s:.1f} s on {report.workers} worker(s); harness overhead outside solver and "
+        f"initializer calls {100 * report.overhead:.1f}% of worker time",
+    ]
+    if report.skipped_solvers:
+        lines.append("  skipped solvers: " + ", ".join(report.skipped_solvers))
+    if report.skipped_initializers:
+        lines.append("  skipped initializers: " + ", ".join(report.skipped_initializers))
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    extra = {}
+    if args.best_known is not None:
+        from olistvrp.evaluate.stats import read_best_known
+
+        # Read now (fail before hours of runs, not after); stored for `olistvrp report`.
+        extra["best_known"] = read_best_known(args.best_known)
+    report = evaluate(args, str(args.dataset), extra_meta=extra)
+    print(summary(report, args.out))
+    return 1 if report.failed_jobs else 0

@@ -1,0 +1,96 @@
+"""`olistvrp osrm install|prepare|serve`: the OSRM binaries, prepared graphs and a loopback server."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from pathlib import Path
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("osrm", help="OSRM tooling: install the binaries, prepare a graph, serve it on 127.0.0.1")
+    osub = p.add_subparsers(dest="osrm_command", metavar="ACTION", required=True)
+
+    i = osub.add_parser("install", help="put the osrm-bindings binaries into the user cache (no-op when present)")
+    i.set_defaults(func=run_install)
+
+    pr = osub.add_parser("prepare", help="extract + partition/customize (mld) or contract (ch); cached by sha256")
+    _graph_options(pr, required=True)
+    pr.set_defaults(func=run_prepare)
+
+    s = osub.add_parser("serve", help="run osrm-routed on 127.0.0.1 until Ctrl-C, printing its URL")
+    _graph_options(s, required=False)
+    s.add_argument("--port", type=int, default=None, help="TCP port (default: a free one)")
+    s.add_argument("--max-table-size", type=int, default=1000, help="largest Table request accepted (default 1000)")
+    s.set_defaults(func=run_serve)
+
+
+def _graph_options(p: argparse.ArgumentParser, required: bool) -> None:
+    p.add_argument("--pbf", required=required, default=None, metavar="FILE|NAME",
+                   help="an .osm.pbf file or a named extract from osrm/extracts.json" + ("" if required else " (default sao-paulo-centro)"))
+    p.add_argument("--algorithm", choices=("mld", "ch"), default="mld", help="default mld")
+    p.add_argument("--profile", default="car", help="an OSRM profile shipped in the wheel (default car)")
+
+
+def _errors(fn):
+    def wrapped(args: argparse.Namespace) -> int:
+        from olistvrp.cli import CommandError
+        from olistvrp.roads import RoadsError
+
+        try:
+            return fn(args)
+        except RoadsError as error:
+            raise CommandError(str(error)) from None
+    return wrapped
+
+
+def _pbf(value: str | None) -> Path:
+    from olistvrp.roads import extracts
+
+    if value is None:
+        value = "sao-paulo-centro"
+    if value.endswith(".pbf") or Path(value).exists():
+        return Path(value)
+    return extracts.resolve(value)
+
+
+@_errors
+def run_install(args: argparse.Namespace) -> int:
+    from olistvrp.roads import osrm
+
+    bin_dir = osrm.install()
+    print(f"OSRM {osrm.binary_version()} binaries in {bin_dir}")
+    return 0
+
+
+@_errors
+def run_prepare(args: argparse.Namespace) -> int:
+    from olistvrp.roads import osrm
+
+    osrm.install(quiet=False)
+    start = time.perf_counter()
+    prepared = osrm.prepare(_pbf(args.pbf), algorithm=args.algorithm, profile=args.profile)
+    print(f"prepared {prepared.pbf_name} ({args.algorithm}, {args.profile}) in {time.perf_counter() - start:.2f} s: {prepared.base}")
+    return 0
+
+
+@_errors
+def run_serve(args: argparse.Namespace) -> int:
+    from olistvrp.roads import osrm
+
+    osrm.install(quiet=False)
+    prepared = osrm.prepare(_pbf(args.pbf), algorithm=args.algorithm, profile=args.profile)
+    # SIGTERM (e.g. from a process manager) ends the loop like Ctrl-C, so the server is stopped.
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    with osrm.OsrmServer(prepared, port=args.port, max_table_size=args.max_table_size) as server:
+        print(f"serving {prepared.pbf_name} ({args.algorithm}) at {server.url}  (Ctrl-C stops it)", flush=True)
+        try:
+            while server.running:
+                time.sleep(0.5)
+        except KeyboardInterrupt:
+            print("stopping osrm-routed", file=sys.stderr)
+            return 0
+    print(f"osrm-routed exited unexpectedly", file=sys.stderr)
+    return 1

@@ -1,0 +1,239 @@
+"""Where grid jobs run: a local pool of worker processes, or a Dask cluster.
+
+Both take a job function by its import path ("module:function") and a list
+of picklable job dicts, and yield (job index, result dict) as jobs finish.
+A job that cannot finish (its worker died, or it ran past its deadline)
+yields {"failed": reason} instead, so the grid records it and goes on.
+"""
+
+from __future__ import annotations
+
+import importlib
+import multiprocessing as mp
+import os
+import time
+import traceback
+from collections import deque
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
+from typing import Any, Callable, Iterator
+
+# One solver process per core: keep numeric libraries single-threaded in workers.
+THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")}
+
+
+def usable_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def resolve(path: str) -> Callable[[dict], dict]:
+    module, _, name = path.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def _failure(error: BaseException) -> dict[str, Any]:
+    last = traceback.format_exception_only(type(error), error)[-1].strip()
+    return {"failed": f"job raised {last}"}
+
+
+def _worker_main(conn: Connection, warm: tuple[str, ...]) -> None:
+    """Loop of one worker process: receive (index, function path, job), send (index, result)."""
+    try:
+        import torch  # noqa: F401  (only if present: one thread per worker)
+
+        torch.set_num_threads(1)
+    except Exception:
+        pass
+    for module in warm:
+        try:
+            importlib.import_module(module)
+        except Exception:
+            pass  # the job itself reports an import failure where it matters
+    while True:
+        try:
+            message = conn.recv()
+        except (EOFError, KeyboardInterrupt):
+            return
+        if message is None:
+            return
+        index, path, job = message
+        try:
+            result = resolve(path)(job)
+        except Exception as error:
+            result = _failure(error)
+        conn.send((index, result))
+
+
+@dataclass
+class _Worker:
+    process: Any
+    conn: Connection
+    job: int | None = None
+    deadline: float = float("inf")
+
+
+@dataclass
+class LocalBackend:
+    """`workers` persistent worker processes (spawned, so no state leaks from the parent).
+
+    Each job runs alone in one worker; a worker that dies or overruns its
+    job's `deadline_s` is replaced, and only that job is marked failed.
+    """
+
+    workers: int = 1
+    warm: tuple[str, ...] = ("olistvrp.evaluate.grid",)
+    name: str = "local"
+    _pool: list[_Worker] = field(default_factory=list, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.workers < 1:
+            raise ValueError(f"--workers must be at least 1, got {self.workers}")
+
+    def _start(self) -> _Worker:
+        ctx = mp.get_context("spawn")
+        parent, child = ctx.Pipe()
+        saved = {k: os.environ.get(k) for k in THREAD_ENV}
+        os.environ.update(THREAD_ENV)
+        try:
+            process = ctx.Process(target=_worker_main, args=(child, self.warm), daemon=True)
+            process.start()
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+        child.close()
+        return _Worker(process, parent)
+
+    def _stop(self, worker: _Worker, kill: bool = False) -> None:
+        if kill:
+            worker.process.kill()
+        else:
+            try:
+                worker.conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+        worker.process.join(timeout=10)
+        if worker.process.is_alive():
+            worker.process.kill()
+            worker.process.join()
+        worker.conn.close()
+
+    def imap_unordered(self, path: str, jobs: list[dict]) -> Iterator[tuple[int, dict]]:
+        pending = deque(range(len(jobs)))
+        while len(self._pool) < min(self.workers, len(jobs)):
+            self._pool.append(self._start())
+        outstanding = len(jobs)
+        while outstanding:
+            for worker in self._pool:
+                if worker.job is None and pending:
+                    index = pending.popleft()
+                    worker.job = index
+                    worker.deadline = time.monotonic() + float(jobs[index].get("deadline_s", float("inf")))
+                    worker.conn.send((index, path, jobs[index]))
+            busy = [w for w in self._pool if w.job is not None]
+            timeout = max(0.0, min(w.deadline for w in busy) - time.monotonic())
+            ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=min(timeout, 3600))
+            for i, worker in enumerate(self._pool):
+                if worker.job is None:
+                    continue
+                index = worker.job
+                result: dict | None = None
+                if worker.conn in ready or worker.process.sentinel in ready:
+                    try:
+                        if worker.conn.poll():
+                            got, result = worker.conn.recv()
+                            assert got == index
+                    except (EOFError, OSError):
+                        result = None
+                    if result is None:
+                        worker.process.join(timeout=5)
+                        result = {"failed": f"worker process died (exit code {worker.process.exitcode})"}
+                        self._stop(worker, kill=True)
+                        self._pool[i] = worker = self._start()
+                elif time.monotonic() > worker.deadline:
+                    result = {"failed": f"job ran past its deadline of {jobs[index].get('deadline_s')} s and was killed"}
+                    self._stop(worker, kill=True)
+                    self._pool[i] = worker = self._start()
+                if result is not None:
+                    worker.job = None
+                    outstanding -= 1
+                    yield index, result
+
+    def close(self) -> None:
+        for worker in self._pool:
+            self._stop(worker)
+        self._pool.clear()
+
+    def __enter__(self) -> "LocalBackend":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+@dataclass
+class DaskBackend:
+    """An existing dask.distributed cluster at `scheduler` (e.g. tcp://127.0.0.1:8786).
+
+    Each job is one task; give workers one thread each (`--nthreads 1`) for
+    fair timing. Deadlines are not enforced here: Dask cannot kill one task.
+    """
+
+    scheduler: str
+    name: str = "dask"
+    _client: Any = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        try:
+            from distributed import Client
+        except ImportError as error:
+            raise ValueError(f"--backend dask needs the 'dask' extra (pip install olistvrp[dask]): {error}") from None
+        try:
+            self._client = Client(self.scheduler, timeout="20s")
+        except (OSError, TimeoutError) as error:
+            raise ValueError(f"cannot reach the Dask scheduler at {self.scheduler}: {error}") from None
+
+    @property
+    def workers(self) -> int:
+        info = self._client.scheduler_info()
+        return sum(int(w.get("nthreads", 1)) for w in info.get("workers", {}).values())
+
+    def imap_unordered(self, path: str, jobs: list[dict]) -> Iterator[tuple[int, dict]]:
+        from distributed import as_completed
+
+        fn = resolve(path)
+        futures = {self._client.submit(fn, job, pure=False): index for index, job in enumerate(jobs)}
+        for future in as_completed(futures):
+            index = futures[future]
+            try:
+                result = future.result()
+            except Exception as error:
+                result = _failure(error)
+            yield index, result
+            future.release()
+
+    def close(self) -> None:
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+
+    def __enter__(self) -> "DaskBackend":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def make_backend(kind: str, workers: int, scheduler: str | None) -> LocalBackend | DaskBackend:
+    if kind == "local":
+        return LocalBackend(workers=workers)
+    if kind == "dask":
+        if not scheduler:
+            raise ValueError("--backend dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
+        return DaskBackend(scheduler)
+    raise ValueError(f"unknown backend {kind!r}; choose local or dask")

@@ -1,0 +1,502 @@
+"""The run grid: instance x solver x initializer x budget x seed.
+
+Policies (docs/evaluation.md):
+- An initializer runs once per (instance, initializer, seed) and its wall
+  time (gating fallback included) is charged against every budget: the
+  solver gets budget - init time (the paper's accounting).
+- Where `solver_answers_budgets(name)` is true, one run at the largest
+  budget answers the smaller ones from its anytime trace (rows marked
+  `trace_derived`); otherwise one run per budget.
+- `deepaco` is a complete pipeline: it runs with initializer "none".
+- Jobs run in worker processes (backends.py); the driver writes every
+  finished job's rows at once (store.py), so a rerun skips what is done.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from olistvrp import __version__
+from olistvrp.evaluate.store import ResultStore, canonical_tags, row_key
+from olistvrp.instance import Instance, Solution, check_solution
+
+COMPLETE_PIPELINES = ("deepaco",)  # solvers that bring their own start
+NO_INIT = "none"
+INIT_JOB = "olistvrp.evaluate.grid:run_init_job"
+SOLVE_JOB = "olistvrp.evaluate.grid:run_solve_job"
+
+
+# -- instances across process boundaries ----------------------------------------------
+# Instance holds a MappingProxyType (not picklable): ship plain fields instead.
+
+_FIELDS = ("name", "cost", "demand", "capacity", "fleet", "x", "y", "lat", "lng", "city", "split", "cost_unit", "seed")
+
+
+def instance_payload(instance: Instance) -> dict[str, Any]:
+    payload = {name: getattr(instance, name) for name in _FIELDS}
+    payload["provenance"] = dict(instance.provenance)
+    return payload
+
+
+def instance_from_payload(payload: Mapping[str, Any]) -> Instance:
+    return Instance(**payload)
+
+
+def instance_columns(dataset: str, instance: Instance) -> dict[str, Any]:
+    """The per-instance columns of a result row."""
+    return {
+        "dataset": dataset,
+        "instance": instance.name,
+        "city": instance.city,
+        "split": instance.split,
+        "size": instance.size,
+        "capacity": instance.capacity,
+        "fleet": instance.fleet,
+        "fleet_lower_bound": instance.fleet_lower_bound,
+        "cost_unit": instance.cost_unit,
+        "provenance": json.dumps(dict(instance.provenance), sort_keys=True),
+    }
+
+
+def instance_geometry(instance: Instance) -> dict[str, Any]:
+    """What the report needs to draw a solution map (stored in the results' metadata)."""
+    geo = {"x": instance.x.round(3).tolist(), "y": instance.y.round(3).tolist(), "cost_unit": instance.cost_unit}
+    if instance.lat is not None and instance.lng is not None:
+        geo["lat"] = instance.lat.round(7).tolist()
+        geo["lng"] = instance.lng.round(7).tolist()
+    return geo
+
+
+def versions(solver_version: str | None = None) -> str:
+    record = {"olistvrp": __version__, "python": platform.python_version(), "numpy": np.__version__}
+    if solver_version:
+        record["solver"] = solver_version
+    return json.dumps(record, sort_keys=True)
+
+
+# -- the worker side: one initializer call, or one solver call ----------------------------
+
+
+def run_init_job(job: Mapping[str, Any]) -> dict[str, Any]:
+    """Run one initializer (checked and fleet-gated) on one instance."""
+    from olistvrp.initializers import run_initializer
+
+    start = time.perf_counter()
+    instance = instance_from_payload(job["instance"])
+    name = job["initializer"]
+    try:
+        raw = run_initializer(name, instance, job["n_solutions"], job["seed"], job["time_cap_s"])
+        result = raw
+        # `random` means the solver's own start: nothing to gate, no nn fallback.
+        if not (name == "random" and not raw.solutions):
+            from baselines.gating import gate
+
+            result = gate(instance, raw)
+        outcome = {
+            "routes": [[list(r) for r in s.routes] for s in result.solutions],
+            "wall_s": float(result.wall_s),
+            "fallback": result.fallback,
+            "n_candidates": raw.n_solutions,
+            "candidates_meet_fleet": int(sum(raw.meets_fleet)),
+            "error": None,
+        }
+    except Exception as error:  # recorded on every row of this start; the solver is not run
+        outcome = {"routes": [], "wall_s": 0.0, "fallback": None, "n_candidates": 0, "candidates_meet_fleet": 0,
+                   "error": f"initializer {name!r} failed: {type(error).__name__}: {error}"}
+    outcome["call_s"] = time.perf_counter() - start
+    return outcome
+
+
+def trace_answer(trace: Sequence[Sequence[float]], limit_s: float) -> float | None:
+    """Best feasible cost the run had reached `limit_s` seconds into the budget (None if none yet)."""
+    best = None
+    for elapsed, cost in trace:
+        if elapsed <= limit_s + 1e-9 and (best is None or cost < best):
+            best = cost
+    return best
+
+
+def _init_columns(init: Mapping[str, Any] | None, instance: Instance) -> dict[str, Any]:
+    if init is None:
+        return {"init_s": 0.0, "init_n_solutions": 0, "init_meets_fleet": 0, "init_best_cost": None,
+                "init_best_routes": None, "fallback": None}
+    solutions = [Solution(tuple(tuple(r) for r in routes)) for routes in init["routes"]]
+    best = min(solutions, key=lambda s: s.cost(instance)) if solutions else None
+    return {
+        "init_s": float(init["wall_s"]),
+        "init_n_solutions": len(solutions),
+        "init_meets_fleet": int(init["candidates_meet_fleet"]),
+        "init_best_cost": best.cost(instance) if best else None,
+        "init_best_routes": best.n_routes if best else None,
+        "fallback": init.get("fallback"),
+    }
+
+
+def _blank_row(job: Mapping[str, Any], instance: Instance, budget: float) -> dict[str, Any]:
+    row = instance_columns(job["dataset"], instance)
+    row.update(solver=job["solver"], initializer=job["initializer"], budget_s=float(budget), seed=int(job["seed"]),
+               tags=job["tags"], cost=None, feasible=False, n_routes=None, verified=False, trace_derived=False,
+               run_budget_s=float(max(job["budgets"])), errors="[]", notes="[]", routes=None, trace="[]", solver_s=0.0,
+               wall_s=0.0, solver_version=None, versions=versions())
+    row.update(_init_columns(job.get("init"), instance))
+    return row
+
+
+def run_solve_job(job: Mapping[str, Any]) -> dict[str, Any]:
+    """One solver call (at the largest budget of the job) and the rows it answers."""
+    from olistvrp.solvers import solve
+
+    start = time.perf_counter()
+    instance = instance_from_payload(job["instance"])
+    budgets = sorted(float(b) for b in job["budgets"])
+    run_budget = budgets[-1]
+    init = job.get("init")
+    init_s = float(init["wall_s"]) if init else 0.0
+    rows = [_blank_row(job, instance, b) for b in budgets]
+    if init and init.get("error"):
+        for row in rows:
+            row["errors"] = json.dumps([init["error"]])
+        return {"rows": rows, "call_s": 0.0, "wall_s": time.perf_counter() - start}
+    initial = tuple(Solution(tuple(tuple(r) for r in routes)) for routes in (init["routes"] if init else []))
+    result = None
+    error = None
+    t0 = time.perf_counter()
+    try:
+        # solve() charges init_s itself and answers from the best start when no time is left.
+        result = solve(instance, job["solver"], run_budget, initial_solutions=initial, seed=int(job["seed"]),
+                       init_time_s=init_s)
+    except Exception as exc:  # one failed run is a row with its error, not a dead grid
+        error = f"solver {job['solver']!r} raised {type(exc).__name__}: {exc}"
+    call_s = time.perf_counter() - t0
+    for row, budget in zip(rows, budgets):
+        if error is not None:
+            row["errors"] = json.dumps([error])
+        elif budget == run_budget:
+            _answer_from_result(row, result)
+        elif init_s >= budget:
+            _answer_from_start(row, instance, initial, init_s, budget)
+        else:
+            _answer_from_trace(row, result, budget, init_s)
+    wall = time.perf_counter() - start
+    for row in rows:
+        row["wall_s"] = wall
+    return {"rows": rows, "call_s": call_s, "wall_s": wall}
+
+
+def _answer_from_result(row: dict, result: Any) -> None:
+    routes = [list(r) for r in result.solution.routes] if result.solution is not None else None
+    row.update(
+        cost=int(result.cost) if routes else None,
+        feasible=bool(result.feasible),
+        n_routes=int(result.n_routes) if routes else None,
+        verified=bool(result.verified),
+        errors=json.dumps([str(e) for e in result.errors]),
+        notes=json.dumps([str(n) for n in result.notes]),
+        routes=json.dumps(routes) if routes is not None else None,
+        trace=json.dumps([[float(t), int(c)] for t, c in result.trace]),
+        solver_s=float(result.solver_s),
+        solver_version=str(result.solver_version),
+        versions=versions(str(result.solver_version)),
+    )
+
+
+def _answer_from_trace(row: dict, result: Any, budget: float, init_s: float) -> None:
+    """A shorter budget answered by the longer run's trace (times count from the budget's start)."""
+    best = trace_answer(result.trace, budget)
+    row.update(
+        cost=int(best) if best is not None else None,
+        feasible=best is not None,
+        # Trace entries are the solver's best-feasible costs: no routes here to re-check.
+        verified=False,
+        trace_derived=True,
+        errors=json.dumps([str(e) for e in result.errors if "trace" in str(e)]),
+        notes=json.dumps([f"answered from the trace of the {max(row['run_budget_s'], budget):g} s run"]),
+        trace=json.dumps([[float(t), int(c)] for t, c in result.trace if t <= budget + 1e-9]),
+        solver_s=float(max(0.0, min(budget - init_s, result.solver_s))),
+        solver_version=str(result.solver_version),
+        versions=versions(str(result.solver_version)),
+    )
+
+
+def _answer_from_start(row: dict, instance: Instance, initial: Sequence[Solution], init_s: float, budget: float) -> None:
+    """The initializer used the whole budget: the answer is its best start (if any), solver not run."""
+    note = f"no time left for the solver: the initializer took {init_s:.3f} s of the {budget:g} s budget"
+    starts = [s for s in initial if not check_solution(instance, s)]
+    if not starts:
+        row["notes"] = json.dumps([note + "; no feasible start either"])
+        return
+    best = min(starts, key=lambda s: s.cost(instance))
+    row.update(cost=best.cost(instance), feasible=True, n_routes=best.n_routes, verified=True,
+               notes=json.dumps([note + "; the answer is the best initial solution"]),
+               routes=json.dumps([list(r) for r in best.routes]))
+
+
+def failed_rows(job: Mapping[str, Any], message: str) -> list[dict[str, Any]]:
+    """Rows for a job whose worker never answered (died, or ran past its deadline)."""
+    instance = instance_from_payload(job["instance"])
+    rows = [_blank_row(job, instance, b) for b in sorted(job["budgets"])]
+    for row in rows:
+        row["errors"] = json.dumps([message])
+    return rows
+
+
+# -- the driver side -------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class GridConfig:
+    dataset: str
+    solvers: tuple[str, ...]
+    initializers: tuple[str, ...]
+    budgets: tuple[float, ...]
+    seeds: tuple[int, ...]
+    n_init_solutions: int = 8
+    tags: str = "{}"
+    limit: int | None = None
+
+    def __post_init__(self) -> None:
+        if not self.budgets or any(not b > 0 for b in self.budgets):
+            raise ValueError(f"budgets must be positive seconds, got {self.budgets}")
+        if len(set(self.budgets)) != len(self.budgets):
+            raise ValueError(f"a budget is named twice in {self.budgets}")
+        if not self.seeds:
+            raise ValueError("at least one seed is needed")
+        if self.limit is not None and self.limit < 1:
+            raise ValueError(f"--limit must be at least 1, got {self.limit}")
+
+
+@dataclass
+class GridReport:
+    """What a grid run did (printed by the command, used by the benchmark)."""
+
+    rows_written: int = 0
+    rows_skipped: int = 0
+    jobs: int = 0
+    init_jobs: int = 0
+    failed_jobs: int = 0
+    fallbacks: int = 0
+    wall_s: float = 0.0
+    busy_s: float = 0.0  # seconds inside initializer and solver calls, all workers together
+    workers: int = 1
+    skipped_solvers: dict[str, str] = field(default_factory=dict)
+    skipped_initializers: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def overhead(self) -> float:
+        """Share of the workers' time not spent inside initializer or solver calls."""
+        capacity = self.wall_s * self.workers
+        return 1.0 - self.busy_s / capacity if capacity > 0 else float("nan")
+
+
+def resolve_solvers(requested: Sequence[str] | str) -> tuple[tuple[str, ...], dict[str, str]]:
+    """(usable solver names, {skipped name: reason}); unknown names are an error."""
+    from olistvrp import solvers as registry
+
+    available = tuple(registry.available_solvers())
+    status = getattr(registry, "solver_status", None)
+    reasons: dict[str, str | None] = status() if status else {}
+    known = set(available) | set(reasons)
+    names = list(reasons or available) if requested == "all" else list(requested)
+    usable, skipped = [], {}
+    for name in names:
+        if name in available:
+            usable.append(name)
+        elif name in known:
+            skipped[name] = reasons.get(name) or "not available here"
+        else:
+            raise ValueError(f"unknown solver {name!r}; known: {', '.join(sorted(known))}")
+    return tuple(usable), skipped
+
+
+def resolve_initializers(requested: Sequence[str] | str) -> tuple[tuple[str, ...], dict[str, str]]:
+    from olistvrp import initializers as registry
+
+    reasons = registry.initializer_status()
+    names = list(reasons) if requested == "all" else list(requested)
+    usable, skipped = [], {}
+    for name in names:
+        if name == NO_INIT:
+            usable.append(name)
+        elif name not in reasons:
+            raise ValueError(f"unknown initializer {name!r}; registered: {', '.join(reasons)}, or none")
+        elif reasons[name] is None:
+            usable.append(name)
+        else:
+            skipped[name] = reasons[name]
+    return tuple(usable), skipped
+
+
+def answers_budgets(solver: str) -> bool:
+    from olistvrp.solvers import solver_answers_budgets
+
+    return bool(solver_answers_budgets(solver))
+
+
+def plan(
+    config: GridConfig,
+    instances: Sequence[Instance],
+    solvers: Sequence[str],
+    initializers: Sequence[str],
+    done: set[tuple],
+    trace_ok: Callable[[str], bool] = answers_budgets,
+) -> tuple[list[dict], list[dict]]:
+    """(solve jobs, init jobs) for the rows not yet stored. Jobs are plain dicts (picklable)."""
+    solve_jobs, init_keys = [], {}
+    for instance in instances:
+        payload = instance_payload(instance)
+        for solver in solvers:
+            inits = (NO_INIT,) if solver in COMPLETE_PIPELINES else tuple(i for i in initializers if i != NO_INIT)
+            if solver not in COMPLETE_PIPELINES and NO_INIT in initializers:
+                inits = (*inits, NO_INIT)
+            for initializer in inits:
+                for seed in config.seeds:
+                    missing = [
+                        b for b in sorted(config.budgets)
+                        if (config.dataset, instance.name, solver, initializer, float(b), int(seed), config.tags) not in done
+                    ]
+                    if not missing:
+                        continue
+                    groups = [tuple(missing)] if trace_ok(solver) else [(b,) for b in missing]
+                    for budgets in groups:
+                        job = {"dataset": config.dataset, "instance": payload, "solver": solver,
+                               "initializer": initializer, "seed": int(seed), "tags": config.tags,
+                               "budgets": budgets, "deadline_s": 3 * max(budgets) + 120}
+                        job["id"] = json.dumps([config.dataset, instance.name, solver, initializer, int(seed), config.tags,
+                                                list(budgets)])
+                        solve_jobs.append(job)
+                        if initializer != NO_INIT:
+                            init_id = init_job_id(config, instance.name, initializer, seed)
+                            init_keys[init_id] = {"id": init_id, "dataset": config.dataset, "instance": payload,
+                                                  "initializer": initializer, "seed": int(seed),
+                                                  "n_solutions": config.n_init_solutions,
+                                                  "time_cap_s": float(max(config.budgets)),
+                                                  "deadline_s": 3 * max(config.budgets) + 120}
+    # Longest first: the pool ends together instead of waiting on one long run.
+    solve_jobs.sort(key=lambda j: -max(j["budgets"]))
+    return solve_jobs, list(init_keys.values())
+
+
+def init_job_id(config: GridConfig, instance: str, initializer: str, seed: int) -> str:
+    return json.dumps([config.dataset, instance, initializer, int(seed), config.n_init_solutions, config.tags])
+
+
+def load_instances(dataset: str | Path, limit: int | None = None) -> list[Instance]:
+    from olistvrp.formats import load_any
+
+    instances = load_any(dataset)
+    if limit is not None:
+        instances = instances[:limit]
+    if not instances:
+        raise ValueError(f"{dataset}: holds no instances")
+    names = [inst.name for inst in instances]
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})[:5]
+        raise ValueError(f"{dataset}: instance names must be unique to key results; repeated: {dup}")
+    return instances
+
+
+def _say(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def run_grid(
+    config: GridConfig,
+    out: str | Path,
+    backend: Any,
+    *,
+    instances: Sequence[Instance] | None = None,
+    solver_names: Sequence[str] | str = "all",
+    initializer_names: Sequence[str] | str = "all",
+    progress: bool = True,
+    say: Callable[[str], None] = _say,
+    extra_meta: Mapping[str, Any] | None = None,
+) -> GridReport:
+    """Run every missing row of the grid on `backend`, appending as jobs finish, then compact."""
+    from tqdm import tqdm
+
+    started = time.perf_counter()
+    report = GridReport(workers=int(getattr(backend, "workers", 1)))
+    if instances is None:
+        instances = load_instances(config.dataset, config.limit)
+    solvers, report.skipped_solvers = resolve_solvers(solver_names)
+    initializers, report.skipped_initializers = resolve_initializers(initializer_names)
+    for name, why in report.skipped_solvers.items():
+        say(f"skipping solver {name}: {why}")
+    for name, why in report.skipped_initializers.items():
+        say(f"skipping initializer {name}: {why}")
+    if not solvers:
+        raise ValueError("no usable solver among those requested" + (f" (skipped: {', '.join(report.skipped_solvers)})" if report.skipped_solvers else ""))
+    if not initializers and any(s not in COMPLETE_PIPELINES for s in solvers):
+        raise ValueError("no usable initializer among those requested")
+    config = GridConfig(**{**asdict(config), "solvers": solvers, "initializers": initializers})
+
+    store = ResultStore(Path(out))
+    done = store.done_keys()
+    solve_jobs, init_jobs = plan(config, instances, solvers, initializers, done)
+    total_rows = len(instances) * len(config.seeds) * len(config.budgets) * sum(
+        1 if s in COMPLETE_PIPELINES else len(initializers) for s in solvers
+    )
+    pending_rows = sum(len(j["budgets"]) for j in solve_jobs)
+    report.rows_skipped = total_rows - pending_rows
+    store.save_meta({
+        **dict(extra_meta or {}),
+        "instances": {f"{config.dataset}::{inst.name}": instance_geometry(inst) for inst in instances},
+        "skipped_solvers": report.skipped_solvers,
+        "skipped_initializers": report.skipped_initializers,
+        "runs": [{"dataset": config.dataset, "solvers": list(solvers), "initializers": list(initializers),
+                  "budgets": list(config.budgets), "seeds": list(config.seeds), "tags": config.tags,
+                  "n_init_solutions": config.n_init_solutions, "limit": config.limit,
+                  "trace_answered": sorted(s for s in solvers if answers_budgets(s))}],
+    })
+    say(f"grid: {len(instances)} instances x {len(solvers)} solvers x {len(initializers)} initializers x "
+        f"{len(config.budgets)} budgets x {len(config.seeds)} seeds = {total_rows} rows; "
+        f"{report.rows_skipped} already stored, {len(solve_jobs)} solver runs to do on {report.workers} {backend.name} worker(s)")
+
+    inits = store.load_inits()
+    todo = [j for j in init_jobs if j["id"] not in inits]
+    report.init_jobs = len(todo)
+    if todo:
+        bar = tqdm(total=len(todo), desc="initializers", unit="run", file=sys.stderr, disable=not progress)
+        for index, outcome in backend.imap_unordered(INIT_JOB, todo):
+            job = todo[index]
+            if "failed" in outcome:
+                outcome = {"routes": [], "wall_s": 0.0, "fallback": None, "n_candidates": 0, "candidates_meet_fleet": 0,
+                           "error": f"initializer {job['initializer']!r}: {outcome['failed']}", "call_s": 0.0}
+            report.busy_s += float(outcome.get("call_s", 0.0))
+            store.save_init(job["id"], outcome)
+            inits[job["id"]] = outcome
+            bar.update(1)
+        bar.close()
+
+    for job in solve_jobs:
+        if job["initializer"] != NO_INIT:
+            job["init"] = inits[init_job_id(config, job["instance"]["name"], job["initializer"], job["seed"])]
+    report.jobs = len(solve_jobs)
+    bar = tqdm(total=round(sum(max(j["budgets"]) for j in solve_jobs), 3), desc="solver runs", unit="budget-s",
+               file=sys.stderr, disable=not progress, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} budget-s [{elapsed}<{remaining}]")
+    for index, result in backend.imap_unordered(SOLVE_JOB, solve_jobs):
+        job = solve_jobs[index]
+        if "failed" in result:
+            report.failed_jobs += 1
+            rows = failed_rows(job, result["failed"])
+            say(f"run failed: {job['solver']}/{job['initializer']} on {job['instance']['name']}: {result['failed']}")
+        else:
+            rows = result["rows"]
+            report.busy_s += float(result.get("call_s", 0.0))
+        assert all(row_key(r) not in done for r in rows)
+        store.append(rows, job["id"])
+        report.rows_written += len(rows)
+        report.fallbacks += sum(1 for r in rows if r["fallback"])
+        bar.update(max(job["budgets"]))
+    bar.close()
+    store.compact()
+    report.wall_s = time.perf_counter() - started
+    return report

@@ -1,0 +1,225 @@
+"""The results table: one row per instance x solver x initializer x budget x seed.
+
+Rows are appended while the grid runs, as one small parquet part file per
+finished run written atomically into `<out>.parts/`; at the end the parts are
+compacted into `<out>`. A killed run therefore loses only the runs in flight,
+a rerun skips every row already stored, and compaction de-duplicates on the
+row key, so no row is ever stored twice.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from olistvrp.io import atomic_path, write_json_atomic
+
+# The row key: a stored row with this key is a finished run.
+KEY_COLUMNS = ("dataset", "instance", "solver", "initializer", "budget_s", "seed", "tags")
+
+SCHEMA = pa.schema(
+    [
+        ("dataset", pa.string()),
+        ("instance", pa.string()),
+        ("solver", pa.string()),
+        ("initializer", pa.string()),
+        ("budget_s", pa.float64()),
+        ("seed", pa.int64()),
+        ("tags", pa.string()),  # JSON object, e.g. {"train_size": 40}; "{}" when none
+        ("city", pa.string()),
+        ("split", pa.string()),
+        ("size", pa.int64()),
+        ("capacity", pa.int64()),
+        ("fleet", pa.int64()),
+        ("fleet_lower_bound", pa.int64()),
+        ("cost_unit", pa.string()),
+        ("provenance", pa.string()),  # JSON of Instance.provenance
+        ("cost", pa.int64()),  # null when no solution came back
+        ("feasible", pa.bool_()),
+        ("n_routes", pa.int64()),  # null for trace-derived rows (the trace holds costs only)
+        ("verified", pa.bool_()),  # routes re-checked by check_solution and cost recomputed
+        ("trace_derived", pa.bool_()),  # answered from the anytime trace of a longer run
+        ("run_budget_s", pa.float64()),  # the budget of the solver call that produced the row
+        ("errors", pa.string()),  # JSON list of strings: what went wrong
+        ("notes", pa.string()),  # JSON list of strings: what the harness or solver did and why
+        ("fallback", pa.string()),  # what the initializer used instead, and why; null if none
+        ("init_s", pa.float64()),
+        ("init_n_solutions", pa.int64()),
+        ("init_meets_fleet", pa.int64()),
+        ("init_best_cost", pa.int64()),
+        ("init_best_routes", pa.int64()),
+        ("solver_s", pa.float64()),
+        ("wall_s", pa.float64()),  # the whole job in the worker, solver call included
+        ("routes", pa.string()),  # JSON list of routes; null for trace-derived rows
+        ("trace", pa.string()),  # JSON list of [elapsed_s, best feasible cost]
+        ("solver_version", pa.string()),
+        ("versions", pa.string()),  # JSON: olistvrp, python, numpy, solver library
+    ]
+)
+COLUMNS = tuple(SCHEMA.names)
+# Columns that vary between identical runs (wall-clock dependent).
+TIMING_COLUMNS = ("init_s", "solver_s", "wall_s", "trace")
+META_KEY = b"olistvrp.evaluate"
+
+
+def row_key(row: Mapping[str, Any]) -> tuple:
+    return tuple(float(row[c]) if c == "budget_s" else row[c] for c in KEY_COLUMNS)
+
+
+def canonical_tags(tags: Mapping[str, Any] | None) -> str:
+    return json.dumps(dict(tags or {}), sort_keys=True, separators=(",", ":"))
+
+
+def rows_to_table(rows: Iterable[Mapping[str, Any]]) -> pa.Table:
+    rows = list(rows)
+    missing = [c for c in COLUMNS if rows and c not in rows[0]]
+    if missing:
+        raise ValueError(f"result rows lack columns {missing}")
+    return pa.Table.from_pylist([{c: r.get(c) for c in COLUMNS} for r in rows], schema=SCHEMA)
+
+
+def _sorted(df: pd.DataFrame) -> pd.DataFrame:
+    return df.sort_values(list(KEY_COLUMNS), kind="mergesort").reset_index(drop=True)
+
+
+def merge_meta(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
+    """Union of two metadata records: instances and skips by name, runs appended."""
+    merged = {**old, **new}
+    for key in ("instances", "skipped_solvers", "skipped_initializers"):
+        merged[key] = {**dict(old.get(key, {})), **dict(new.get(key, {}))}
+    runs = list(old.get("runs", []))
+    for run in new.get("runs", []):
+        if run not in runs:
+            runs.append(run)
+    merged["runs"] = runs
+    return merged
+
+
+@dataclass(frozen=True)
+class ResultStore:
+    """The final parquet `path` and its journal folder `path.parts/`."""
+
+    path: Path
+
+    @property
+    def parts(self) -> Path:
+        return self.path.with_name(self.path.name + ".parts")
+
+    # -- journal ---------------------------------------------------------------
+
+    def append(self, rows: list[Mapping[str, Any]], job_id: str) -> Path:
+        """Store the rows of one finished run as one atomically written part file."""
+        self.parts.mkdir(parents=True, exist_ok=True)
+        digest = hashlib.sha1(job_id.encode()).hexdigest()[:20]
+        target = self.parts / f"part-{digest}.parquet"
+        with atomic_path(target) as tmp:
+            pq.write_table(rows_to_table(rows), tmp)
+        return target
+
+    def save_init(self, init_id: str, outcome: Mapping[str, Any]) -> None:
+        """Journal an initializer outcome so that a resumed grid charges the same init."""
+        digest = hashlib.sha1(init_id.encode()).hexdigest()[:20]
+        write_json_atomic(self.parts / f"init-{digest}.json", {"id": init_id, **outcome})
+
+    def load_inits(self) -> dict[str, dict[str, Any]]:
+        found = {}
+        if self.parts.is_dir():
+            for path in sorted(self.parts.glob("init-*.json")):
+                record = json.loads(path.read_text())
+                found[record.pop("id")] = record
+        return found
+
+    def save_meta(self, meta: Mapping[str, Any]) -> None:
+        current = self._journal_meta()
+        write_json_atomic(self.parts / "meta.json", merge_meta(current, meta))
+
+    def _journal_meta(self) -> dict[str, Any]:
+        path = self.parts / "meta.json"
+        return json.loads(path.read_text()) if path.exists() else {}
+
+    # -- reading ---------------------------------------------------------------
+
+    def _part_tables(self) -> list[pa.Table]:
+        tables = []
+        if self.parts.is_dir():
+            for part in sorted(self.parts.glob("part-*.parquet")):
+                try:
+                    tables.append(pq.read_table(part, schema=SCHEMA))
+                except Exception as error:  # parts are written atomically, so this is damage
+                    raise ValueError(f"{part}: unreadable result part ({error}); delete it to rerun that job") from None
+        return tables
+
+    def read_table(self) -> tuple[pa.Table, dict[str, Any]]:
+        """All stored rows (final file plus journal), de-duplicated and sorted by key, and the metadata."""
+        tables, meta = [], {}
+        if self.path.exists():
+            table, meta = read_results_table(self.path)
+            tables.append(table.select(list(COLUMNS)).cast(SCHEMA).replace_schema_metadata(None))
+        tables.extend(self._part_tables())
+        meta = merge_meta(meta, self._journal_meta())
+        if not tables:
+            return SCHEMA.empty_table(), meta
+        table = pa.concat_tables(tables)
+        keys = table.select(list(KEY_COLUMNS)).to_pandas()
+        keys = keys.drop_duplicates(keep="first").sort_values(list(KEY_COLUMNS), kind="mergesort")
+        return table.take(pa.array(keys.index.to_numpy())), meta
+
+    def read(self) -> tuple[pd.DataFrame, dict[str, Any]]:
+        table, meta = self.read_table()
+        return table.to_pandas(), meta
+
+    def done_keys(self) -> set[tuple]:
+        table, _ = self.read_table()
+        return {row_key(r) for r in table.select(list(KEY_COLUMNS)).to_pylist()}
+
+    # -- compaction --------------------------------------------------------------
+
+    def compact(self) -> pd.DataFrame:
+        """Write every stored row into `path` (atomically), then drop the journal."""
+        table, meta = self.read_table()
+        table = table.replace_schema_metadata({META_KEY: json.dumps(meta, sort_keys=True).encode()})
+        with atomic_path(self.path) as tmp:
+            pq.write_table(table, tmp)
+        # Only after the final file is in place: a kill here leaves parts that
+        # duplicate final rows, which the next read de-duplicates.
+        if self.parts.is_dir():
+            for child in sorted(self.parts.iterdir()):
+                child.unlink()
+            os.rmdir(self.parts)
+        return table.to_pandas()
+
+
+def read_results_table(path: str | Path) -> tuple[pa.Table, dict[str, Any]]:
+    path = Path(path)
+    try:
+        table = pq.read_table(path)
+    except Exception as error:
+        raise ValueError(f"{path}: not a readable parquet file ({error})") from None
+    missing = [c for c in COLUMNS if c not in table.column_names]
+    if missing:
+        raise ValueError(f"{path}: not an olistvrp results file (missing columns {missing})")
+    raw = (table.schema.metadata or {}).get(META_KEY)
+    return table, (json.loads(raw) if raw else {})
+
+
+def read_results(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """A results parquet (or an unfinished run's `.parts` journal) as a DataFrame, and its metadata."""
+    path = Path(path)
+    if path.name.endswith(".parts") and path.is_dir():
+        return ResultStore(path.with_name(path.name[: -len(".parts")])).read()
+    if not path.exists():
+        if path.with_name(path.name + ".parts").is_dir():
+            return ResultStore(path).read()
+        raise FileNotFoundError(f"{path}: no such results file")
+    if path.with_name(path.name + ".parts").is_dir():
+        return ResultStore(path).read()  # an interrupted rerun: final rows plus journal
+    table, meta = read_results_table(path)
+    return table.to_pandas(), meta

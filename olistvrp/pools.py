@@ -1,0 +1,458 @@
+"""Order pools: validated raw tables -> located, dated orders with demands, and depots.
+
+One pure function per step (demands, zip-prefix location draw, area, date
+window, deduplication, split), all vectorised with numpy; `build_pools` is
+the I/O edge that reads the raw folder and writes the files of the `pools`
+stage (docs/contracts.md) atomically, with its manifest section.
+
+Policies (docs/etl.md explains them):
+- an item whose product has no dimensions gets the median item volume;
+- an order without items gets the median order volume (as the reference
+  does), or is dropped with `orders_without_items="drop"`;
+- volumes are clipped to [1 mL, 100 L] and rounded up to whole millilitres;
+- an order's location is one geolocation row of its customer's zip prefix,
+  drawn uniformly with the build's seed; prefixes without geolocation drop
+  the order (counted);
+- orders at an exact location already taken by an earlier order (by date,
+  then order_id) are dropped (counted);
+- the window is start <= order_estimated_delivery_date < start + days; the
+  splits cut it at dates so that no date is in two splits.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+from tqdm import tqdm
+
+from olistvrp import __version__
+from olistvrp.cities import City
+from olistvrp.io import atomic_path, sha256_file
+from olistvrp.manifest import update_manifest
+from olistvrp.raw import RawTables, read_raw
+
+SPLITS = ("train", "val", "test")
+DEFAULT_START = "2017-02-15"
+DEFAULT_DAYS = 540
+DEFAULT_FRACTIONS = (0.6, 0.2, 0.2)
+CLIP_ML = 100_000
+WITHOUT_ITEMS_POLICIES = ("median", "drop")
+
+POOL_SCHEMA = pa.schema(
+    [
+        ("order_id", pa.string()),
+        ("zip_prefix", pa.string()),
+        ("lat", pa.float64()),
+        ("lng", pa.float64()),
+        ("x", pa.float64()),
+        ("y", pa.float64()),
+        ("demand", pa.int64()),
+        ("date", pa.timestamp("ns")),
+    ]
+)
+DEPOT_SCHEMA = pa.schema(
+    [
+        ("seller_id", pa.string()),
+        ("zip_prefix", pa.string()),
+        ("lat", pa.float64()),
+        ("lng", pa.float64()),
+        ("x", pa.float64()),
+        ("y", pa.float64()),
+    ]
+)
+
+
+# ---------------------------------------------------------------- demands
+
+
+@dataclass(frozen=True)
+class DemandStats:
+    items_without_dimensions: int
+    item_median_ml: float
+    orders_without_items: int
+    order_median_ml: float
+    clipped_high: int  # orders above the clip, set to it
+    raised_to_one: int  # orders of zero volume, set to 1 mL
+
+
+def order_demands(
+    orders: pd.DataFrame,
+    items: pd.DataFrame,
+    products: pd.DataFrame,
+    *,
+    without_items: str = "median",
+    clip_ml: int = CLIP_ML,
+) -> tuple[pd.DataFrame, DemandStats]:
+    """Demand of every order in millilitres: columns `order_id`, `demand` (int64).
+
+    Volume = sum over items of length x height x width (cm3 = mL). Rows in
+    the order of `orders`; orders without items are dropped when
+    `without_items == "drop"`.
+    """
+    if without_items not in WITHOUT_ITEMS_POLICIES:
+        raise ValueError(f"orders without items: policy must be one of {WITHOUT_ITEMS_POLICIES}, got {without_items!r}")
+    dims = products.set_index("product_id")[["product_length_cm", "product_height_cm", "product_width_cm"]]
+    pos = dims.index.get_indexer(items["product_id"])
+    cube = dims.to_numpy(dtype=np.float64).prod(axis=1)
+    volume = np.where(pos >= 0, cube[np.maximum(pos, 0)], np.nan)
+    unknown = np.isnan(volume)
+    item_median = float(np.median(volume[~unknown])) if (~unknown).any() else math.nan
+    if unknown.any() and math.isnan(item_median):
+        raise ValueError("no item has product dimensions: cannot impute the unknown volumes")
+    volume[unknown] = item_median
+
+    # Sum per order with a sorted-key reduction (no per-group Python).
+    codes, uniq = pd.factorize(items["order_id"], sort=True)
+    per_order = np.bincount(codes, weights=volume, minlength=len(uniq)) if len(uniq) else np.zeros(0)
+    where = pd.Index(uniq).get_indexer(orders["order_id"])
+    has_items = where >= 0
+    order_volume = np.where(has_items, per_order[np.maximum(where, 0)], np.nan)
+    order_median = float(np.median(per_order)) if per_order.size else math.nan
+    n_without = int((~has_items).sum())
+    if without_items == "median":
+        if n_without and math.isnan(order_median):
+            raise ValueError("no order has items: cannot give the orders without items a median volume")
+        order_volume[~has_items] = order_median
+        keep = np.ones(len(orders), dtype=bool)
+    else:
+        keep = has_items
+    order_volume = order_volume[keep]
+    demand = np.ceil(order_volume).astype(np.int64)
+    clipped_high = int((demand > clip_ml).sum())
+    raised = int((demand < 1).sum())
+    demand = np.clip(demand, 1, clip_ml)
+    stats = DemandStats(int(unknown.sum()), item_median, n_without, order_median, clipped_high, raised)
+    frame = pd.DataFrame({"order_id": orders["order_id"].to_numpy()[keep], "demand": demand})
+    return frame, stats
+
+
+# ---------------------------------------------------------------- locations
+
+
+@dataclass(frozen=True)
+class ZipIndex:
+    """Geolocation rows grouped by zip prefix: rows of prefix `prefixes[k]` are
+    `lat/lng[starts[k] : starts[k] + counts[k]]`. Sorted by (prefix, lat, lng),
+    so a draw does not depend on the row order of the file."""
+
+    prefixes: np.ndarray  # int64, sorted unique
+    starts: np.ndarray
+    counts: np.ndarray
+    lat: np.ndarray
+    lng: np.ndarray
+
+    @classmethod
+    def from_geolocation(cls, geolocation: pd.DataFrame) -> "ZipIndex":
+        prefix = _prefix_codes(geolocation["geolocation_zip_code_prefix"])
+        lat = geolocation["geolocation_lat"].to_numpy(dtype=np.float64)
+        lng = geolocation["geolocation_lng"].to_numpy(dtype=np.float64)
+        order = np.lexsort((lng, lat, prefix))
+        prefix, lat, lng = prefix[order], lat[order], lng[order]
+        uniq, starts, counts = np.unique(prefix, return_index=True, return_counts=True)
+        return cls(uniq, starts, counts, lat, lng)
+
+    def draw(self, prefixes: pd.Series | np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One uniformly drawn (lat, lng) per query prefix: (lat, lng, found).
+
+        Unfound prefixes get NaN and consume no random numbers."""
+        codes = _prefix_codes(prefixes)
+        k = np.searchsorted(self.prefixes, codes)
+        k_clip = np.minimum(k, max(len(self.prefixes) - 1, 0))
+        found = (k < len(self.prefixes)) & (self.prefixes[k_clip] == codes) if len(self.prefixes) else np.zeros(len(codes), bool)
+        lat = np.full(len(codes), np.nan)
+        lng = np.full(len(codes), np.nan)
+        kf = k_clip[found]
+        row = self.starts[kf] + rng.integers(0, self.counts[kf])
+        lat[found] = self.lat[row]
+        lng[found] = self.lng[row]
+        return lat, lng, found
+
+
+def _prefix_codes(values: pd.Series | np.ndarray) -> np.ndarray:
+    # Validated 5-digit strings -> integers: sorting and searching ints is fast.
+    array = pa.array(values) if isinstance(values, pd.Series) else pa.array(np.asarray(values, dtype=object), pa.string())
+    return pc.cast(array, pa.int64()).to_numpy(zero_copy_only=False).astype(np.int64)
+
+
+# ---------------------------------------------------------------- window and splits
+
+
+def date_window(dates: np.ndarray, start: pd.Timestamp, days: int) -> np.ndarray:
+    """start <= date < start + days."""
+    dates = np.asarray(dates, dtype="datetime64[ns]")
+    lo = np.datetime64(pd.Timestamp(start).as_unit("ns").to_datetime64())
+    hi = lo + np.timedelta64(int(days), "D")
+    return (dates >= lo) & (dates < hi)
+
+
+def split_cuts(dates: np.ndarray, fractions: Sequence[float]) -> tuple[pd.Timestamp, pd.Timestamp]:
+    """Cut dates (d1, d2) so that train = date < d1, val = d1 <= date < d2, test = date >= d2
+    hold about the given fractions of the orders; ties on a date stay together."""
+    fractions = _check_fractions(fractions)
+    ordered = np.sort(np.asarray(dates, dtype="datetime64[ns]"))
+    n = ordered.size
+    if n == 0:
+        raise ValueError("no orders left to split")
+    cuts = []
+    for share in (fractions[0], fractions[0] + fractions[1]):
+        i = int(round(share * n))
+        cuts.append(pd.Timestamp(ordered[i]) if i < n else pd.Timestamp(ordered[-1]) + pd.Timedelta(days=1))
+    return cuts[0], cuts[1]
+
+
+def _check_fractions(fractions: Sequence[float]) -> tuple[float, float, float]:
+    values = tuple(float(f) for f in fractions)
+    if len(values) != 3 or any(not f > 0 for f in values) or abs(sum(values) - 1) > 1e-6:
+        raise ValueError(f"split fractions must be three positive numbers summing to 1, got {list(fractions)}")
+    return values  # type: ignore[return-value]
+
+
+def assign_splits(dates: np.ndarray, d1: pd.Timestamp, d2: pd.Timestamp) -> np.ndarray:
+    """0 = train, 1 = val, 2 = test."""
+    dates = np.asarray(dates, dtype="datetime64[ns]")
+    return (dates >= np.datetime64(d1.as_unit("ns"))).astype(np.int8) + (dates >= np.datetime64(d2.as_unit("ns"))).astype(np.int8)
+
+
+def first_at_each_location(lat: np.ndarray, lng: np.ndarray) -> np.ndarray:
+    """Mask keeping the first row at each exact (lat, lng); rows must come in priority order."""
+    frame = pd.DataFrame({"lat": lat, "lng": lng})
+    return ~frame.duplicated(keep="first").to_numpy()
+
+
+# ---------------------------------------------------------------- the stage
+
+
+@dataclass(frozen=True)
+class PoolsResult:
+    out_dir: Path
+    pools: Mapping[str, Path]  # split -> parquet
+    depots: Path
+    funnel: tuple[tuple[str, int], ...]
+    depot_funnel: tuple[tuple[str, int], ...]
+    cuts: tuple[str, str]  # d1, d2 (ISO dates)
+    demand: DemandStats
+    timings: tuple[tuple[str, float], ...] = field(default=())  # seconds per step; never stored
+
+
+def build_pools(
+    raw_dir: str | Path,
+    out_dir: str | Path,
+    city: City,
+    seed: int,
+    *,
+    start: str = DEFAULT_START,
+    days: int = DEFAULT_DAYS,
+    split_fractions: Sequence[float] = DEFAULT_FRACTIONS,
+    split_dates: tuple[str, str] | None = None,
+    without_items: str = "median",
+    clip_ml: int = CLIP_ML,
+    progress: bool = True,
+) -> PoolsResult:
+    """Read `raw_dir`, build the pools of `city` and write them to `out_dir`.
+
+    Nothing is written unless every table validates and every split is non-empty.
+    """
+    start_ts = pd.Timestamp(start)
+    if int(days) <= 0:
+        raise ValueError(f"--days must be positive, got {days}")
+    fractions = _check_fractions(split_fractions)
+    explicit = _parse_cuts(split_dates, start_ts, int(days)) if split_dates is not None else None
+    if without_items not in WITHOUT_ITEMS_POLICIES:
+        raise ValueError(f"orders without items: policy must be one of {WITHOUT_ITEMS_POLICIES}, got {without_items!r}")
+    rng_orders, rng_depots = (np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(2))
+
+    timings: list[tuple[str, float]] = []
+    bar = tqdm(total=8, desc=f"pools {city.name}", unit="step", disable=not progress, leave=False)
+    clock = time.perf_counter()
+
+    def step(name: str) -> None:
+        nonlocal clock
+        now = time.perf_counter()
+        timings.append((name, now - clock))
+        clock = now
+        bar.set_postfix_str(name)
+        bar.update()
+
+    raw = read_raw(raw_dir)
+    step("read and validate")
+    hashes = {Path(p).name: sha256_file(p) for p in raw.input_files()}
+    step("hash inputs")
+
+    # Orders in a canonical order, so that the draw depends only on the contents.
+    orders = raw.orders.sort_values("order_id", kind="stable", ignore_index=True)
+    funnel = [("read", len(orders))]
+    demands, stats = order_demands(orders, raw.items, raw.products, without_items=without_items, clip_ml=clip_ml)
+    if without_items == "drop":
+        orders = orders[orders["order_id"].isin(demands["order_id"])].reset_index(drop=True)
+    funnel.append(("with items", len(orders)))
+    step("demands")
+
+    prefix = orders["customer_id"].map(raw.customers.set_index("customer_id")["customer_zip_code_prefix"])
+    zips = ZipIndex.from_geolocation(raw.geolocation)
+    lat, lng, found = zips.draw(prefix, rng_orders)
+    pool = pd.DataFrame(
+        {
+            "order_id": orders["order_id"].to_numpy(),
+            "zip_prefix": prefix.to_numpy(),
+            "lat": lat,
+            "lng": lng,
+            "demand": demands["demand"].to_numpy(),
+            "date": orders["order_estimated_delivery_date"].to_numpy(dtype="datetime64[ns]"),
+        }
+    )[found]
+    funnel.append(("located", len(pool)))
+    step("locate orders")
+
+    pool = pool[city.in_area(pool["lat"].to_numpy(), pool["lng"].to_numpy())]
+    funnel.append(("in area", len(pool)))
+    pool = pool[date_window(pool["date"].to_numpy(), start_ts, int(days))]
+    funnel.append(("in window", len(pool)))
+    pool = pool.sort_values(["date", "order_id"], kind="stable", ignore_index=True)
+    pool = pool[first_at_each_location(pool["lat"].to_numpy(), pool["lng"].to_numpy())].reset_index(drop=True)
+    funnel.append(("deduplicated", len(pool)))
+    x, y = city.to_local(pool["lat"].to_numpy(), pool["lng"].to_numpy())
+    pool["x"], pool["y"] = x, y
+    step("area, window, dedupe")
+
+    if pool.empty:
+        steps = ", ".join(f"{name} {n:,}" for name, n in funnel)
+        raise ValueError(
+            f"no orders left for {city.name} after the filters ({steps}): check --city / --center / --box-km "
+            "and --start / --days against the data"
+        )
+    d1, d2 = explicit if explicit is not None else split_cuts(pool["date"].to_numpy(), fractions)
+    part = assign_splits(pool["date"].to_numpy(), d1, d2)
+    for k, name in enumerate(SPLITS):
+        funnel.append((name, int((part == k).sum())))
+    empty = [name for k, name in enumerate(SPLITS) if not (part == k).any()]
+    if empty:
+        raise ValueError(
+            f"split(s) {', '.join(empty)} would be empty ({len(pool)} orders after filtering; cut dates "
+            f"{d1.date()} and {d2.date()}): widen the window or change --split-dates / --split-fractions"
+        )
+    step("split")
+
+    sellers = raw.sellers.sort_values("seller_id", kind="stable", ignore_index=True)
+    dlat, dlng, dfound = zips.draw(sellers["seller_zip_code_prefix"], rng_depots)
+    depots = pd.DataFrame(
+        {
+            "seller_id": sellers["seller_id"].to_numpy(),
+            "zip_prefix": sellers["seller_zip_code_prefix"].to_numpy(),
+            "lat": dlat,
+            "lng": dlng,
+        }
+    )
+    depot_funnel = [("sellers read", len(depots))]
+    depots = depots[dfound]
+    depot_funnel.append(("sellers located", len(depots)))
+    depots = depots[city.in_area(depots["lat"].to_numpy(), depots["lng"].to_numpy())].reset_index(drop=True)
+    depot_funnel.append(("depots in area", len(depots)))
+    if depots.empty:
+        raise ValueError(f"no seller lies in the area of {city.name}: no depot can be placed")
+    dx, dy = city.to_local(depots["lat"].to_numpy(), depots["lng"].to_numpy())
+    depots["x"], depots["y"] = dx, dy
+    step("depots")
+
+    # Every check has passed: only now touch the output folder.
+    out_dir = Path(out_dir)
+    paths = {name: out_dir / f"pool-{name}.parquet" for name in SPLITS}
+    outputs = {}
+    for k, name in enumerate(SPLITS):
+        outputs[paths[name].name] = _write_parquet(pool[part == k], POOL_SCHEMA, paths[name])
+    depots_path = out_dir / "depots.parquet"
+    outputs[depots_path.name] = _write_parquet(depots, DEPOT_SCHEMA, depots_path)
+    cuts = (str(d1.date()), str(d2.date()))
+    end = (start_ts + pd.Timedelta(days=int(days))).date()
+    update_manifest(
+        out_dir,
+        "pools",
+        {
+            "package_version": __version__,
+            "parameters": {
+                "raw_dir": str(raw_dir),
+                "city": asdict(city),
+                "seed": int(seed),
+                "start": str(start_ts.date()),
+                "days": int(days),
+                "split_fractions": list(fractions) if explicit is None else None,
+                "split_dates": list(split_dates) if split_dates is not None else None,
+                "orders_without_items": without_items,
+                "items_without_dimensions": "item-median",
+                "clip_ml": int(clip_ml),
+                "location_draw": "uniform over the zip prefix's geolocation rows (sorted by prefix, lat, lng), "
+                "numpy SeedSequence(seed).spawn(2): [orders by order_id, sellers by seller_id]",
+            },
+            "ranges": {
+                "train": [str(start_ts.date()), cuts[0]],
+                "val": [cuts[0], cuts[1]],
+                "test": [cuts[1], str(end)],
+                "rule": "start inclusive, end exclusive, by order_estimated_delivery_date",
+            },
+            "inputs": hashes,
+            "funnel": [[name, int(n)] for name, n in funnel],
+            "depot_funnel": [[name, int(n)] for name, n in depot_funnel],
+            "demand": asdict(stats),
+            "outputs": outputs,
+        },
+    )
+    step("write")
+    bar.close()
+    return PoolsResult(
+        out_dir=out_dir,
+        pools=paths,
+        depots=depots_path,
+        funnel=tuple(funnel),
+        depot_funnel=tuple(depot_funnel),
+        cuts=cuts,
+        demand=stats,
+        timings=tuple(timings),
+    )
+
+
+def _parse_cuts(split_dates: Sequence[str], start: pd.Timestamp, days: int) -> tuple[pd.Timestamp, pd.Timestamp]:
+    if len(split_dates) != 2:
+        raise ValueError(f"--split-dates needs two dates D1,D2 (val starts at D1, test at D2), got {list(split_dates)}")
+    try:
+        d1, d2 = (pd.Timestamp(d) for d in split_dates)
+    except ValueError:
+        raise ValueError(f"--split-dates: not dates: {list(split_dates)} (use YYYY-MM-DD)") from None
+    end = start + pd.Timedelta(days=days)
+    if not start < d1 < d2 < end:
+        raise ValueError(
+            f"--split-dates must satisfy start {start.date()} < D1 < D2 < end {end.date()}, got {d1.date()}, {d2.date()}"
+        )
+    return d1, d2
+
+
+def _write_parquet(frame: pd.DataFrame, schema: pa.Schema, path: Path) -> dict[str, object]:
+    """Deterministic parquet: fixed schema, no index, no pandas metadata; atomic."""
+    table = pa.Table.from_pandas(frame[schema.names], schema=schema, preserve_index=False).replace_schema_metadata(None)
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp, compression="zstd", write_statistics=True)
+    return {"rows": table.num_rows, "sha256": sha256_file(path)}
+
+
+def read_pool(out_dir: str | Path, split: str) -> pd.DataFrame:
+    """One split's pool as a DataFrame (columns as in docs/contracts.md)."""
+    if split not in SPLITS:
+        raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+    path = Path(out_dir) / f"pool-{split}.parquet"
+    if not path.exists():
+        raise FileNotFoundError(f"{path} not found: run `olistvrp build --stage pools` first")
+    return pd.read_parquet(path)
+
+
+def read_depots(out_dir: str | Path) -> pd.DataFrame:
+    path = Path(out_dir) / "depots.parquet"
+    if not path.exists():
+        raise FileNotFoundError(f"{path} not found: run `olistvrp build --stage pools` first")
+    return pd.read_parquet(path)

@@ -1,0 +1,321 @@
+"""Read and validate the six Kaggle Olist tables.
+
+The tables are found in a folder under their original Kaggle names, each as
+`.csv`, `.csv.gz`, or inside a zip (the Kaggle download `brazilian-ecommerce.zip`
+or any zip holding those names). Every table is checked before anything
+downstream runs: required columns, parseable timestamps and numbers, zip
+prefixes normalised to 5-digit strings (the CSVs drop leading zeros), key
+uniqueness and the references between tables. A bad file raises
+`RawTableError`, naming the file, the column and the first offending lines.
+"""
+
+from __future__ import annotations
+
+import gzip
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Mapping
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.csv as pacsv
+
+# How many offending lines an error message quotes.
+SHOW_ROWS = 5
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    """What one Kaggle table must hold."""
+
+    stem: str  # Kaggle file name without extension
+    required: tuple[str, ...]
+    optional: tuple[str, ...] = ()
+    key: tuple[str, ...] = ()  # unique together
+    not_null: tuple[str, ...] = ()
+    timestamps: tuple[str, ...] = ()
+    numbers: tuple[str, ...] = ()  # float64; empty cells allowed unless in not_null
+    non_negative: tuple[str, ...] = ()
+    zips: tuple[str, ...] = ()  # zip prefixes, normalised to 5 digits
+
+
+_ORDER_TIMES = (
+    "order_purchase_timestamp",
+    "order_approved_at",
+    "order_delivered_carrier_date",
+    "order_delivered_customer_date",
+    "order_estimated_delivery_date",
+)
+_DIMENSIONS = ("product_length_cm", "product_height_cm", "product_width_cm")
+
+SPECS: dict[str, TableSpec] = {
+    "orders": TableSpec(
+        "olist_orders_dataset",
+        required=("order_id", "customer_id", "order_status", "order_purchase_timestamp", "order_estimated_delivery_date"),
+        optional=_ORDER_TIMES[1:4],
+        key=("order_id",),
+        not_null=("order_id", "customer_id", "order_estimated_delivery_date"),
+        timestamps=_ORDER_TIMES,
+    ),
+    "customers": TableSpec(
+        "olist_customers_dataset",
+        required=("customer_id", "customer_zip_code_prefix"),
+        optional=("customer_unique_id", "customer_city", "customer_state"),
+        key=("customer_id",),
+        not_null=("customer_id", "customer_zip_code_prefix"),
+        zips=("customer_zip_code_prefix",),
+    ),
+    "items": TableSpec(
+        "olist_order_items_dataset",
+        required=("order_id", "order_item_id", "product_id", "seller_id"),
+        optional=("shipping_limit_date", "price", "freight_value"),
+        key=("order_id", "order_item_id"),
+        not_null=("order_id", "order_item_id", "product_id", "seller_id"),
+        timestamps=("shipping_limit_date",),
+        numbers=("price", "freight_value"),
+    ),
+    "products": TableSpec(
+        "olist_products_dataset",
+        required=("product_id", *_DIMENSIONS),
+        optional=("product_category_name", "product_weight_g"),
+        key=("product_id",),
+        not_null=("product_id",),
+        numbers=(*_DIMENSIONS, "product_weight_g"),
+        non_negative=(*_DIMENSIONS, "product_weight_g"),
+    ),
+    "sellers": TableSpec(
+        "olist_sellers_dataset",
+        required=("seller_id", "seller_zip_code_prefix"),
+        optional=("seller_city", "seller_state"),
+        key=("seller_id",),
+        not_null=("seller_id", "seller_zip_code_prefix"),
+        zips=("seller_zip_code_prefix",),
+    ),
+    "geolocation": TableSpec(
+        "olist_geolocation_dataset",
+        required=("geolocation_zip_code_prefix", "geolocation_lat", "geolocation_lng"),
+        not_null=("geolocation_zip_code_prefix", "geolocation_lat", "geolocation_lng"),
+        numbers=("geolocation_lat", "geolocation_lng"),
+        zips=("geolocation_zip_code_prefix",),
+    ),
+}
+
+TABLE_FILES = {name: f"{spec.stem}.csv" for name, spec in SPECS.items()}
+
+
+class RawTableError(ValueError):
+    """A raw table that cannot be used: names the file, the column and the first bad lines."""
+
+    def __init__(self, file: str, message: str, column: str | None = None, lines: tuple[int, ...] = ()):
+        self.file = file
+        self.column = column
+        self.lines = lines
+        where = f"{file}: column {column!r}: " if column else f"{file}: "
+        super().__init__(where + message)
+
+
+@dataclass(frozen=True)
+class RawTables:
+    """The six validated tables. Zip prefixes are 5-digit strings, timestamps
+    datetime64[ns], numbers float64; `files` maps each table to the file it came
+    from (the zip for zipped tables), `labels` to the name used in messages."""
+
+    orders: pd.DataFrame
+    customers: pd.DataFrame
+    items: pd.DataFrame
+    products: pd.DataFrame
+    sellers: pd.DataFrame
+    geolocation: pd.DataFrame
+    files: Mapping[str, Path] = field(default_factory=dict)
+    labels: Mapping[str, str] = field(default_factory=dict)
+
+    def input_files(self) -> list[Path]:
+        """The distinct files read, sorted (a zip appears once)."""
+        return sorted(set(self.files.values()))
+
+
+@dataclass(frozen=True)
+class _Source:
+    label: str  # for messages: "olist_orders_dataset.csv" or "x.zip:olist_orders_dataset.csv"
+    path: Path  # the file on disk (hashed for the manifest)
+    member: str | None = None  # name inside the zip
+
+    def open(self) -> IO[bytes]:
+        if self.member is None:
+            return open(self.path, "rb")
+        return zipfile.ZipFile(self.path).open(self.member)
+
+    @property
+    def compression(self) -> str | None:
+        return "gzip" if self.label.endswith(".gz") else None
+
+
+def find_sources(raw_dir: str | Path) -> dict[str, _Source]:
+    """Where each table lies: `<stem>.csv`, else `<stem>.csv.gz`, else a zip in the folder."""
+    raw_dir = Path(raw_dir)
+    hint = "run `olistvrp fetch`, or pass --raw-dir DIR (a folder with the Kaggle CSVs, .csv.gz or the zip)"
+    if not raw_dir.exists():
+        raise FileNotFoundError(f"raw data folder {raw_dir} does not exist: {hint}")
+    zips = [raw_dir] if raw_dir.is_file() else sorted(raw_dir.glob("*.zip"))
+    members: dict[str, _Source] = {}
+    for zpath in zips:
+        try:
+            with zipfile.ZipFile(zpath) as archive:
+                names = archive.namelist()
+        except zipfile.BadZipFile:
+            raise RawTableError(zpath.name, "not a readable zip file") from None
+        for name in names:
+            base = name.rsplit("/", 1)[-1]
+            members.setdefault(base, _Source(f"{zpath.name}:{base}", zpath, name))
+    sources = {}
+    missing = []
+    for table, spec in SPECS.items():
+        for suffix in (".csv", ".csv.gz"):
+            path = raw_dir / f"{spec.stem}{suffix}"
+            if raw_dir.is_dir() and path.is_file():
+                sources[table] = _Source(path.name, path)
+                break
+        else:
+            source = members.get(f"{spec.stem}.csv") or members.get(f"{spec.stem}.csv.gz")
+            if source is None:
+                missing.append(f"{spec.stem}.csv")
+            else:
+                sources[table] = source
+    if missing:
+        raise FileNotFoundError(
+            f"{', '.join(missing)} not found in {raw_dir} (looked for .csv, .csv.gz and inside *.zip): {hint}"
+        )
+    return sources
+
+
+def _lines(mask: np.ndarray) -> tuple[int, ...]:
+    # File line numbers: the header is line 1 (the Kaggle tables have no quoted newlines).
+    return tuple(int(i) + 2 for i in np.flatnonzero(mask)[:SHOW_ROWS])
+
+
+def _fail(label: str, column: str, what: str, values: pa.ChunkedArray | pa.Array, mask: np.ndarray) -> RawTableError:
+    rows = np.flatnonzero(mask)
+    shown = values.take(pa.array(rows[:SHOW_ROWS])).to_pylist()
+    quoted = ", ".join(f"line {int(i) + 2}: {v!r}" for i, v in zip(rows, shown))
+    more = f" (and {rows.size - SHOW_ROWS} more)" if rows.size > SHOW_ROWS else ""
+    return RawTableError(label, f"{rows.size} {what}: {quoted}{more}", column, _lines(mask))
+
+
+def _mask(array: pa.ChunkedArray | pa.Array) -> np.ndarray:
+    return np.asarray(pc.fill_null(array, False).to_numpy(zero_copy_only=False), dtype=bool)
+
+
+_CSV_ERRORS = (OSError, EOFError, UnicodeDecodeError, pa.ArrowInvalid, pd.errors.ParserError,
+               pd.errors.EmptyDataError, zipfile.BadZipFile, gzip.BadGzipFile)
+
+
+def _read_csv(source: _Source, spec: TableSpec) -> pa.Table:
+    """The table's columns as text ("" = null): each column is then converted
+    with a check that can say which lines failed (a CSV reader's casts cannot)."""
+    try:
+        with source.open() as handle:
+            header = pd.read_csv(handle, nrows=0, compression=source.compression)
+    except _CSV_ERRORS as error:
+        raise RawTableError(source.label, f"cannot be read as CSV ({error})") from None
+    columns = [str(c) for c in header.columns]
+    missing = [c for c in spec.required if c not in columns]
+    if missing:
+        raise RawTableError(
+            source.label,
+            f"missing required column(s) {', '.join(repr(c) for c in missing)}; found {columns}",
+            column=missing[0],
+        )
+    use = [c for c in (*spec.required, *spec.optional) if c in columns]
+    options = pacsv.ConvertOptions(
+        include_columns=use, column_types={c: pa.string() for c in use},
+        strings_can_be_null=True, null_values=[""],
+    )
+    try:
+        with source.open() as handle:
+            stream = gzip.open(handle) if source.compression == "gzip" else handle
+            return pacsv.read_csv(stream, convert_options=options)
+    except _CSV_ERRORS as error:
+        raise RawTableError(source.label, f"cannot be read as CSV ({error})") from None
+
+
+def _to_float(text: pa.ChunkedArray) -> np.ndarray:
+    try:
+        return pc.cast(text, pa.float64()).to_numpy(zero_copy_only=False).astype(np.float64)
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
+        # Slow path only for a column that holds something odd: find what.
+        series = pd.Series(text.to_pylist(), dtype=object)
+        return pd.to_numeric(series.str.strip(), errors="coerce").to_numpy(dtype=np.float64)
+
+
+def _validate(table: pa.Table, spec: TableSpec, label: str) -> pd.DataFrame:
+    out = {}
+    for column in table.column_names:
+        text = table[column]
+        null = _mask(text.is_null())
+        if column in spec.not_null and null.any():
+            raise _fail(label, column, "empty value(s) where one is required", text, null)
+        if column in spec.timestamps:
+            parsed = pd.to_datetime(pd.Series(text.to_numpy(zero_copy_only=False)), format="ISO8601", errors="coerce")
+            bad = parsed.isna().to_numpy() & ~null
+            if bad.any():
+                raise _fail(label, column, "value(s) are not timestamps (YYYY-MM-DD HH:MM:SS)", text, bad)
+            out[column] = parsed.astype("datetime64[ns]")
+        elif column in spec.numbers:
+            values = _to_float(text)
+            bad = ~np.isfinite(values) & ~null
+            if bad.any():
+                raise _fail(label, column, "value(s) are not numbers", text, bad)
+            if column in spec.non_negative and (values < 0).any():
+                raise _fail(label, column, "negative value(s)", text, values < 0)
+            out[column] = values
+        elif column in spec.zips:
+            stripped = pc.utf8_trim_whitespace(text)
+            ok = _mask(pc.and_(pc.utf8_is_digit(stripped), pc.less_equal(pc.utf8_length(stripped), 5)))
+            if (~ok).any():
+                raise _fail(label, column, "value(s) are not zip code prefixes (1 to 5 digits)", text, ~ok)
+            out[column] = pc.utf8_lpad(stripped, 5, "0").to_pandas()
+        else:
+            out[column] = text.to_pandas()
+    result = pd.DataFrame(out)
+    for column, limit in (("geolocation_lat", 90), ("geolocation_lng", 180)):
+        if column in result:
+            bad = np.abs(result[column].to_numpy()) > limit
+            if bad.any():
+                raise _fail(label, column, f"value(s) outside [-{limit}, {limit}]", table[column], bad)
+    if spec.key:
+        dup = result.duplicated(list(spec.key), keep=False).to_numpy()
+        if dup.any():
+            key = spec.key[0] if len(spec.key) == 1 else ", ".join(spec.key)
+            shown = pc.binary_join_element_wise(*[pc.fill_null(table[c], "") for c in spec.key], "/")
+            raise _fail(label, key, "row(s) repeat a key that must be unique", shown, dup)
+    return result
+
+
+def read_table(source: _Source, spec: TableSpec) -> pd.DataFrame:
+    return _validate(_read_csv(source, spec), spec, source.label)
+
+
+def _check_reference(child: pd.DataFrame, column: str, parent: pd.DataFrame, parent_column: str, label: str, parent_label: str) -> None:
+    unknown = ~child[column].isin(parent[parent_column]).to_numpy()
+    if unknown.any():
+        raise _fail(label, column, f"value(s) name no row of {parent_label}", pa.array(child[column]), unknown)
+
+
+def read_raw(raw_dir: str | Path) -> RawTables:
+    """Read and validate the six tables in `raw_dir` (raises RawTableError / FileNotFoundError)."""
+    sources = find_sources(raw_dir)
+    frames = {name: read_table(sources[name], spec) for name, spec in SPECS.items()}
+    lab = {name: source.label for name, source in sources.items()}
+    # Broken references would silently drop orders or items later: refuse them here.
+    _check_reference(frames["orders"], "customer_id", frames["customers"], "customer_id", lab["orders"], lab["customers"])
+    _check_reference(frames["items"], "order_id", frames["orders"], "order_id", lab["items"], lab["orders"])
+    _check_reference(frames["items"], "product_id", frames["products"], "product_id", lab["items"], lab["products"])
+    _check_reference(frames["items"], "seller_id", frames["sellers"], "seller_id", lab["items"], lab["sellers"])
+    return RawTables(
+        **frames,
+        files={name: source.path for name, source in sources.items()},
+        labels=lab,
+    )

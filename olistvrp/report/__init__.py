@@ -1,0 +1,1 @@
+"""Figures and index.md regenerated from a results file alone."""

@@ -1,0 +1,387 @@
+"""The paper's figures, drawn from stored results alone (matplotlib, Agg).
+
+Each `figure_*` function takes the prepared results (rows with `method`
+and `gap`, see `prepare`) and returns `(Figure, caption)`, or `(None, why)`
+when the results hold no data for it. Figure numbers follow the EARLI paper.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Mapping
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from olistvrp.evaluate import stats  # noqa: E402
+
+MAIN_TAGS = "{}"
+PIPELINE_STYLE = {"color": "black", "linestyle": "--"}
+FOCUS = ("earli", "nn", "tnt", "qbl")  # which initializer a single-method figure shows, in preference
+
+
+def prepare(df: pd.DataFrame, external_best: Mapping[str, float] | None = None) -> pd.DataFrame:
+    """Rows with `method`, `best_cost`, `gap`, and `customers` added."""
+    df = stats.with_methods(df)
+    df = stats.add_gaps(df, stats.best_known(df, external_best))
+    df["customers"] = df["size"].astype(int) - 1
+    return df
+
+
+def main_rows(df: pd.DataFrame) -> pd.DataFrame:
+    """The main experiment: untagged rows (tagged ones are sensitivity runs) or, if none, all."""
+    untagged = df[df["tags"] == MAIN_TAGS]
+    return untagged if not untagged.empty else df
+
+
+def _colours(names: list[str]) -> dict[str, Any]:
+    cmap = plt.get_cmap("tab10")
+    return {name: cmap(i % 10) for i, name in enumerate(names)}
+
+
+def _pct(values) -> np.ndarray:
+    return 100 * np.asarray(values, dtype=float)
+
+
+def _panels(n: int, width: float = 4.6, height: float = 3.6, rows: int = 1):
+    cols = max(1, -(-n // rows))
+    fig, axes = plt.subplots(rows, cols, figsize=(width * cols, height * rows), squeeze=False)
+    return fig, axes
+
+
+def _band(ax, x, table: pd.DataFrame, value: str, label: str, **style) -> None:
+    line = ax.plot(x, _pct(table[value]), marker="o", label=label, **style)[0]
+    ax.fill_between(x, _pct(table["ci_lo"]), _pct(table["ci_hi"]), color=line.get_color(), alpha=0.18, linewidth=0)
+
+
+def _solver_groups(df: pd.DataFrame) -> tuple[list[str], pd.DataFrame]:
+    """Solvers that take initial solutions, and the complete pipelines' rows."""
+    pipelines = df[df["initializer"] == "none"]
+    solvers = sorted(df.loc[df["initializer"] != "none", "solver"].unique())
+    return solvers, pipelines
+
+
+def _budget_near(df: pd.DataFrame, target: float = 1.0) -> float:
+    budgets = np.array(sorted(df["budget_s"].unique()))
+    return float(budgets[np.argmin(np.abs(np.log(budgets / target)))])
+
+
+def _initializer_order(names) -> list[str]:
+    order = ["random", "nn", "tnt", "qbl", "earli"]
+    return sorted(set(names), key=lambda n: (order.index(n) if n in order else len(order), n))
+
+
+# -- Figure 3: gap vs time budget --------------------------------------------------------------
+
+
+def figure_gap_vs_budget(df: pd.DataFrame):
+    df = main_rows(df)
+    solvers, pipelines = _solver_groups(df)
+    if not solvers and pipelines.empty:
+        return None, "no results"
+    if df["budget_s"].nunique() < 2:
+        return None, "needs at least two budgets"
+    panels = solvers or sorted(pipelines["solver"].unique())
+    fig, axes = _panels(len(panels))
+    colours = _colours(_initializer_order(df["initializer"].unique()))
+    for ax, solver in zip(axes.flat, panels):
+        rows = pd.concat([df[(df["solver"] == solver) & (df["initializer"] != "none")], pipelines])
+        table = stats.mean_gaps(rows, scope=("budget_s",), by=("solver", "initializer"))
+        for (name, init), part in table.groupby(["solver", "initializer"], sort=False):
+            part = part.sort_values("budget_s")
+            style = PIPELINE_STYLE if init == "none" else {"color": colours[init]}
+            _band(ax, part["budget_s"], part, "mean_gap", stats.method_label(name, init) if init == "none" else init, **style)
+        n = int(table["n_instances"].max()) if len(table) else 0
+        excluded = int(table["excluded"].max()) if len(table) else 0
+        ax.set_xscale("log")
+        ax.set_xlabel("time budget (s, log scale)")
+        ax.set_ylabel("mean gap to best known (%)")
+        ax.set_title(f"{solver}: {n} instances ({excluded} excluded)")
+        ax.grid(alpha=0.3)
+        ax.legend(title="initializer", fontsize=8)
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    fig.suptitle("Gap vs time budget (paper Fig. 3); bands: 95% bootstrap CI over instances")
+    fig.tight_layout()
+    return fig, "Mean gap to the best-known cost per solver and initializer vs time budget (instances where every method was feasible)."
+
+
+# -- Figure 4: initializers vs problem size ----------------------------------------------------
+
+
+def figure_gap_vs_size(df: pd.DataFrame, budget: float | None = None):
+    df = main_rows(df)
+    if df.empty:
+        return None, "no results"
+    budget = _budget_near(df) if budget is None else budget
+    rows = df[df["budget_s"] == budget]
+    solvers, pipelines = _solver_groups(rows)
+    panels = solvers or sorted(pipelines["solver"].unique())
+    fig, axes = _panels(len(panels))
+    colours = _colours(_initializer_order(df["initializer"].unique()))
+    for ax, solver in zip(axes.flat, panels):
+        part_rows = pd.concat([rows[(rows["solver"] == solver) & (rows["initializer"] != "none")], pipelines])
+        table = stats.mean_gaps(part_rows, scope=("customers",), by=("solver", "initializer"))
+        for (name, init), part in table.groupby(["solver", "initializer"], sort=False):
+            part = part.sort_values("customers")
+            style = PIPELINE_STYLE if init == "none" else {"color": colours[init]}
+            _band(ax, part["customers"], part, "mean_gap", name if init == "none" else init, **style)
+        ax.set_xlabel("customers per instance (N - 1)")
+        ax.set_ylabel("mean gap to best known (%)")
+        ax.set_title(f"{solver} at a {budget:g} s budget")
+        ax.grid(alpha=0.3)
+        ax.legend(title="initializer", fontsize=8)
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    sizes = sorted(rows["customers"].unique())
+    fig.suptitle(f"Initializers vs problem size (paper Fig. 4); sizes {', '.join(map(str, sizes))}")
+    fig.tight_layout()
+    note = "" if len(sizes) > 1 else " Only one problem size in these results, so each line is a single point."
+    return fig, f"Mean gap per initializer vs number of customers at the {budget:g} s budget.{note}"
+
+
+# -- Figure 5a: win ratio vs budget -------------------------------------------------------------
+
+
+def figure_win_ratio(df: pd.DataFrame):
+    df = main_rows(df)
+    table = stats.win_ratios(df, scope=("solver", "budget_s"))
+    table = table[table["wins"] + table["losses"] > 0]
+    if table.empty:
+        return None, "needs an initializer besides `random` with decisive comparisons against it"
+    solvers = sorted(table["solver"].unique())
+    fig, axes = _panels(len(solvers))
+    colours = _colours(_initializer_order(df["initializer"].unique()))
+    for ax, solver in zip(axes.flat, solvers):
+        for init, part in table[table["solver"] == solver].groupby("initializer", sort=False):
+            part = part.sort_values("budget_s")
+            _band(ax, part["budget_s"], part, "win_ratio", init, color=colours[init])
+        ax.axhline(50, color="grey", linestyle=":", linewidth=1)
+        ax.set_xscale("log")
+        ax.set_ylim(0, 100)
+        ax.set_xlabel("time budget (s, log scale)")
+        ax.set_ylabel("wins vs random start (% of decisive instances)")
+        ax.set_title(solver)
+        ax.grid(alpha=0.3)
+        ax.legend(title="initializer", fontsize=8)
+    for ax in list(axes.flat)[len(solvers):]:
+        ax.axis("off")
+    fig.suptitle("Win ratio against the solver's random start (paper Fig. 5a); ties excluded")
+    fig.tight_layout()
+    return fig, "Share of decisive instances where the initializer beats `random` (feasible first, then cost), 95% CI."
+
+
+# -- Figure 5b: per-instance cost reduction -------------------------------------------------------
+
+
+def _focus(initializers) -> str | None:
+    for name in FOCUS:
+        if name in set(initializers):
+            return name
+    return None
+
+
+def figure_cost_reduction(df: pd.DataFrame):
+    df = main_rows(df)
+    table = stats.cost_reduction(df)
+    focus = _focus(table["initializer"].unique()) if not table.empty else None
+    if focus is None:
+        return None, "needs feasible runs of `random` and of another initializer on the same instances"
+    table = table[table["initializer"] == focus]
+    solvers = sorted(table["solver"].unique())
+    budgets = sorted(table["budget_s"].unique())
+    if len(budgets) > 3:
+        budgets = [budgets[0], budgets[len(budgets) // 2], budgets[-1]]
+    fig, axes = _panels(len(solvers))
+    colours = _colours([f"{b:g}" for b in budgets])
+    for ax, solver in zip(axes.flat, solvers):
+        for budget in budgets:
+            values = np.sort(table[(table["solver"] == solver) & (table["budget_s"] == budget)]["reduction"].to_numpy())[::-1]
+            if values.size:
+                ax.plot(np.arange(1, values.size + 1), _pct(values), marker="o", markersize=3, linewidth=1,
+                        label=f"{budget:g} s", color=colours[f"{budget:g}"])
+        ax.axhline(0, color="grey", linewidth=1)
+        ax.set_xlabel("test instance (sorted by reduction)")
+        ax.set_ylabel(f"cost reduction of {focus} vs random (%)")
+        ax.set_title(solver)
+        ax.grid(alpha=0.3)
+        ax.legend(title="budget", fontsize=8)
+    for ax in list(axes.flat)[len(solvers):]:
+        ax.axis("off")
+    fig.suptitle(f"Per-instance cost reduction of {focus} (paper Fig. 5b); above 0 = better than random")
+    fig.tight_layout()
+    return fig, f"(cost with random - cost with {focus}) / cost with random, per instance where both were feasible."
+
+
+# -- Figures 6 and 7: domain shift -----------------------------------------------------------------
+
+
+def _shift_figure(df: pd.DataFrame, column: str, label: str, title: str):
+    budget = _budget_near(df)
+    rows = df[df["budget_s"] == budget]
+    solvers, pipelines = _solver_groups(rows)
+    panels = solvers or sorted(pipelines["solver"].unique())
+    fig, axes = _panels(len(panels))
+    colours = _colours(_initializer_order(df["initializer"].unique()))
+    levels = sorted(rows[column].unique(), key=lambda v: (str(type(v)), v))
+    for ax, solver in zip(axes.flat, panels):
+        part_rows = pd.concat([rows[(rows["solver"] == solver) & (rows["initializer"] != "none")], pipelines])
+        table = stats.mean_gaps(part_rows, scope=(column,), by=("solver", "initializer"))
+        methods = list(table.groupby(["solver", "initializer"], sort=False).groups)
+        width = 0.8 / max(1, len(methods))
+        for k, (name, init) in enumerate(methods):
+            part = table[(table["solver"] == name) & (table["initializer"] == init)].set_index(column).reindex(levels)
+            x = np.arange(len(levels)) + (k - (len(methods) - 1) / 2) * width
+            mean = _pct(part["mean_gap"])
+            err = np.vstack([mean - _pct(part["ci_lo"]), _pct(part["ci_hi"]) - mean])
+            colour = "black" if init == "none" else colours[init]
+            ax.bar(x, mean, width=width, yerr=err, capsize=2, color=colour, alpha=0.8, label=name if init == "none" else init)
+        ax.set_xticks(np.arange(len(levels)), [str(v) for v in levels])
+        ax.set_xlabel(label)
+        ax.set_ylabel("mean gap to best known (%)")
+        ax.set_title(f"{solver} at a {budget:g} s budget")
+        ax.grid(alpha=0.3, axis="y")
+        ax.legend(title="initializer", fontsize=8)
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def figure_distortion(df: pd.DataFrame):
+    df = main_rows(df).copy()
+    prov = df["provenance"].map(lambda p: json.loads(p) if p else {})
+    df["distortion_level"] = [
+        "none" if not p.get("distortion") else f"{p['distortion']} {float(p.get('alpha', 0)):g}" for p in prov
+    ]
+    if df["distortion_level"].nunique() < 2:
+        return None, "needs instances at two or more distortion strengths (olistvrp synth --distortion)"
+    fig = _shift_figure(df, "distortion_level", "distortion (kind, alpha)", "Barrel / pincushion distortion of the test instances (paper Fig. 6)")
+    return fig, "Mean gap per initializer at each distortion strength; error bars: 95% bootstrap CI."
+
+
+def figure_cities(df: pd.DataFrame):
+    df = main_rows(df)
+    if df["city"].nunique() < 2:
+        return None, "needs results on two or more cities (e.g. evaluate a Rio dataset with a Sao Paulo agent into the same file)"
+    fig = _shift_figure(df, "city", "test city", "Domain shift across cities (paper Fig. 7)")
+    return fig, "Mean gap per initializer per test city; error bars: 95% bootstrap CI."
+
+
+# -- Figure 8: sample solution maps ---------------------------------------------------------------
+
+
+def figure_maps(df: pd.DataFrame, meta: Mapping[str, Any]):
+    df = main_rows(df)
+    geometry = meta.get("instances", {})
+    with_routes = df[df["routes"].notna() & df["feasible"].astype(bool)]
+    focus = _focus(with_routes["initializer"].unique())
+    if focus is None or "random" not in set(with_routes["initializer"]):
+        return None, "needs stored routes of `random` and another initializer on the same instance"
+    budget = _budget_near(with_routes)
+    rows = with_routes[with_routes["budget_s"] == budget]
+    for (solver, dataset, instance), group in rows.groupby(["solver", "dataset", "instance"], sort=True):
+        pair = {i: g.iloc[0] for i, g in group.groupby("initializer") if i in ("random", focus)}
+        geo = geometry.get(f"{dataset}::{instance}")
+        if len(pair) == 2 and geo:
+            break
+    else:
+        return None, "no instance has stored routes of both methods at the same budget, with coordinates"
+    use_lat = "lat" in geo
+    xs = np.asarray(geo["lng"] if use_lat else geo["x"])
+    ys = np.asarray(geo["lat"] if use_lat else geo["y"])
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5), squeeze=False)
+    for ax, init in zip(axes.flat, ("random", focus)):
+        row = pair[init]
+        routes = json.loads(row["routes"])
+        cmap = plt.get_cmap("tab20")
+        for k, route in enumerate(routes):
+            path = [0, *route, 0]
+            ax.plot(xs[path], ys[path], "-", color=cmap(k % 20), linewidth=1.2, marker=".", markersize=5)
+        ax.plot(xs[0], ys[0], marker="s", color="black", markersize=9, linestyle="none", label="depot")
+        ax.set_title(f"{solver} + {init}: cost {int(row['cost'])} {row['cost_unit']}, {len(routes)} routes")
+        ax.set_xlabel("longitude (deg)" if use_lat else "x (local units)")
+        ax.set_ylabel("latitude (deg)" if use_lat else "y (local units)")
+        ax.set_aspect("equal" if not use_lat else 1 / np.cos(np.deg2rad(float(np.mean(ys)))))
+        ax.legend(fontsize=8, loc="best")
+    fig.suptitle(f"{instance} at a {budget:g} s budget (paper Fig. 8); straight lines for display, costs are the matrix's")
+    fig.tight_layout()
+    return fig, f"Solutions of {solver} with its random start and with {focus} on {instance} ({budget:g} s)."
+
+
+# -- Figures 9 and 10: sensitivity runs (tagged) ---------------------------------------------------
+
+
+def figure_train_size(df: pd.DataFrame):
+    df = df.copy()
+    df["train_size"] = stats.tag_values(df, "train_size")
+    rows = df[df["train_size"].notna()]
+    if rows["train_size"].nunique() < 2:
+        return None, "needs runs tagged with two or more train_size values (olistvrp evaluate --tag train_size=N)"
+    rows = rows.assign(train_size=rows["train_size"].astype(float))
+    solvers = sorted(rows["solver"].unique())
+    fig, axes = _panels(len(solvers))
+    budgets = sorted(rows["budget_s"].unique())
+    colours = _colours([f"{b:g}" for b in budgets])
+    for ax, solver in zip(axes.flat, solvers):
+        part_rows = rows[rows["solver"] == solver]
+        table = stats.mean_gaps(part_rows, scope=("budget_s",), by=("train_size",))
+        for budget, part in table.groupby("budget_s"):
+            part = part.sort_values("train_size")
+            _band(ax, part["train_size"], part, "mean_gap", f"{budget:g} s", color=colours[f"{budget:g}"])
+        ax.set_xscale("log")
+        ax.set_xlabel("training instances (log scale)")
+        ax.set_ylabel("mean gap to best known (%)")
+        ax.set_title(solver)
+        ax.grid(alpha=0.3)
+        ax.legend(title="budget", fontsize=8)
+    fig.suptitle("Sensitivity to the training-set size (paper Fig. 9)")
+    fig.tight_layout()
+    return fig, "Mean gap of runs tagged train_size=N vs N, one line per budget; bands: 95% bootstrap CI."
+
+
+def figure_capacity_regularisation(df: pd.DataFrame):
+    df = df.copy()
+    df["reg"] = stats.tag_values(df, "reg")
+    df["lambda"] = stats.tag_values(df, "lambda")
+    rows = df[df["reg"].notna() & df["lambda"].notna() & df["init_best_cost"].notna()]
+    # One start per (instance, seed, setting): the initializer's output, not the solver's.
+    rows = rows.drop_duplicates(["tags", "dataset", "instance", "seed", "initializer"])
+    if len(rows.groupby(["reg", "lambda"])) < 2:
+        return None, "needs runs tagged reg=capacity|vehicle and lambda=X for two or more settings (--tag reg=capacity --tag lambda=8)"
+    rows = rows.assign(
+        extra_routes=rows["init_best_routes"].astype(float) - rows["fleet_lower_bound"].astype(float),
+        start_gap=(rows["init_best_cost"].astype(float) - rows["best_cost"]) / rows["best_cost"],
+    )
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for k, (reg, part) in enumerate(rows.groupby("reg", sort=True)):
+        points = part.groupby("lambda").agg(extra=("extra_routes", "mean"), gap=("start_gap", "mean")).reset_index()
+        points = points.sort_values("extra")
+        ax.plot(points["extra"], _pct(points["gap"]), marker="o", label=f"{reg} regularisation")
+        for _, p in points.iterrows():
+            ax.annotate(f"λ={p['lambda']}", (p["extra"], 100 * p["gap"]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    ax.set_xlabel("mean routes above the lower bound ceil(sum d / Q)")
+    ax.set_ylabel("mean gap of the best start to best known (%)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Vehicles vs cost of the initial solutions (paper Fig. 10)")
+    fig.tight_layout()
+    return fig, "Each point: one regularisation setting (tag lambda), averaged over its instances."
+
+
+FIGURES = (
+    ("fig3_gap_vs_budget", "Figure 3: gap vs time budget", figure_gap_vs_budget),
+    ("fig4_gap_vs_size", "Figure 4: initializers vs problem size", figure_gap_vs_size),
+    ("fig5a_win_ratio", "Figure 5a: win ratio vs budget", figure_win_ratio),
+    ("fig5b_cost_reduction", "Figure 5b: per-instance cost reduction", figure_cost_reduction),
+    ("fig6_distortion", "Figure 6: distortion strengths", figure_distortion),
+    ("fig7_cities", "Figure 7: domain shift across cities", figure_cities),
+    ("fig8_maps", "Figure 8: sample solution maps", figure_maps),
+    ("fig9_train_size", "Figure 9: training-set size", figure_train_size),
+    ("fig10_capacity_regularisation", "Figure 10: capacity-regularisation trade-off", figure_capacity_regularisation),
+)

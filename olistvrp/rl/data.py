@@ -1,0 +1,129 @@
+"""Batches of CVRP instances as torch tensors, plus the features the policy reads.
+
+All costs enter the network divided by a per-instance scale (the mean
+off-diagonal cost), so unit-square Euclidean instances and road-second
+matrices look alike to it; the integer matrix is kept for exact costs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import torch
+
+from olistvrp.instance import Instance
+
+N_NEIGHBOURS = 8  # k nearest nodes (by road cost) whose costs become node features
+N_NODE_FEATURES = 1 + 1 + 2 + 2 + 2 * N_NEIGHBOURS
+
+
+@dataclass(frozen=True)
+class TensorBatch:
+    """B instances of the same size N, ready for the environment and policy."""
+
+    cost: torch.Tensor  # (B,N,N) int64, the exact matrix
+    cost_norm: torch.Tensor  # (B,N,N) float32, cost / scale
+    demand: torch.Tensor  # (B,N) int64
+    capacity: torch.Tensor  # (B,) int64
+    xy: torch.Tensor  # (B,N,2) float32, normalised to [0,1] per instance
+    scale: torch.Tensor  # (B,) float64, the per-instance cost scale
+
+    @property
+    def size(self) -> int:
+        return int(self.cost.shape[1])
+
+    @property
+    def batch_size(self) -> int:
+        return int(self.cost.shape[0])
+
+    def repeat(self, k: int) -> "TensorBatch":
+        """Each instance k times in a row (instance-major), for K rollouts each."""
+        if k == 1:
+            return self
+        rep = lambda t: t.repeat_interleave(k, dim=0)  # noqa: E731
+        return TensorBatch(*(rep(getattr(self, f)) for f in ("cost", "cost_norm", "demand", "capacity", "xy", "scale")))
+
+    def node_features(self) -> torch.Tensor:
+        """(B,N,F): demand/Q, is-depot, xy, cost to/from the depot, and the costs
+        to and from the k nearest nodes (sorted), all per-instance normalised."""
+        b, n = self.demand.shape
+        dem = (self.demand.float() / self.capacity.float()[:, None]).unsqueeze(-1)
+        is_depot = torch.zeros(b, n, 1)
+        is_depot[:, 0] = 1.0
+        c = self.cost_norm
+        depot = torch.stack([c[:, :, 0], c[:, 0, :]], dim=-1)
+        k = min(N_NEIGHBOURS, n - 1)
+        big = torch.eye(n).unsqueeze(0) * 1e9  # exclude the node itself
+        out_k = torch.topk(c + big, k, dim=2, largest=False).values
+        in_k = torch.topk(c.transpose(1, 2) + big, k, dim=2, largest=False).values
+        if k < N_NEIGHBOURS:  # tiny instances: pad with the largest value seen
+            pad = N_NEIGHBOURS - k
+            out_k = torch.cat([out_k, out_k[:, :, -1:].expand(b, n, pad)], dim=2)
+            in_k = torch.cat([in_k, in_k[:, :, -1:].expand(b, n, pad)], dim=2)
+        return torch.cat([dem, is_depot, self.xy, depot, out_k, in_k], dim=-1)
+
+
+def from_arrays(cost: np.ndarray, demand: np.ndarray, xy: np.ndarray, capacity: np.ndarray) -> TensorBatch:
+    """From numpy arrays shaped like `SampledBatch` (B,N,N), (B,N), (B,N,2), (B,)."""
+    cost = np.asarray(cost)
+    if cost.ndim != 3 or cost.shape[1] != cost.shape[2]:
+        raise ValueError(f"cost must be (B,N,N), got {cost.shape}")
+    b, n, _ = cost.shape
+    if n < 2:
+        raise ValueError("instances need a depot and at least one customer")
+    cost_t = torch.as_tensor(np.ascontiguousarray(cost, dtype=np.int64))
+    off = ~torch.eye(n, dtype=torch.bool)
+    scale = cost_t[:, off].double().mean(dim=1).clamp_min(1e-9)
+    cost_norm = (cost_t.double() / scale[:, None, None]).float()
+    xy = np.asarray(xy, dtype=np.float64)
+    lo = xy.min(axis=1, keepdims=True)
+    span = (xy.max(axis=1, keepdims=True) - lo).max(axis=2, keepdims=True)
+    xy_n = (xy - lo) / np.maximum(span, 1e-12)
+    return TensorBatch(
+        cost=cost_t,
+        cost_norm=cost_norm,
+        demand=torch.as_tensor(np.asarray(demand, dtype=np.int64)),
+        capacity=torch.as_tensor(np.asarray(capacity, dtype=np.int64).reshape(b)),
+        xy=torch.as_tensor(xy_n, dtype=torch.float32),
+        scale=scale,
+    )
+
+
+def from_instances(instances: Sequence[Instance]) -> TensorBatch:
+    sizes = {inst.size for inst in instances}
+    if len(sizes) != 1:
+        raise ValueError(f"a batch needs instances of one size, got sizes {sorted(sizes)}")
+    return from_arrays(
+        np.stack([inst.cost for inst in instances]),
+        np.stack([inst.demand for inst in instances]),
+        np.stack([inst.coords for inst in instances]),
+        np.array([inst.capacity for inst in instances]),
+    )
+
+
+def synthetic_capacity(size: int) -> int | None:
+    """The paper's convention: Q = 50 at N=100, uniform in {40..80} otherwise
+    (the anchors' rule for 200 and 500, which we extend to every other size)."""
+    return 50 if size == 100 else None
+
+
+def sample_synthetic_arrays(size: int, n: int, rng: np.random.Generator):
+    """Uniform unit square, Euclidean x 10^4 rounded, demand uniform {1..9}.
+
+    Used for training when `olistvrp.synthetic` is not importable; its
+    `sample_batch` is preferred (see `sample_training_batch`)."""
+    xy = rng.random((n, size, 2))
+    dist = np.sqrt(((xy[:, :, None, :] - xy[:, None, :, :]) ** 2).sum(-1))
+    cost = np.rint(dist * 10_000).astype(np.int64)
+    demand = rng.integers(1, 10, size=(n, size))
+    demand[:, 0] = 0
+    fixed = synthetic_capacity(size)
+    capacity = np.full(n, fixed) if fixed else rng.integers(40, 81, size=n)
+    return cost, demand, xy, capacity
+
+
+def select(batch: TensorBatch, rows: torch.Tensor) -> TensorBatch:
+    """The sub-batch of the given rows."""
+    return TensorBatch(*(getattr(batch, f)[rows] for f in ("cost", "cost_norm", "demand", "capacity", "xy", "scale")))

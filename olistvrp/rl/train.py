@@ -1,0 +1,327 @@
+"""Curriculum PPO training of the EARLI policy, resumable, validated every epoch.
+
+A run is a sequence of stages over instance sizes (e.g. 50 -> 100); each
+stage fine-tunes the previous stage's weights with its own learning rate and
+regularisation, and writes its own checkpoint `earli-<kind>-<size>.pt`
+(rewritten after every epoch, so a run can be stopped at any time). The
+training state (`state.pt`: weights, optimizer, RNG states, position and
+the validation curve) is written after every epoch too; `resume=True`
+continues from it.
+
+Validation: a fixed set per size (same seed for every run, disjoint from
+training draws), its best-known costs from a short PyVRP run cached in
+`val/`, and per epoch the greedy gap to them and the share of instances at the
+fleet lower bound ceil(sum d / Q).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+from olistvrp.instance import Instance
+from olistvrp.io import atomic_path, write_json_atomic
+from olistvrp.rl.checkpoint import read_checkpoint, save_checkpoint
+from olistvrp.rl.data import TensorBatch, from_arrays
+from olistvrp.rl.decode import rollout
+from olistvrp.rl.policy import AttentionPolicy, PolicyConfig
+from olistvrp.rl.ppo import PPOConfig, ppo_update
+
+VAL_SEED = 20_240_000  # validation draws: fixed across runs, far from training seeds
+
+
+@dataclass(frozen=True)
+class Stage:
+    size: int
+    minutes: float | None = None  # wall-time budget of the stage ...
+    epochs: int | None = None  # ... or a fixed number of epochs (deterministic)
+    lr: float = 3e-4
+    lam: float = 0.0
+    batch: int = 64
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    dataset: str = "synthetic"  # "synthetic" or a dataset folder built by `olistvrp build`
+    stages: tuple[Stage, ...] = (Stage(50, minutes=1.0), Stage(100, minutes=1.0))
+    seed: int = 0
+    iters_per_epoch: int = 10
+    reg: str = "capacity"
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    val_n: int = 32
+    val_seconds: float = 2.0  # PyVRP seconds per validation instance (best-known costs)
+    threads: int = 1
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["stages"] = [asdict(s) for s in self.stages]
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "TrainConfig":
+        d = dict(d)
+        d["stages"] = tuple(Stage(**s) for s in d["stages"])
+        d["policy"] = PolicyConfig(**d["policy"])
+        d["ppo"] = PPOConfig(**d["ppo"])
+        return cls(**d)
+
+
+# ---------------------------------------------------------------- data sources
+
+
+@dataclass(frozen=True)
+class Source:
+    """Where training and validation instances come from."""
+
+    kind: str  # "synthetic" | "city"
+    name: str
+    sample: Callable[[int, int, np.random.Generator], Any]  # (size, n, rng) -> SampledBatch (train draws)
+    sample_val: Callable[[int, int, np.random.Generator], Any]
+
+
+def make_source(dataset: str) -> Source:
+    if dataset == "synthetic":
+        from olistvrp import synthetic
+
+        return Source("synthetic", "synthetic", synthetic.sample_batch,
+                      lambda size, n, rng: synthetic.sample_batch(size, n, rng, split="val"))
+    folder = Path(dataset)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{folder}: dataset folder not found (build it with `olistvrp build`, or use --dataset synthetic)")
+    from olistvrp.sampling import PoolSampler
+
+    train = PoolSampler.from_dataset(folder, "train")
+    try:
+        val = PoolSampler.from_dataset(folder, "val")
+    except FileNotFoundError as error:
+        raise FileNotFoundError(f"{folder}: the validation pool is missing ({error})") from error
+    return Source("city", folder.name, train.sample, val.sample)
+
+
+def batch_tensors(sampled: Any) -> TensorBatch:
+    return from_arrays(sampled.cost, sampled.demand, sampled.xy, sampled.capacity)
+
+
+# ---------------------------------------------------------------- validation
+
+
+@dataclass(frozen=True)
+class ValSet:
+    size: int
+    batch: TensorBatch
+    reference: np.ndarray  # (V,) best-known costs (PyVRP)
+    lower_bound: np.ndarray  # (V,) ceil(sum d / Q)
+    reference_routes: np.ndarray
+
+
+def _val_instances(sampled: Any) -> list[Instance]:
+    out = []
+    for i in range(len(sampled)):
+        n = sampled.cost.shape[1]
+        out.append(Instance(
+            name=f"val-{n}-{i}", cost=sampled.cost[i], demand=sampled.demand[i], capacity=int(sampled.capacity[i]),
+            fleet=n - 1, x=sampled.xy[i, :, 0], y=sampled.xy[i, :, 1],
+        ))
+    return out
+
+
+def validation_set(source: Source, size: int, n: int, seconds: float, cache_dir: Path, log: Callable = print) -> ValSet:
+    """The fixed validation instances of `size` and their best-known costs (computed once, cached)."""
+    from olistvrp.rl.search import reference_solve
+
+    sampled = source.sample_val(size, n, np.random.default_rng([VAL_SEED, size]))
+    instances = _val_instances(sampled)
+    key = f"{source.name}-n{size}-v{n}-s{seconds:g}"
+    path = cache_dir / f"val-{key}.json"
+    fingerprint = int(sum(int(inst.cost.sum()) + int(inst.demand.sum()) for inst in instances))
+    cached = json.loads(path.read_text()) if path.exists() else None
+    if cached is not None and cached.get("fingerprint") != fingerprint:
+        log(f"validation cache {path} was built from other instances; recomputing")
+        cached = None
+    if cached is None:
+        from tqdm import tqdm
+
+        costs, routes = [], []
+        for inst in tqdm(instances, desc=f"best-known costs n={size} (PyVRP {seconds:g} s each)", leave=False):
+            sol = reference_solve(inst, seconds, seed=0)
+            costs.append(sol.cost(inst))
+            routes.append(sol.n_routes)
+        cached = {"dataset": source.name, "size": size, "n": n, "seconds": seconds, "solver": "pyvrp 0.14.1 solve",
+                  "fingerprint": fingerprint, "costs": costs, "routes": routes}
+        write_json_atomic(path, cached)
+    lb = np.array([inst.fleet_lower_bound for inst in instances])
+    return ValSet(size, batch_tensors(sampled), np.array(cached["costs"], dtype=np.float64), lb,
+                  np.array(cached["routes"]))
+
+
+def validate(policy: AttentionPolicy, val: ValSet) -> dict[str, float]:
+    """Greedy decoding on the validation set: mean gap (%) and fleet-bound rate."""
+    ro = rollout(policy, val.batch, greedy=True)
+    cost = ro.total_cost.numpy().astype(np.float64)
+    routes = ro.n_routes.numpy()
+    gap = (cost - val.reference) / val.reference * 100
+    return {
+        "size": val.size,
+        "gap_pct": float(gap.mean()),
+        "fleet_bound_rate": float((routes <= val.lower_bound).mean()),
+        "routes_over_bound": float((routes - val.lower_bound).mean()),
+    }
+
+
+# ---------------------------------------------------------------- training
+
+
+def _plot_curve(curve: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not curve:
+        return
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    sizes = sorted({v["size"] for e in curve for v in e["val"]})
+    for size in sizes:
+        pts = [(e["train_minutes"], v) for e in curve for v in e["val"] if v["size"] == size]
+        t = [p[0] for p in pts]
+        a1.plot(t, [p[1]["gap_pct"] for p in pts], marker=".", label=f"val N={size}")
+        a2.plot(t, [100 * p[1]["fleet_bound_rate"] for p in pts], marker=".", label=f"val N={size}")
+    for e0, e1 in zip(curve, curve[1:]):
+        if e1["stage_size"] != e0["stage_size"]:
+            for ax in (a1, a2):
+                ax.axvline(e0["train_minutes"], color="grey", lw=0.8, ls="--")
+    a1.set(xlabel="training wall time (min, 1 CPU thread)", ylabel="greedy gap to PyVRP best-known (%)")
+    a2.set(xlabel="training wall time (min, 1 CPU thread)", ylabel="instances at fleet lower bound (%)")
+    a1.grid(alpha=0.3)
+    a2.grid(alpha=0.3)
+    a1.legend()
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+
+
+def _meta(cfg: TrainConfig, source: Source, stage_index: int, state: dict) -> dict[str, Any]:
+    stage = cfg.stages[stage_index]
+    return {
+        "kind": source.kind,
+        "dataset": source.name,
+        "size": stage.size,
+        "stage_index": stage_index,
+        "reg": cfg.reg,
+        "lam": stage.lam,
+        "seed": cfg.seed,
+        "train_config": cfg.to_dict(),
+        "seconds_trained": state["seconds"],
+        "epochs": state["epochs_total"],
+        "instances_seen": state["instances"],
+        "curve": state["curve"],
+        "last_val": state["curve"][-1]["val"] if state["curve"] else None,
+        "torch": torch.__version__,
+    }
+
+
+def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Callable[[str], None] = print,
+          progress: bool = True) -> list[Path]:
+    """Run (or continue) the curriculum; returns the per-stage checkpoint paths."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    state_path = out / "state.pt"
+    torch.set_num_threads(cfg.threads)
+    source = make_source(cfg.dataset)
+    policy = AttentionPolicy(cfg.policy)
+    rng = np.random.default_rng(cfg.seed)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    torch_init = torch.Generator().manual_seed(cfg.seed)
+    with torch.no_grad():  # weights from an explicit generator, not torch's global state
+        for p in policy.parameters():
+            if p.dim() > 1:
+                p.copy_(torch.empty_like(p).uniform_(-1, 1, generator=torch_init) / np.sqrt(p.shape[-1]))
+    state: dict[str, Any] = {"stage": 0, "stage_epochs": 0, "stage_seconds": 0.0, "seconds": 0.0,
+                             "epochs_total": 0, "instances": 0, "curve": []}
+    optim_state = None
+    if resume and state_path.exists():
+        payload = read_checkpoint(state_path)
+        saved = TrainConfig.from_dict(payload["meta"]["train_config"])
+        if saved.policy != cfg.policy or saved.dataset != cfg.dataset:
+            raise ValueError(f"{state_path}: resuming needs the same model and dataset as the saved run "
+                             f"(saved {saved.policy}, dataset {saved.dataset!r})")
+        policy.load_state_dict(payload["state_dict"])
+        state = payload["train_state"]
+        rng.bit_generator.state = payload["numpy_rng"]
+        gen.set_state(payload["torch_rng"])
+        optim_state = payload["optimizer"]
+        log(f"resuming from {state_path}: stage {state['stage']} (N={cfg.stages[min(state['stage'], len(cfg.stages) - 1)].size}), "
+            f"{state['stage_epochs']} epochs, {state['seconds'] / 60:.1f} min trained")
+    elif resume:
+        log(f"--resume: no {state_path} yet; starting a new run")
+    val_sizes = sorted({s.size for s in cfg.stages})
+    val_sets = {size: validation_set(source, size, cfg.val_n, cfg.val_seconds, out / "val", log) for size in val_sizes}
+    paths = [out / f"earli-{source.kind}-{s.size}.pt" for s in cfg.stages]
+    while state["stage"] < len(cfg.stages):
+        si = state["stage"]
+        stage = cfg.stages[si]
+        ppo_cfg = replace(cfg.ppo, lr=stage.lr, lam=stage.lam, reg=cfg.reg)
+        optimizer = torch.optim.Adam(policy.parameters(), lr=stage.lr)
+        if optim_state is not None:
+            optimizer.load_state_dict(optim_state)
+            optim_state = None
+        budget_s = None if stage.minutes is None else stage.minutes * 60
+        if budget_s is None and stage.epochs is None:
+            raise ValueError(f"stage N={stage.size} has neither minutes nor epochs")
+        bar = tqdm(total=stage.epochs if stage.epochs is not None else round(budget_s), initial=(
+            state["stage_epochs"] if stage.epochs is not None else min(round(state["stage_seconds"]), round(budget_s))),
+            desc=f"stage {si + 1}/{len(cfg.stages)} N={stage.size}", unit="ep" if stage.epochs is not None else "s",
+            disable=not progress)
+        while True:
+            done_by_epochs = stage.epochs is not None and state["stage_epochs"] >= stage.epochs
+            done_by_time = budget_s is not None and state["stage_seconds"] >= budget_s
+            if done_by_epochs or done_by_time:
+                break
+            t0 = time.perf_counter()
+            stats = []
+            for _ in range(cfg.iters_per_epoch):
+                batch = batch_tensors(source.sample(stage.size, stage.batch, rng))
+                stats.append(ppo_update(policy, optimizer, batch, ppo_cfg, gen))
+                state["instances"] += stage.batch
+            vals = [validate(policy, val_sets[size]) for size in val_sizes]
+            dt = time.perf_counter() - t0
+            state["stage_seconds"] += dt
+            state["seconds"] += dt
+            state["stage_epochs"] += 1
+            state["epochs_total"] += 1
+            mean = {k: float(np.mean([s[k] for s in stats])) for k in stats[0]}
+            entry = {"epoch": state["epochs_total"], "stage_size": stage.size, "train_minutes": state["seconds"] / 60,
+                     "instances": state["instances"], "train": mean, "val": vals}
+            state["curve"].append(entry)
+            here = next(v for v in vals if v["size"] == stage.size)
+            bar.set_postfix(gap=f"{here['gap_pct']:.1f}%", fleet=f"{100 * here['fleet_bound_rate']:.0f}%")
+            bar.update(1 if stage.epochs is not None else min(round(dt), max(0, bar.total - bar.n)))
+            with open(out / "log.jsonl", "a") as fh:
+                fh.write(json.dumps(entry) + "\n")
+            meta = _meta(cfg, source, si, state)
+            save_checkpoint(paths[si], policy, meta)
+            save_checkpoint(state_path, policy, meta, extra={
+                "train_state": state, "optimizer": optimizer.state_dict(), "numpy_rng": rng.bit_generator.state,
+                "torch_rng": gen.get_state()})
+            _plot_curve(state["curve"], out / "curve.png")
+        bar.close()
+        log(f"stage N={stage.size} done: {state['stage_epochs']} epochs, {state['stage_seconds'] / 60:.1f} min -> {paths[si]}")
+        state["stage"] += 1
+        state["stage_epochs"] = 0
+        state["stage_seconds"] = 0.0
+        meta = _meta(cfg, source, si, state)
+        # The next stage starts a fresh optimizer (its own learning rate), so none is stored here.
+        save_checkpoint(state_path, policy, meta, extra={
+            "train_state": state, "optimizer": None, "numpy_rng": rng.bit_generator.state,
+            "torch_rng": gen.get_state()})
+    return paths

@@ -1,0 +1,12 @@
+"""Road costs: OSRM binaries and server (osrm.py), the Table client (table.py),
+OSM extracts (extracts.py), flying distances (flying.py) and the `matrices`
+build stage (matrices.py)."""
+
+from __future__ import annotations
+
+
+class RoadsError(RuntimeError):
+    """A failure of the road tooling a user can act on (the CLI prints it without a traceback)."""
+
+
+__all__ = ["RoadsError"]

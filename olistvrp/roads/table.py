@@ -1,0 +1,226 @@
+"""A client for OSRM's Table service: tiles, retries, snapping, one matrix.
+
+OSRM reports durations in 0.1 s and distances in 0.1 m steps; both are turned
+into integers by rounding half up (floor(v + 0.5)), so 12.5 s -> 13 s. A pair
+OSRM cannot route is `null` in the response and NaN here, never 0.
+
+Large matrices are computed as blocks of `tile` sources x `tile` destinations.
+With a `tile_dir`, every finished block is saved atomically as one .npy, keyed
+by the exact points, so that a run whose server dies part way can be rerun and
+computes only the missing blocks.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import requests
+from tqdm import tqdm
+
+from olistvrp.io import atomic_path
+from olistvrp.roads import RoadsError
+
+ROUNDING = "round half up of OSRM's 0.1 s durations and 0.1 m distances: floor(v + 0.5)"
+
+
+class OsrmUnavailable(RoadsError):
+    """The server did not answer (refused, timed out, died) after all retries."""
+
+
+class OsrmRequestError(RoadsError):
+    """The server answered with an error code (e.g. TooBig, InvalidQuery)."""
+
+
+def round_half_up(values: np.ndarray) -> np.ndarray:
+    return np.floor(np.asarray(values, dtype=np.float64) + 0.5)
+
+
+@dataclass(frozen=True)
+class Block:
+    """One Table answer: durations (s) and distances (m) as float64, NaN where unroutable."""
+
+    durations: np.ndarray
+    distances: np.ndarray
+    source_snap_m: np.ndarray
+    destination_snap_m: np.ndarray
+
+
+@dataclass(frozen=True)
+class Matrix:
+    """A full (n, n) matrix over `points`, assembled from tiles."""
+
+    durations: np.ndarray  # float64 seconds, NaN = unroutable
+    distances: np.ndarray  # float64 metres, NaN = unroutable
+    snap_m: np.ndarray  # (n,) metres from each point to where OSRM snapped it
+    tiles_total: int
+    tiles_computed: int
+    tiles_reused: int
+
+
+class TableClient:
+    """`requests` session against one OSRM server, with timeouts and retries.
+
+    Connection failures, timeouts and 5xx answers are retried `retries` times
+    with exponential backoff (backoff_s, 2*backoff_s, ...); then OsrmUnavailable.
+    """
+
+    def __init__(self, url: str, timeout_s: float = 120.0, retries: int = 3, backoff_s: float = 0.25,
+                 profile: str = "driving") -> None:
+        self.url = url.rstrip("/")
+        self.timeout_s = timeout_s
+        self.retries = retries
+        self.backoff_s = backoff_s
+        self.profile = profile
+        self.session = requests.Session()
+
+    def close(self) -> None:
+        self.session.close()
+
+    def __enter__(self) -> "TableClient":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _get(self, path: str, params: dict[str, str]) -> dict:
+        last: str = ""
+        for attempt in range(self.retries + 1):
+            if attempt:
+                time.sleep(self.backoff_s * 2 ** (attempt - 1))
+            try:
+                response = self.session.get(f"{self.url}{path}", params=params, timeout=self.timeout_s)
+            except (requests.ConnectionError, requests.Timeout) as error:
+                last = f"{type(error).__name__}: {str(error)[:200]}"
+                continue
+            if response.status_code >= 500:
+                last = f"HTTP {response.status_code}: {response.text[:200]}"
+                continue
+            try:
+                payload = response.json()
+            except ValueError:
+                raise OsrmRequestError(f"{self.url} answered HTTP {response.status_code} with non-JSON: {response.text[:200]!r}") from None
+            if payload.get("code") != "Ok":
+                raise OsrmRequestError(f"{self.url} answered {payload.get('code')}: {payload.get('message', '')}")
+            return payload
+        raise OsrmUnavailable(f"OSRM server at {self.url} did not answer after {self.retries + 1} tries ({last})")
+
+    def table(self, sources: np.ndarray, destinations: np.ndarray | None = None) -> Block:
+        """Durations and distances from each of `sources` to each of `destinations` ((k, 2) lng, lat)."""
+        src = np.asarray(sources, dtype=np.float64).reshape(-1, 2)
+        same = destinations is None
+        dst = src if same else np.asarray(destinations, dtype=np.float64).reshape(-1, 2)
+        coords = src if same else np.vstack([src, dst])
+        params = {"annotations": "duration,distance", "generate_hints": "false"}
+        if not same:
+            params["sources"] = ";".join(map(str, range(len(src))))
+            params["destinations"] = ";".join(map(str, range(len(src), len(coords))))
+        # 6 decimals ~ 0.1 m: enough for snapping, and the same text for the same point.
+        path = f"/table/v1/{self.profile}/" + ";".join(f"{lng:.6f},{lat:.6f}" for lng, lat in coords)
+        payload = self._get(path, params)
+        durations = np.array(payload["durations"], dtype=np.float64)  # null -> nan
+        distances = np.array(payload["distances"], dtype=np.float64)
+        return Block(
+            durations=durations.reshape(len(src), len(dst)),
+            distances=distances.reshape(len(src), len(dst)),
+            source_snap_m=np.array([w["distance"] for w in payload["sources"]], dtype=np.float64),
+            destination_snap_m=np.array([w["distance"] for w in payload["destinations"]], dtype=np.float64),
+        )
+
+    def route_duration(self, a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+        """(duration s, distance m) of one Route query from a to b ((lng, lat) each): the slow way."""
+        path = f"/route/v1/{self.profile}/{a[0]:.6f},{a[1]:.6f};{b[0]:.6f},{b[1]:.6f}"
+        payload = self._get(path, {"overview": "false", "steps": "false", "generate_hints": "false"})
+        route = payload["routes"][0]
+        return float(route["duration"]), float(route["distance"])
+
+    def snap_distances(self, points: np.ndarray, chunk: int = 500) -> np.ndarray:
+        """Metres from every point to the road network, from Table `sources[i].distance` (k x 1 requests)."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        out = np.empty(len(points))
+        for start in range(0, len(points), chunk):
+            part = points[start:start + chunk]
+            out[start:start + len(part)] = self.table(part, part[:1]).source_snap_m
+        return out
+
+
+def points_key(points: np.ndarray, tile: int, extra: str = "") -> str:
+    """A short hash of the exact points and tiling: tiles of other inputs are never reused."""
+    digest = hashlib.sha256(np.ascontiguousarray(points, dtype=np.float64).tobytes())
+    digest.update(f"|{tile}|{extra}".encode())
+    return digest.hexdigest()[:16]
+
+
+def full_matrix(client: TableClient, points: np.ndarray, tile: int = 500, tile_dir: Path | None = None,
+                key_extra: str = "", progress: bool = True, desc: str = "table tiles",
+                on_tile: Callable[[int, int], None] | None = None) -> Matrix:
+    """The (n, n) matrix over `points` ((n, 2) lng, lat) in tile x tile blocks.
+
+    `tile_dir` keeps finished blocks (`<key>/tile-<i>-<j>.npy`, shape (2, bi, bj)
+    plus `snap-<i>.npy`) so that a rerun after a failure resumes. `on_tile(done,
+    total)` is called after every block (the progress bar's hook).
+    """
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    n = len(points)
+    if tile < 1:
+        raise ValueError(f"tile size must be >= 1, got {tile}")
+    starts = list(range(0, n, tile))
+    folder = None
+    if tile_dir is not None:
+        folder = Path(tile_dir) / points_key(points, tile, key_extra)
+        folder.mkdir(parents=True, exist_ok=True)
+    durations = np.full((n, n), np.nan)
+    distances = np.full((n, n), np.nan)
+    snap = np.full(n, np.nan)
+    total = len(starts) ** 2
+    computed = reused = 0
+    bar = tqdm(total=total, desc=desc, unit="tile", file=sys.stderr, disable=not progress or total <= 1)
+    try:
+        for bi, i0 in enumerate(starts):
+            rows = slice(i0, min(i0 + tile, n))
+            for bj, j0 in enumerate(starts):
+                cols = slice(j0, min(j0 + tile, n))
+                tile_path = folder / f"tile-{bi}-{bj}.npy" if folder else None
+                snap_path = folder / f"snap-{bi}.npy" if folder else None
+                if tile_path is not None and tile_path.exists() and snap_path.exists():
+                    stored = np.load(tile_path)
+                    durations[rows, cols], distances[rows, cols] = stored[0], stored[1]
+                    snap[rows] = np.load(snap_path)
+                    reused += 1
+                else:
+                    block = client.table(points[rows], None if i0 == j0 else points[cols])
+                    durations[rows, cols], distances[rows, cols] = block.durations, block.distances
+                    snap[rows] = block.source_snap_m
+                    if folder is not None:
+                        _save_npy(snap_path, block.source_snap_m)
+                        _save_npy(tile_path, np.stack([block.durations, block.distances]))
+                    computed += 1
+                bar.update(1)
+                if on_tile is not None:
+                    on_tile(computed + reused, total)
+    finally:
+        bar.close()
+    return Matrix(durations, distances, snap, total, computed, reused)
+
+
+def _save_npy(path: Path, array: np.ndarray) -> None:
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as handle:
+            np.save(handle, array)
+
+
+def to_int32(values: np.ndarray, what: str) -> np.ndarray:
+    """Round half up to int32; refuses NaN (unroutable) and overflow instead of writing junk."""
+    values = np.asarray(values, dtype=np.float64)
+    if np.isnan(values).any():
+        bad = np.argwhere(np.isnan(values))[:5].tolist()
+        raise ValueError(f"{what}: unroutable pairs {bad} cannot be written as integers")
+    rounded = round_half_up(values)
+    if rounded.size and (rounded.max() > np.iinfo(np.int32).max or rounded.min() < 0):
+        raise ValueError(f"{what}: values outside 0..2^31-1 (max {rounded.max()})")
+    return rounded.astype(np.int32)

@@ -1,0 +1,356 @@
+"""One interface to every solver: time accounting, independent verification,
+anytime traces and a registry with lazy imports.
+
+An adapter is a callable `adapter(instance, time_s, initial_solutions, seed,
+**options) -> SolverRun`; it solves within `time_s` wall-clock seconds and
+reports what the solver itself claims (routes, cost, trace). `solve()` turns
+that claim into a `SolveResult` whose cost is recomputed here from the
+instance's matrix, so no solver's arithmetic is ever taken on trust.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Sequence
+
+from olistvrp.instance import Instance, Solution, check_solution
+
+Trace = tuple[tuple[float, int], ...]
+
+
+@dataclass(frozen=True)
+class SolverRun:
+    """What an adapter hands back, before verification.
+
+    `trace` holds (seconds since the adapter was called, best feasible cost as
+    the solver reports it); `reported_cost` is the solver's cost of `solution`.
+    """
+
+    solution: Solution | None
+    reported_cost: float | None
+    trace: tuple[tuple[float, float], ...]
+    version: str
+    extra: Mapping[str, Any] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """A verified solver outcome under the paper's time accounting.
+
+    Times: `init_s` is what the initializer spent (given by the caller),
+    `solver_s` the wall-clock of the solver call, `total_s = init_s + solver_s`.
+    `trace` entries are (seconds since the start of the whole budget, i.e.
+    including `init_s`; best feasible cost). `cost` is recomputed from
+    `instance.cost`; `verified` is True only when `errors` is empty.
+    """
+
+    solution: Solution | None
+    cost: int | None
+    feasible: bool
+    n_routes: int
+    solver_s: float
+    init_s: float
+    total_s: float
+    trace: Trace
+    verified: bool
+    errors: tuple[str, ...]
+    solver: str
+    solver_version: str
+    seed: int
+    budget_s: float
+    extra: Mapping[str, Any] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+
+    @property
+    def routes(self) -> Solution | None:
+        """Alias of `solution` (the contract calls it "routes as Solution")."""
+        return self.solution
+
+    def best_at(self, elapsed_s: float) -> int | None:
+        """Best feasible cost the trace had reached `elapsed_s` seconds into the budget."""
+        best = None
+        for t, cost in self.trace:
+            if t <= elapsed_s + 1e-9 and (best is None or cost < best):
+                best = cost
+        return best
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form (routes as lists); `from_dict` inverts it."""
+        return {
+            "routes": [list(r) for r in self.solution.routes] if self.solution is not None else None,
+            "cost": self.cost,
+            "feasible": self.feasible,
+            "n_routes": self.n_routes,
+            "solver_s": self.solver_s,
+            "init_s": self.init_s,
+            "total_s": self.total_s,
+            "trace": [[t, c] for t, c in self.trace],
+            "verified": self.verified,
+            "errors": list(self.errors),
+            "solver": self.solver,
+            "solver_version": self.solver_version,
+            "seed": self.seed,
+            "budget_s": self.budget_s,
+            "extra": dict(self.extra),
+            "notes": list(self.notes),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "SolveResult":
+        routes = data["routes"]
+        return cls(
+            solution=Solution(tuple(tuple(r) for r in routes)) if routes is not None else None,
+            cost=data["cost"],
+            feasible=bool(data["feasible"]),
+            n_routes=int(data["n_routes"]),
+            solver_s=float(data["solver_s"]),
+            init_s=float(data["init_s"]),
+            total_s=float(data["total_s"]),
+            trace=tuple((float(t), int(c)) for t, c in data["trace"]),
+            verified=bool(data["verified"]),
+            errors=tuple(data["errors"]),
+            solver=str(data["solver"]),
+            solver_version=str(data["solver_version"]),
+            seed=int(data["seed"]),
+            budget_s=float(data["budget_s"]),
+            extra=dict(data.get("extra", {})),
+            notes=tuple(data.get("notes", ())),
+        )
+
+
+# --- verification -------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Verdict:
+    cost: int | None
+    feasible: bool
+    errors: tuple[str, ...]
+
+
+def verify(instance: Instance, solution: Solution | None, reported_cost: float | None = None) -> Verdict:
+    """Check `solution` independently of whoever produced it.
+
+    Each customer exactly once, valid indices, loads within capacity, at most
+    `instance.fleet` routes, and the cost recomputed from the (asymmetric)
+    matrix; a solver-reported cost that differs from the recomputed one is an
+    error (the recomputed cost is the one kept).
+    """
+    if solution is None:
+        return Verdict(None, False, ("solver returned no solution",))
+    problems = check_solution(instance, solution)
+    errors = [f"infeasible: {p}" for p in problems]
+    n = instance.size
+    if any(not 1 <= c < n for r in solution.routes for c in r):
+        return Verdict(None, False, tuple(errors))
+    cost = solution.cost(instance)
+    if reported_cost is not None and abs(float(reported_cost) - cost) > 1e-6 * max(1.0, abs(cost)):
+        errors.append(f"cost mismatch: solver reported {reported_cost}, recomputed from the matrix {cost}")
+    return Verdict(cost, not problems, tuple(errors))
+
+
+def _check_trace(trace: Trace, final_cost: int | None, feasible: bool) -> list[str]:
+    """A trace may not claim a better cost than the verified final solution."""
+    if not trace or final_cost is None or not feasible:
+        return []
+    best = min(c for _, c in trace)
+    if best < final_cost:
+        return [f"trace claims cost {best} below the verified final cost {final_cost}"]
+    return []
+
+
+def _normalise_trace(points: Sequence[tuple[float, float]], offset_s: float) -> Trace:
+    """Running best, shifted to budget time, keeping only improvements."""
+    out: list[tuple[float, int]] = []
+    for t, c in sorted(points, key=lambda p: p[0]):
+        c = int(round(c))
+        if not out or c < out[-1][1]:
+            out.append((round(offset_s + max(0.0, float(t)), 6), c))
+    return tuple(out)
+
+
+# --- registry -----------------------------------------------------------------
+
+# name -> "module:callable" (imported on first use, so an optional solver's
+# missing library costs nothing until that solver is asked for).
+SOLVERS: dict[str, str] = {
+    "pyvrp": "olistvrp.solvers.pyvrp:run",
+    "hgs": "olistvrp.solvers.hgs:run",
+    "ortools": "olistvrp.solvers.ortools:run",
+    "lkh": "olistvrp.solvers.lkh:run",
+    "cuopt": "olistvrp.solvers.cuopt:run",
+    "deepaco": "baselines.deepaco.solver:solve_deepaco",
+}
+
+# Measured by `olistvrp bench traces` (docs/solvers.md): True where the trace
+# of one long run gives the same answers as separate runs at shorter budgets.
+ANSWERS_BUDGETS: dict[str, bool] = {
+    "pyvrp": True,
+    "hgs": True,
+    "ortools": True,
+}
+
+
+class SolverUnavailable(RuntimeError):
+    """The solver's library is missing or cannot run here (the message says why)."""
+
+
+def register_solver(name: str, target: str) -> None:
+    """Add or replace a registry entry `name -> "module:callable"`."""
+    if ":" not in target:
+        raise ValueError(f"solver target must be 'module:callable', got {target!r}")
+    SOLVERS[name] = target
+    _load.cache_clear()
+
+
+def _import_target(target: str) -> Callable[..., SolverRun]:
+    module_name, _, attr = target.partition(":")
+    module = importlib.import_module(module_name)
+    check = getattr(module, "unavailable_reason", None)
+    reason = check() if callable(check) else None
+    if reason:
+        raise SolverUnavailable(reason)
+    return getattr(module, attr)
+
+
+def _memo(fn):
+    cache: dict[str, Any] = {}
+
+    def wrapper(name: str):
+        if name not in cache:
+            try:
+                cache[name] = (fn(name), None)
+            except SolverUnavailable as exc:
+                cache[name] = (None, str(exc))
+            except Exception as exc:  # ImportError and friends: the reason is the message
+                cache[name] = (None, f"{type(exc).__name__}: {exc}")
+        return cache[name]
+
+    wrapper.cache_clear = cache.clear  # type: ignore[attr-defined]
+    return wrapper
+
+
+@_memo
+def _load(name: str) -> Callable[..., SolverRun]:
+    return _import_target(SOLVERS[name])
+
+
+def get_solver(name: str) -> Callable[..., SolverRun]:
+    """The adapter registered as `name`; raises SolverUnavailable (with why) or KeyError."""
+    if name not in SOLVERS:
+        raise KeyError(f"unknown solver {name!r}; registered: {', '.join(sorted(SOLVERS))}")
+    adapter, reason = _load(name)
+    if adapter is None:
+        raise SolverUnavailable(f"solver {name!r} is unavailable: {reason}")
+    return adapter
+
+
+def solver_status() -> dict[str, str | None]:
+    """{name: None if usable here, else the reason it is not}."""
+    return {name: _load(name)[1] for name in SOLVERS}
+
+
+def available_solvers() -> list[str]:
+    """Names of the registered solvers that can run here."""
+    return [name for name, reason in solver_status().items() if reason is None]
+
+
+def solver_answers_budgets(name: str) -> bool:
+    """Whether one long run's trace answers shorter budgets for `name` (measured; False if unmeasured)."""
+    if name not in SOLVERS:
+        raise KeyError(f"unknown solver {name!r}; registered: {', '.join(sorted(SOLVERS))}")
+    return ANSWERS_BUDGETS.get(name, False)
+
+
+# --- the entry point ----------------------------------------------------------
+
+
+def feasible_starts(instance: Instance, initial_solutions: Sequence[Solution]) -> tuple[list[Solution], list[str]]:
+    """The initial solutions a solver may be given (feasible within the fleet), best first,
+    and a note for each one dropped."""
+    kept, notes = [], []
+    for k, sol in enumerate(initial_solutions):
+        problems = check_solution(instance, sol)
+        if problems:
+            notes.append(f"initial solution {k} dropped: {'; '.join(problems)}")
+        else:
+            kept.append((sol.cost(instance), k, sol))
+    kept.sort(key=lambda item: (item[0], item[1]))
+    return [s for _, _, s in kept], notes
+
+
+def solve(
+    instance: Instance,
+    solver: str,
+    budget_s: float,
+    initial_solutions: Sequence[Solution] = (),
+    seed: int = 0,
+    init_time_s: float = 0.0,
+    **options: Any,
+) -> SolveResult:
+    """Solve `instance` with the registered `solver` within a wall-clock `budget_s`.
+
+    `init_time_s` is what producing `initial_solutions` already cost: the
+    solver gets `budget_s - init_time_s`. Infeasible initial solutions are
+    dropped (and said so in `notes`). When no time is left the solver is not
+    called and the answer is the best feasible initial solution, if any.
+    """
+    budget_s = float(budget_s)
+    init_s = float(init_time_s)
+    if budget_s <= 0:
+        raise ValueError(f"budget_s must be positive, got {budget_s}")
+    if init_s < 0:
+        raise ValueError(f"init_time_s must be non-negative, got {init_s}")
+    adapter = get_solver(solver)
+    starts, notes = feasible_starts(instance, tuple(initial_solutions))
+    remaining = budget_s - init_s
+    if remaining <= 0:
+        notes.append(
+            f"no time left for the solver: the initializer took {init_s:.3f} s of the {budget_s:g} s budget; "
+            + ("the answer is the best initial solution" if starts else "and left no feasible solution")
+        )
+        run = SolverRun(starts[0] if starts else None, None, (), _version_of(solver), {"solver_called": False})
+        solver_s = 0.0
+    else:
+        t0 = time.perf_counter()
+        run = adapter(instance, remaining, tuple(starts), int(seed), **options)
+        solver_s = time.perf_counter() - t0
+        notes.extend(run.notes)
+    verdict = verify(instance, run.solution, run.reported_cost)
+    trace = _normalise_trace(run.trace, init_s)
+    if remaining <= 0 and starts:
+        trace = ((round(init_s, 6), int(verdict.cost)),)
+    errors = list(verdict.errors)
+    errors.extend(_check_trace(trace, verdict.cost, verdict.feasible))
+    if run.solution is None and starts:
+        errors.append("solver returned no solution although feasible initial solutions were given")
+    extra = {"n_initial_given": len(initial_solutions), "n_initial_used": len(starts), **dict(run.extra)}
+    return SolveResult(
+        solution=run.solution,
+        cost=verdict.cost,
+        feasible=verdict.feasible,
+        n_routes=run.solution.n_routes if run.solution is not None else 0,
+        solver_s=solver_s,
+        init_s=init_s,
+        total_s=init_s + solver_s,
+        trace=trace,
+        verified=not errors,
+        errors=tuple(errors),
+        solver=solver,
+        solver_version=run.version,
+        seed=int(seed),
+        budget_s=budget_s,
+        extra=extra,
+        notes=tuple(notes),
+    )
+
+
+def _version_of(solver: str) -> str:
+    module_name = SOLVERS[solver].partition(":")[0]
+    try:
+        return str(getattr(importlib.import_module(module_name), "version")())
+    except Exception:
+        return "unknown"

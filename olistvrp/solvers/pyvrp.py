@@ -1,0 +1,103 @@
+"""PyVRP (iterated local search) behind the solver interface.
+
+The instance goes in as explicit int64 matrices (distance = duration = cost,
+so asymmetric costs are kept as they are), one vehicle type with
+`num_available = instance.fleet`. The best given initial solution is PyVRP's
+warm start. PyVRP builds (and, without a warm start, improves) its own start
+before its run-time clock starts, so the stopping criterion here is a
+wall-clock deadline measured from the moment this adapter is called.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import time
+from typing import Any, Sequence
+
+import numpy as np
+import pyvrp as _pyvrp
+
+from olistvrp.instance import Instance, Solution
+from olistvrp.solvers.base import SolverRun
+
+
+def version() -> str:
+    return f"pyvrp {importlib.metadata.version('pyvrp')}"
+
+
+class _Deadline:
+    """Stop at a perf_counter() deadline fixed before the data was even built."""
+
+    def __init__(self, deadline: float):
+        self.deadline = deadline
+
+    def __call__(self, best_cost: float) -> bool:
+        return time.perf_counter() >= self.deadline
+
+
+def problem_data(instance: Instance) -> _pyvrp.ProblemData:
+    cost = np.ascontiguousarray(instance.cost, dtype=np.int64)
+    locations = [_pyvrp.Location(float(x), float(y)) for x, y in zip(instance.x, instance.y)]
+    clients = [
+        _pyvrp.Client(location=i, delivery=[int(instance.demand[i])]) for i in range(1, instance.size)
+    ]
+    vehicle = _pyvrp.VehicleType(num_available=instance.fleet, capacity=[instance.capacity])
+    return _pyvrp.ProblemData(locations, clients, [_pyvrp.Depot(location=0)], [vehicle], [cost], [cost])
+
+
+def to_pyvrp(data: _pyvrp.ProblemData, solution: Solution) -> _pyvrp.Solution:
+    # PyVRP's route integers are client indices: node - 1 with the single depot at 0.
+    return _pyvrp.Solution(data, [[c - 1 for c in route] for route in solution.routes])
+
+
+def from_pyvrp(solution: _pyvrp.Solution) -> Solution:
+    routes = []
+    for route in solution.routes():
+        routes.append(tuple(int(a.idx) + 1 for a in route if a.is_client()))
+    return Solution(tuple(routes))
+
+
+def run(
+    instance: Instance,
+    time_s: float,
+    initial_solutions: Sequence[Solution] = (),
+    seed: int = 0,
+    **options: Any,
+) -> SolverRun:
+    start = time.perf_counter()
+    deadline = start + float(time_s)
+    data = problem_data(instance)
+    init = to_pyvrp(data, initial_solutions[0]) if initial_solutions else None
+    stop = _Deadline(deadline)
+    max_iterations = options.pop("max_iterations", None)
+    if max_iterations is not None:
+        # Iteration-capped runs are reproducible; the deadline still applies.
+        stop = _pyvrp.stop.MultipleCriteria([stop, _pyvrp.stop.MaxIterations(int(max_iterations))])
+    if options:
+        raise TypeError(f"pyvrp adapter: unknown options {sorted(options)}")
+    result = _pyvrp.solve(data, stop=stop, seed=int(seed), collect_stats=True, initial_solution=init)
+    end = time.perf_counter()
+    best = result.best
+    # Stats runtimes are per-iteration durations from the start of the search
+    # loop; anchoring them at the call's end makes every point's time an upper
+    # bound (never earlier than the truth).
+    runtimes = np.asarray(result.stats.runtimes, dtype=np.float64)
+    ends = (end - start) - (runtimes.sum() - np.cumsum(runtimes))
+    trace = [
+        (float(t), float(d.best_cost)) for t, d in zip(ends, result.stats.data) if d.best_feas
+    ]
+    if init is not None and init.is_feasible():
+        trace.insert(0, (0.0, float(init.distance())))
+    feasible = best.is_feasible() and best.is_complete()
+    solution = from_pyvrp(best)
+    if feasible:
+        trace.append((end - start, float(best.distance())))
+    notes = () if feasible else ("pyvrp found no feasible solution; its best (infeasible) one is returned",)
+    return SolverRun(
+        solution=solution,
+        reported_cost=float(best.distance()),
+        trace=tuple(trace),
+        version=version(),
+        extra={"iterations": int(result.num_iterations), "warm_start": init is not None},
+        notes=notes,
+    )

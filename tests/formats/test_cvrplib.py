@@ -1,0 +1,28 @@
+import pytest
+
+import olistvrp
+from olistvrp.formats.cvrplib import read_cvrplib_solution
+from olistvrp.formats.vrplib import is_olistvrp_export
+
+X_NAMES = ["X-n101-k25", "X-n157-k13", "X-n200-k36"]
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("name", X_NAMES)
+def test_x_instances_load_and_best_known_costs_match(cvrplib_dir, name):
+    vrp = cvrplib_dir / f"{name}.vrp"
+    if not vrp.exists():
+        pytest.skip(f"{vrp} not in the shared data")
+    assert not is_olistvrp_export(vrp)
+    (inst,) = olistvrp.load(vrp)
+    assert inst.name == name and inst.city == "cvrplib"
+    solution, stated = read_cvrplib_solution(cvrplib_dir / f"{name}.sol")
+    assert solution.is_feasible(inst)
+    assert solution.cost(inst) == stated
+    assert solution.n_routes >= inst.fleet_lower_bound
+
+
+@pytest.mark.realdata
+def test_folder_of_x_instances_loads_sorted(cvrplib_dir):
+    names = [inst.name for inst in olistvrp.load(cvrplib_dir)]
+    assert names == sorted(names) and set(X_NAMES) <= set(names)

@@ -1,0 +1,99 @@
+"""The Table client against a real osrm-routed: agreement with Route, tiling, snapping, retries."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from olistvrp.roads import osrm
+from olistvrp.roads.table import (OsrmRequestError, OsrmUnavailable, TableClient, full_matrix, round_half_up,
+                                  to_int32)
+
+pytestmark = [pytest.mark.osrm, pytest.mark.realdata]
+
+
+@pytest.fixture(scope="module")
+def client(server: osrm.OsrmServer):
+    with TableClient(server.url) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def points(geo_points) -> np.ndarray:
+    return geo_points["inside"][:60]
+
+
+@pytest.fixture(scope="module")
+def single(client: TableClient, points: np.ndarray):
+    return full_matrix(client, points, tile=1000, progress=False)
+
+
+def test_entries_agree_with_route_queries(client: TableClient, points: np.ndarray, single) -> None:
+    rng = np.random.default_rng(3)
+    pairs = [tuple(rng.choice(len(points), 2, replace=False)) for _ in range(25)]
+    for i, j in pairs:
+        duration, distance = client.route_duration(tuple(points[i]), tuple(points[j]))
+        assert round_half_up(single.durations[i, j]) == round_half_up(duration), (i, j)
+        assert round_half_up(single.distances[i, j]) == round_half_up(distance), (i, j)
+    assert np.all(np.diag(single.durations) == 0)
+
+
+def test_durations_are_asymmetric(single) -> None:
+    d = single.durations
+    assert not np.isnan(d).any()
+    spread = np.abs(d - d.T).mean() / d.mean()
+    assert spread > 0.02  # one-way streets: anchors.md measured 0.14 on random points
+    assert (np.abs(d - d.T) > 10).sum() > len(d)
+
+
+def test_tiled_equals_single_request(client: TableClient, points: np.ndarray, single, tmp_path: Path) -> None:
+    tiled = full_matrix(client, points, tile=7, tile_dir=tmp_path, progress=False)
+    assert tiled.tiles_total == 9 * 9 and tiled.tiles_computed == 81
+    np.testing.assert_array_equal(tiled.durations, single.durations)
+    np.testing.assert_array_equal(tiled.distances, single.distances)
+    np.testing.assert_array_equal(tiled.snap_m, single.snap_m)
+
+
+def test_stored_tiles_are_reused(client: TableClient, points: np.ndarray, single, tmp_path: Path) -> None:
+    first = full_matrix(client, points[:30], tile=10, tile_dir=tmp_path, progress=False)
+    assert (first.tiles_computed, first.tiles_reused) == (9, 0)
+    again = full_matrix(client, points[:30], tile=10, tile_dir=tmp_path, progress=False)
+    assert (again.tiles_computed, again.tiles_reused) == (0, 9)
+    np.testing.assert_array_equal(again.durations, first.durations)
+    # Other points never pick up those tiles.
+    other = full_matrix(client, points[1:31], tile=10, tile_dir=tmp_path, progress=False)
+    assert other.tiles_reused == 0
+    np.testing.assert_array_equal(other.durations, single.durations[1:31, 1:31])
+
+
+def test_snapping_distances_separate_far_points(client: TableClient, geo_points) -> None:
+    near = client.snap_distances(geo_points["inside"][:40])
+    far = client.snap_distances(geo_points["outside"][:10], chunk=4)
+    assert np.median(near) < 50 and far.min() > 1000
+    # The k x 1 snap requests give the same numbers as the full Table request.
+    table = full_matrix(client, geo_points["inside"][:40], tile=1000, progress=False)
+    np.testing.assert_allclose(near, table.snap_m)
+
+
+def test_rounding_is_half_up() -> None:
+    assert round_half_up(np.array([12.5, 12.4, 12.6, 0.0, 0.5, 259.7])).tolist() == [13, 12, 13, 0, 1, 260]
+    assert to_int32(np.array([[0.0, 1.5], [2.4, 0.0]]), "x").dtype == np.int32
+
+
+def test_unroutable_values_are_never_written_as_numbers() -> None:
+    with pytest.raises(ValueError, match=r"unroutable pairs \[\[0, 1\]\]"):
+        to_int32(np.array([[0.0, np.nan], [3.0, 0.0]]), "durations")
+
+
+def test_dead_server_is_reported_after_retries() -> None:
+    port = osrm.free_port()  # nothing listens there
+    client = TableClient(f"http://127.0.0.1:{port}", retries=2, backoff_s=0.01)
+    with pytest.raises(OsrmUnavailable, match=rf"127.0.0.1:{port} did not answer after 3 tries \(ConnectionError"):
+        client.table(np.array([[-46.63, -23.55], [-46.64, -23.56]]))
+
+
+def test_server_error_codes_are_passed_on(client: TableClient) -> None:
+    with pytest.raises(OsrmRequestError, match="InvalidQuery|InvalidValue|InvalidUrl|InvalidOptions"):
+        client._get("/table/v1/driving/-46.63,-23.55", {"sources": "5"})
