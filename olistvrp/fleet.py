@@ -8,9 +8,11 @@ demands pack into K bins of size Q, so the budget is a bin-packing question:
 1. lower bound L1 = ceil(sum d / Q);
 2. first-fit decreasing (FFD) gives a packing; FFD == L1 proves it minimal;
 3. else the Martello-Toth bound L2 (>= L1); FFD == L2 proves it minimal;
-4. else an exact feasibility MILP (scipy / HiGHS) for K = L2 .. FFD-1 with a
-   node limit (deterministic) and a time cap (a safety net: a timed-out search
-   is said so in `method`, and the FFD packing is kept).
+4. else an exact search for K = L2 .. FFD-1: by default a depth-first branch
+   and bound with a node limit (deterministic: the same answer on any
+   machine); or a feasibility MILP (scipy / HiGHS) with a time cap, which is
+   not deterministic when the cap binds. A search that hits its limit is said
+   so in `method`, and the best known packing is kept.
 
 Demands are node demands with the depot at index 0 (as in `Instance.demand`);
 the packing lists node indices 1..N-1, so each bin is a feasible route.
@@ -22,10 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# The node limit is the cap meant to bind (deterministic: same answer on any
-# machine); the time cap is only a safety net, and hitting it is said so.
-DEFAULT_NODE_LIMIT = 500
-DEFAULT_TIME_CAP_S = 10.0
+# Branch-and-bound nodes per K (deterministic cap), MILP seconds per K.
+DEFAULT_NODE_LIMIT = 100_000
+DEFAULT_TIME_CAP_S = 2.0
+EXACT_METHODS = ("bnb", "milp", "none")
 
 
 @dataclass(frozen=True)
@@ -102,6 +104,74 @@ def _packing(assignment: np.ndarray, k: int) -> tuple[tuple[int, ...], ...]:
     return tuple(tuple(int(i) for i in np.flatnonzero(assignment == j)) for j in range(k))
 
 
+def _bnb_pack(demand: np.ndarray, capacity: int, k: int, node_limit: int):
+    """Exact K-bin feasibility by depth-first search: ("feasible", assignment),
+    ("infeasible", None) or ("node limit", None).
+
+    Items go in decreasing order; each tries the bins with distinct residuals
+    (equal residuals are symmetric), best fit first. A bin whose residual drops
+    below the smallest item is waste for good; prune when the waste exceeds
+    the slack K Q - sum d.
+    """
+    nodes = np.flatnonzero(demand > 0)
+    order = np.argsort(-demand[nodes], kind="stable")
+    nodes = nodes[order]
+    d = [int(v) for v in demand[nodes]]
+    m = len(d)
+    slack = k * capacity - sum(d)
+    if slack < 0 or sum(1 for v in d if 2 * v > capacity) > k:
+        return "infeasible", None
+    dmin = d[-1]
+    residual = [capacity] * k
+    choices: list[list[int]] = [[] for _ in range(m)]
+    pos = [0] * m
+    placed = [-1] * m
+    wasted = [0] * m
+    waste = 0
+    count = 0
+
+    def options(t: int) -> list[int]:
+        seen, out = set(), []
+        for b in sorted(range(k), key=lambda b: (residual[b], b)):
+            r = residual[b]
+            if r >= d[t] and r not in seen:
+                seen.add(r)
+                out.append(b)
+        return out
+
+    t = 0
+    choices[0] = options(0)
+    while True:
+        if placed[t] >= 0:  # undo the previous choice at this depth
+            residual[placed[t]] += d[t]
+            waste -= wasted[t]
+            placed[t] = -1
+        if pos[t] >= len(choices[t]):
+            pos[t] = 0
+            t -= 1
+            if t < 0:
+                return "infeasible", None
+            continue
+        b = choices[t][pos[t]]
+        pos[t] += 1
+        count += 1
+        if count > node_limit:
+            return "node limit", None
+        residual[b] -= d[t]
+        wasted[t] = residual[b] if residual[b] < dmin else 0
+        waste += wasted[t]
+        placed[t] = b
+        if waste > slack:
+            continue
+        if t + 1 == m:
+            assignment = np.full(demand.shape[0], -1, dtype=np.int64)
+            assignment[nodes] = placed
+            return "feasible", assignment
+        t += 1
+        choices[t] = options(t)
+        pos[t] = 0
+
+
 def _milp_pack(demand: np.ndarray, capacity: int, k: int, node_limit: int, time_cap_s: float):
     """Exact K-bin feasibility: ("feasible", assignment), ("infeasible", None),
     ("node limit", None) or ("time cap", None)."""
@@ -159,12 +229,18 @@ def fleet_budget(
     demand: np.ndarray,
     capacity: int,
     *,
-    exact: bool = True,
+    exact: bool | str = "bnb",
     node_limit: int = DEFAULT_NODE_LIMIT,
     time_cap_s: float = DEFAULT_TIME_CAP_S,
     _ffd: tuple[int, np.ndarray] | None = None,
 ) -> FleetBudget:
-    """The fleet budget of one instance (node demands, depot at 0)."""
+    """The fleet budget of one instance (node demands, depot at 0).
+
+    `exact`: "bnb" (default; True means it), "milp", or "none" (False).
+    """
+    exact = {True: "bnb", False: "none"}.get(exact, exact)  # type: ignore[arg-type]
+    if exact not in EXACT_METHODS:
+        raise ValueError(f"exact search must be one of {EXACT_METHODS}, got {exact!r}")
     demand = np.asarray(demand, dtype=np.int64)
     capacity = int(capacity)
     lb = lower_bound(demand, capacity)
@@ -179,35 +255,43 @@ def fleet_budget(
     l2 = martello_toth_l2(demand, capacity)
     if ffd == l2:
         return FleetBudget(ffd, lb, ffd, "ffd = L2 bound", True, ffd_packing)
-    if not exact:
+    if exact == "none":
         return FleetBudget(ffd, lb, ffd, "ffd (no exact search)", False, ffd_packing)
     undecided: list[str] = []
     for k in range(l2, ffd):
-        status, found = _milp_pack(demand, capacity, k, node_limit, time_cap_s)
+        if exact == "bnb":
+            status, found = _bnb_pack(demand, capacity, k, node_limit)
+        else:
+            status, found = _milp_pack(demand, capacity, k, node_limit, time_cap_s)
         if status == "feasible":
             if undecided:
-                method = f"milp (not proven minimal: {', '.join(undecided)})"
+                method = f"{exact} (not proven minimal: {', '.join(undecided)})"
                 return FleetBudget(k, lb, ffd, method, False, _packing(found, k))
-            return FleetBudget(k, lb, ffd, "milp", True, _packing(found, k))
+            return FleetBudget(k, lb, ffd, exact, True, _packing(found, k))
         if status != "infeasible":
             undecided.append(f"K={k} hit the {status}")
     if undecided:
-        timed = any("time cap" in u for u in undecided)
-        label = "milp timed out" if timed else "milp node limit"
+        label = f"{exact} timed out" if any("time cap" in u for u in undecided) else f"{exact} node limit"
         return FleetBudget(ffd, lb, ffd, f"ffd ({label}: {', '.join(undecided)})", False, ffd_packing)
-    return FleetBudget(ffd, lb, ffd, "ffd (milp proved smaller K infeasible)", True, ffd_packing)
+    return FleetBudget(ffd, lb, ffd, f"ffd ({exact} proved smaller K infeasible)", True, ffd_packing)
 
 
 def fleet_budgets(
-    demand: np.ndarray, capacity: np.ndarray, *, exact: bool = True,
+    demand: np.ndarray, capacity: np.ndarray, *, exact: bool | str = "bnb",
     node_limit: int = DEFAULT_NODE_LIMIT, time_cap_s: float = DEFAULT_TIME_CAP_S,
+    progress: bool = False, desc: str = "fleet budgets",
 ) -> list[FleetBudget]:
     """Fleet budgets for a batch (B, N) of demands; FFD runs vectorised over the batch."""
+    import sys
+
+    from tqdm import tqdm
+
     demand = np.atleast_2d(np.asarray(demand, dtype=np.int64))
     capacity = np.broadcast_to(np.asarray(capacity, dtype=np.int64), (demand.shape[0],))
     bins, assignment = first_fit_decreasing_batch(demand, capacity)
+    rows = tqdm(range(demand.shape[0]), desc=desc, file=sys.stderr, disable=not progress, leave=False)
     return [
         fleet_budget(demand[b], int(capacity[b]), exact=exact, node_limit=node_limit, time_cap_s=time_cap_s,
                      _ffd=(int(bins[b]), assignment[b]))
-        for b in range(demand.shape[0])
+        for b in rows
     ]

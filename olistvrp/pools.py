@@ -38,7 +38,7 @@ from olistvrp import __version__
 from olistvrp.cities import City
 from olistvrp.io import atomic_path, sha256_file
 from olistvrp.manifest import update_manifest
-from olistvrp.raw import RawTables, read_raw
+from olistvrp.raw import read_raw
 
 SPLITS = ("train", "val", "test")
 DEFAULT_START = "2017-02-15"
@@ -228,6 +228,27 @@ def first_at_each_location(lat: np.ndarray, lng: np.ndarray) -> np.ndarray:
     return ~frame.duplicated(keep="first").to_numpy()
 
 
+def locate_depots(sellers: pd.DataFrame, zips: ZipIndex, city: City, rng: np.random.Generator) -> tuple[pd.DataFrame, list[tuple[str, int]]]:
+    """Sellers located by the same zip-prefix draw, kept inside the area, sorted by seller_id."""
+    sellers = sellers.sort_values("seller_id", kind="stable", ignore_index=True)
+    lat, lng, found = zips.draw(sellers["seller_zip_code_prefix"], rng)
+    depots = pd.DataFrame(
+        {
+            "seller_id": sellers["seller_id"].to_numpy(),
+            "zip_prefix": sellers["seller_zip_code_prefix"].to_numpy(),
+            "lat": lat,
+            "lng": lng,
+        }
+    )
+    funnel = [("sellers read", len(depots))]
+    depots = depots[found]
+    funnel.append(("sellers located", len(depots)))
+    depots = depots[city.in_area(depots["lat"].to_numpy(), depots["lng"].to_numpy())].reset_index(drop=True)
+    funnel.append(("depots in area", len(depots)))
+    depots["x"], depots["y"] = city.to_local(depots["lat"].to_numpy(), depots["lng"].to_numpy())
+    return depots, funnel
+
+
 # ---------------------------------------------------------------- the stage
 
 
@@ -261,7 +282,10 @@ def build_pools(
 
     Nothing is written unless every table validates and every split is non-empty.
     """
-    start_ts = pd.Timestamp(start)
+    try:
+        start_ts = pd.Timestamp(start)
+    except ValueError:
+        raise ValueError(f"--start: not a date: {start!r} (use YYYY-MM-DD)") from None
     if int(days) <= 0:
         raise ValueError(f"--days must be positive, got {days}")
     fractions = _check_fractions(split_fractions)
@@ -282,130 +306,117 @@ def build_pools(
         bar.set_postfix_str(name)
         bar.update()
 
-    raw = read_raw(raw_dir)
-    step("read and validate")
-    hashes = {Path(p).name: sha256_file(p) for p in raw.input_files()}
-    step("hash inputs")
+    try:
+        raw = read_raw(raw_dir)
+        step("read and validate")
+        hashes = {Path(p).name: sha256_file(p) for p in raw.input_files()}
+        step("hash inputs")
 
-    # Orders in a canonical order, so that the draw depends only on the contents.
-    orders = raw.orders.sort_values("order_id", kind="stable", ignore_index=True)
-    funnel = [("read", len(orders))]
-    demands, stats = order_demands(orders, raw.items, raw.products, without_items=without_items, clip_ml=clip_ml)
-    if without_items == "drop":
-        orders = orders[orders["order_id"].isin(demands["order_id"])].reset_index(drop=True)
-    funnel.append(("with items", len(orders)))
-    step("demands")
+        # Orders in a canonical order, so that the draw depends only on the contents.
+        orders = raw.orders.sort_values("order_id", kind="stable", ignore_index=True)
+        funnel = [("read", len(orders))]
+        demands, stats = order_demands(orders, raw.items, raw.products, without_items=without_items, clip_ml=clip_ml)
+        if without_items == "drop":
+            orders = orders[orders["order_id"].isin(demands["order_id"])].reset_index(drop=True)
+        # Under the median policy nothing is dropped here: the label says so.
+        funnel.append(("with items" if without_items == "drop" else "with items or median", len(orders)))
+        step("demands")
 
-    prefix = orders["customer_id"].map(raw.customers.set_index("customer_id")["customer_zip_code_prefix"])
-    zips = ZipIndex.from_geolocation(raw.geolocation)
-    lat, lng, found = zips.draw(prefix, rng_orders)
-    pool = pd.DataFrame(
-        {
-            "order_id": orders["order_id"].to_numpy(),
-            "zip_prefix": prefix.to_numpy(),
-            "lat": lat,
-            "lng": lng,
-            "demand": demands["demand"].to_numpy(),
-            "date": orders["order_estimated_delivery_date"].to_numpy(dtype="datetime64[ns]"),
-        }
-    )[found]
-    funnel.append(("located", len(pool)))
-    step("locate orders")
+        prefix = orders["customer_id"].map(raw.customers.set_index("customer_id")["customer_zip_code_prefix"])
+        zips = ZipIndex.from_geolocation(raw.geolocation)
+        lat, lng, found = zips.draw(prefix, rng_orders)
+        pool = pd.DataFrame(
+            {
+                "order_id": orders["order_id"].to_numpy(),
+                "zip_prefix": prefix.to_numpy(),
+                "lat": lat,
+                "lng": lng,
+                "demand": demands["demand"].to_numpy(),
+                "date": orders["order_estimated_delivery_date"].to_numpy(dtype="datetime64[ns]"),
+            }
+        )[found]
+        funnel.append(("located", len(pool)))
+        step("locate orders")
 
-    pool = pool[city.in_area(pool["lat"].to_numpy(), pool["lng"].to_numpy())]
-    funnel.append(("in area", len(pool)))
-    pool = pool[date_window(pool["date"].to_numpy(), start_ts, int(days))]
-    funnel.append(("in window", len(pool)))
-    pool = pool.sort_values(["date", "order_id"], kind="stable", ignore_index=True)
-    pool = pool[first_at_each_location(pool["lat"].to_numpy(), pool["lng"].to_numpy())].reset_index(drop=True)
-    funnel.append(("deduplicated", len(pool)))
-    x, y = city.to_local(pool["lat"].to_numpy(), pool["lng"].to_numpy())
-    pool["x"], pool["y"] = x, y
-    step("area, window, dedupe")
+        pool = pool[city.in_area(pool["lat"].to_numpy(), pool["lng"].to_numpy())]
+        funnel.append(("in area", len(pool)))
+        pool = pool[date_window(pool["date"].to_numpy(), start_ts, int(days))]
+        funnel.append(("in window", len(pool)))
+        pool = pool.sort_values(["date", "order_id"], kind="stable", ignore_index=True)
+        pool = pool[first_at_each_location(pool["lat"].to_numpy(), pool["lng"].to_numpy())].reset_index(drop=True)
+        funnel.append(("deduplicated", len(pool)))
+        x, y = city.to_local(pool["lat"].to_numpy(), pool["lng"].to_numpy())
+        pool["x"], pool["y"] = x, y
+        step("area, window, dedupe")
 
-    if pool.empty:
-        steps = ", ".join(f"{name} {n:,}" for name, n in funnel)
-        raise ValueError(
-            f"no orders left for {city.name} after the filters ({steps}): check --city / --center / --box-km "
-            "and --start / --days against the data"
-        )
-    d1, d2 = explicit if explicit is not None else split_cuts(pool["date"].to_numpy(), fractions)
-    part = assign_splits(pool["date"].to_numpy(), d1, d2)
-    for k, name in enumerate(SPLITS):
-        funnel.append((name, int((part == k).sum())))
-    empty = [name for k, name in enumerate(SPLITS) if not (part == k).any()]
-    if empty:
-        raise ValueError(
-            f"split(s) {', '.join(empty)} would be empty ({len(pool)} orders after filtering; cut dates "
-            f"{d1.date()} and {d2.date()}): widen the window or change --split-dates / --split-fractions"
-        )
-    step("split")
+        if pool.empty:
+            steps = ", ".join(f"{name} {n:,}" for name, n in funnel)
+            raise ValueError(
+                f"no orders left for {city.name} after the filters ({steps}): check --city / --center / --box-km "
+                "and --start / --days against the data"
+            )
+        d1, d2 = explicit if explicit is not None else split_cuts(pool["date"].to_numpy(), fractions)
+        part = assign_splits(pool["date"].to_numpy(), d1, d2)
+        for k, name in enumerate(SPLITS):
+            funnel.append((name, int((part == k).sum())))
+        empty = [name for k, name in enumerate(SPLITS) if not (part == k).any()]
+        if empty:
+            raise ValueError(
+                f"split(s) {', '.join(empty)} would be empty ({len(pool)} orders after filtering; cut dates "
+                f"{d1.date()} and {d2.date()}): widen the window or change --split-dates / --split-fractions"
+            )
+        step("split")
 
-    sellers = raw.sellers.sort_values("seller_id", kind="stable", ignore_index=True)
-    dlat, dlng, dfound = zips.draw(sellers["seller_zip_code_prefix"], rng_depots)
-    depots = pd.DataFrame(
-        {
-            "seller_id": sellers["seller_id"].to_numpy(),
-            "zip_prefix": sellers["seller_zip_code_prefix"].to_numpy(),
-            "lat": dlat,
-            "lng": dlng,
-        }
-    )
-    depot_funnel = [("sellers read", len(depots))]
-    depots = depots[dfound]
-    depot_funnel.append(("sellers located", len(depots)))
-    depots = depots[city.in_area(depots["lat"].to_numpy(), depots["lng"].to_numpy())].reset_index(drop=True)
-    depot_funnel.append(("depots in area", len(depots)))
-    if depots.empty:
-        raise ValueError(f"no seller lies in the area of {city.name}: no depot can be placed")
-    dx, dy = city.to_local(depots["lat"].to_numpy(), depots["lng"].to_numpy())
-    depots["x"], depots["y"] = dx, dy
-    step("depots")
+        depots, depot_funnel = locate_depots(raw.sellers, zips, city, rng_depots)
+        if depots.empty:
+            raise ValueError(f"no seller lies in the area of {city.name}: no depot can be placed")
+        step("depots")
 
-    # Every check has passed: only now touch the output folder.
-    out_dir = Path(out_dir)
-    paths = {name: out_dir / f"pool-{name}.parquet" for name in SPLITS}
-    outputs = {}
-    for k, name in enumerate(SPLITS):
-        outputs[paths[name].name] = _write_parquet(pool[part == k], POOL_SCHEMA, paths[name])
-    depots_path = out_dir / "depots.parquet"
-    outputs[depots_path.name] = _write_parquet(depots, DEPOT_SCHEMA, depots_path)
-    cuts = (str(d1.date()), str(d2.date()))
-    end = (start_ts + pd.Timedelta(days=int(days))).date()
-    update_manifest(
-        out_dir,
-        "pools",
-        {
-            "package_version": __version__,
-            "parameters": {
-                "raw_dir": str(raw_dir),
-                "city": asdict(city),
-                "seed": int(seed),
-                "start": str(start_ts.date()),
-                "days": int(days),
-                "split_fractions": list(fractions) if explicit is None else None,
-                "split_dates": list(split_dates) if split_dates is not None else None,
-                "orders_without_items": without_items,
-                "items_without_dimensions": "item-median",
-                "clip_ml": int(clip_ml),
-                "location_draw": "uniform over the zip prefix's geolocation rows (sorted by prefix, lat, lng), "
-                "numpy SeedSequence(seed).spawn(2): [orders by order_id, sellers by seller_id]",
+        # Every check has passed: only now touch the output folder.
+        out_dir = Path(out_dir)
+        paths = {name: out_dir / f"pool-{name}.parquet" for name in SPLITS}
+        outputs = {}
+        for k, name in enumerate(SPLITS):
+            outputs[paths[name].name] = _write_parquet(pool[part == k], POOL_SCHEMA, paths[name])
+        depots_path = out_dir / "depots.parquet"
+        outputs[depots_path.name] = _write_parquet(depots, DEPOT_SCHEMA, depots_path)
+        cuts = (str(d1.date()), str(d2.date()))
+        end = (start_ts + pd.Timedelta(days=int(days))).date()
+        update_manifest(
+            out_dir,
+            "pools",
+            {
+                "package_version": __version__,
+                "parameters": {
+                    "raw_dir": str(raw_dir),
+                    "city": asdict(city),
+                    "seed": int(seed),
+                    "start": str(start_ts.date()),
+                    "days": int(days),
+                    "split_fractions": list(fractions) if explicit is None else None,
+                    "split_dates": list(split_dates) if split_dates is not None else None,
+                    "orders_without_items": without_items,
+                    "items_without_dimensions": "item-median",
+                    "clip_ml": int(clip_ml),
+                    "location_draw": "uniform over the zip prefix's geolocation rows (sorted by prefix, lat, lng), "
+                    "numpy SeedSequence(seed).spawn(2): [orders by order_id, sellers by seller_id]",
+                },
+                "ranges": {
+                    "train": [str(start_ts.date()), cuts[0]],
+                    "val": [cuts[0], cuts[1]],
+                    "test": [cuts[1], str(end)],
+                    "rule": "start inclusive, end exclusive, by order_estimated_delivery_date",
+                },
+                "inputs": hashes,
+                "funnel": [[name, int(n)] for name, n in funnel],
+                "depot_funnel": [[name, int(n)] for name, n in depot_funnel],
+                "demand": asdict(stats),
+                "outputs": outputs,
             },
-            "ranges": {
-                "train": [str(start_ts.date()), cuts[0]],
-                "val": [cuts[0], cuts[1]],
-                "test": [cuts[1], str(end)],
-                "rule": "start inclusive, end exclusive, by order_estimated_delivery_date",
-            },
-            "inputs": hashes,
-            "funnel": [[name, int(n)] for name, n in funnel],
-            "depot_funnel": [[name, int(n)] for name, n in depot_funnel],
-            "demand": asdict(stats),
-            "outputs": outputs,
-        },
-    )
-    step("write")
-    bar.close()
+        )
+        step("write")
+    finally:
+        bar.close()
     return PoolsResult(
         out_dir=out_dir,
         pools=paths,
@@ -456,3 +467,39 @@ def read_depots(out_dir: str | Path) -> pd.DataFrame:
     if not path.exists():
         raise FileNotFoundError(f"{path} not found: run `olistvrp build --stage pools` first")
     return pd.read_parquet(path)
+
+
+def plot_pools(out_dir: str | Path, path: str | Path | None = None) -> Path:
+    """A look at the built pools (`pools.png`): where the orders and depots are,
+    the demand distribution and the orders per week of each split."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    pools = {split: read_pool(out_dir, split) for split in SPLITS}
+    depots = read_depots(out_dir)
+    fig, (ax_map, ax_demand, ax_time) = plt.subplots(1, 3, figsize=(16, 5))
+    colours = {"train": "tab:blue", "val": "tab:orange", "test": "tab:green"}
+    for split, pool in pools.items():
+        ax_map.scatter(pool["x"] / 1000, pool["y"] / 1000, s=2, c=colours[split], label=f"{split} ({len(pool):,})")
+        weekly = pool.set_index("date")["order_id"].resample("W").count()
+        ax_time.plot(weekly.index, weekly.to_numpy(), c=colours[split], label=split)
+    ax_map.scatter(depots["x"] / 1000, depots["y"] / 1000, s=8, marker="^", c="black", label=f"depots ({len(depots):,})")
+    ax_map.set(xlabel="x (km east of the centre)", ylabel="y (km north)", title="orders and depots")
+    ax_map.set_aspect("equal")
+    ax_map.legend(markerscale=3, fontsize=8)
+    demand = np.concatenate([p["demand"].to_numpy() for p in pools.values()]) / 1000
+    ax_demand.hist(demand, bins=50, color="tab:gray")
+    ax_demand.set(xlabel="demand (L, clipped at 100)", ylabel="orders", title=f"demand (mean {demand.mean():.1f} L)")
+    ax_time.set(xlabel="estimated delivery date", ylabel="orders per week", title="splits by date")
+    ax_time.legend(fontsize=8)
+    fig.autofmt_xdate()
+    fig.tight_layout()
+    target = Path(path) if path is not None else out_dir / "pools.png"
+    with atomic_path(target) as tmp:
+        # No software/version metadata: the same pools give the same bytes.
+        fig.savefig(tmp, format="png", dpi=100, metadata={"Software": None})
+    plt.close(fig)
+    return target

@@ -11,11 +11,12 @@ uniqueness and the references between tables. A bad file raises
 
 from __future__ import annotations
 
+import contextlib
 import gzip
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Mapping
+from typing import IO, Iterator, Mapping
 
 import numpy as np
 import pandas as pd
@@ -143,10 +144,14 @@ class _Source:
     path: Path  # the file on disk (hashed for the manifest)
     member: str | None = None  # name inside the zip
 
-    def open(self) -> IO[bytes]:
+    @contextlib.contextmanager
+    def open(self) -> Iterator[IO[bytes]]:
         if self.member is None:
-            return open(self.path, "rb")
-        return zipfile.ZipFile(self.path).open(self.member)
+            with open(self.path, "rb") as handle:
+                yield handle
+        else:
+            with zipfile.ZipFile(self.path) as archive, archive.open(self.member) as handle:
+                yield handle
 
     @property
     def compression(self) -> str | None:
@@ -299,9 +304,11 @@ def read_table(source: _Source, spec: TableSpec) -> pd.DataFrame:
 
 
 def _check_reference(child: pd.DataFrame, column: str, parent: pd.DataFrame, parent_column: str, label: str, parent_label: str) -> None:
-    unknown = ~child[column].isin(parent[parent_column]).to_numpy()
+    # pyarrow's is_in: pandas' isin on arrow strings converts every value to a Python object.
+    values = pa.array(child[column])
+    unknown = ~_mask(pc.is_in(values, value_set=pa.array(parent[parent_column]).unique()))
     if unknown.any():
-        raise _fail(label, column, f"value(s) name no row of {parent_label}", pa.array(child[column]), unknown)
+        raise _fail(label, column, f"value(s) name no row of {parent_label}", values, unknown)
 
 
 def read_raw(raw_dir: str | Path) -> RawTables:

@@ -8,6 +8,7 @@ with numpy fancy indexing, fast enough for RL training to never wait on I/O;
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
@@ -50,11 +51,12 @@ class SampledBatch:
         *,
         names: Sequence[str] | None = None,
         seed: int | None = None,
-        exact_fleet: bool = True,
+        exact_fleet: bool | str = "bnb",
         node_limit: int = DEFAULT_NODE_LIMIT,
         time_cap_s: float = DEFAULT_TIME_CAP_S,
         fleet: Sequence[int] | None = None,
         extra_provenance: Sequence[dict] | None = None,
+        progress: bool = False,
     ) -> list[Instance]:
         """One `Instance` per row, with its fleet budget (see olistvrp.fleet).
 
@@ -67,13 +69,17 @@ class SampledBatch:
         if len(names) != b:
             raise ValueError(f"{len(names)} names for {b} instances")
         if fleet is None:
-            budgets = fleet_budgets(self.demand, self.capacity, exact=exact_fleet,
-                                    node_limit=node_limit, time_cap_s=time_cap_s)
+            budgets = fleet_budgets(self.demand, self.capacity, exact=exact_fleet, node_limit=node_limit,
+                                    time_cap_s=time_cap_s, progress=progress,
+                                    desc=f"fleet budgets {self.split} n{n}")
             fleets = [fb.fleet for fb in budgets]
             fleet_prov = [fb.provenance() for fb in budgets]
         else:
             fleets = [int(k) for k in fleet]
-            fleet_prov = [{"fleet_method": "given"} for _ in range(b)]
+            bounds = -(-self.demand.sum(axis=1) // self.capacity)
+            if len(fleets) != b or any(k < lb for k, lb in zip(fleets, bounds)):
+                raise ValueError("given fleets must be one per instance and at least ceil(sum d / Q) each")
+            fleet_prov = [{"fleet_method": "given", "fleet_lower_bound": int(lb)} for lb in bounds]
         out = []
         for i in range(b):
             prov: dict[str, Any] = {"dataset": self.dataset, "split": self.split, **self.meta}
@@ -84,12 +90,16 @@ class SampledBatch:
             prov.update(fleet_prov[i])
             if extra_provenance is not None:
                 prov.update(extra_provenance[i])
-            out.append(Instance(
-                name=str(names[i]), cost=self.cost[i], demand=self.demand[i], capacity=int(self.capacity[i]),
-                fleet=fleets[i], x=self.xy[i, :, 0], y=self.xy[i, :, 1],
-                lat=None if self.lat is None else self.lat[i], lng=None if self.lng is None else self.lng[i],
-                city=self.city, split=self.split, cost_unit=self.cost_unit, seed=seed, provenance=prov,
-            ))
+            try:
+                out.append(Instance(
+                    name=str(names[i]), cost=self.cost[i], demand=self.demand[i], capacity=int(self.capacity[i]),
+                    fleet=fleets[i], x=self.xy[i, :, 0], y=self.xy[i, :, 1],
+                    lat=None if self.lat is None else self.lat[i], lng=None if self.lng is None else self.lng[i],
+                    city=self.city, split=self.split, cost_unit=self.cost_unit, seed=seed, provenance=prov,
+                ))
+            except ValueError as error:
+                raise ValueError(f"{self.dataset} {self.split}: instance {names[i]} (pool rows "
+                                 f"{self.nodes[i, :5].tolist()}...): {error}") from None
         return out
 
 
@@ -212,9 +222,10 @@ class PoolSampler:
         nodes = np.asarray(nodes, dtype=np.int64)
         b, n = nodes.shape
         cost = np.empty((b, n, n), dtype=np.int64)
+        source = np.asarray(self.cost)  # a memmap stays a memmap view: nothing is read in full
         for i in range(b):
-            # Row gather then column gather: two contiguous-ish passes beat one 2-D fancy index on a memmap.
-            cost[i] = np.asarray(self.cost[nodes[i]])[:, nodes[i]]
+            # Rows first (contiguous reads), then columns: measured ~2x faster than np.ix_ (bench sampling).
+            cost[i] = source.take(nodes[i], axis=0).take(nodes[i], axis=1)
         demand = self.demand[nodes]
         xy = self.xy[nodes]
         return SampledBatch(
@@ -231,3 +242,147 @@ class PoolSampler:
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng must be a numpy Generator (np.random.default_rng(seed)); no global state")
         return self.batch_from_nodes(self.draw_nodes(n_instances, size, rng))
+
+
+# --- the `instances` stage of `olistvrp build` -------------------------------
+
+SPLITS = ("train", "val", "test")
+CHUNK = 64  # instances sampled, budgeted and written at a time by the instances stage
+
+
+@dataclass(frozen=True)
+class InstanceSetResult:
+    split: str
+    size: int
+    n: int
+    path: Path | None
+    reused: bool
+    fleet_methods: dict[str, int]
+    fleet_at_lower_bound: int
+
+
+def split_rng(seed: int, split: str, size: int) -> np.random.Generator:
+    """An independent stream per (split, size): adding a size leaves the other files unchanged."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), SPLITS.index(split), int(size)]))
+
+
+def build_instance_sets(
+    folder: str | Path,
+    sizes: Sequence[int],
+    counts: dict[str, int],
+    seed: int,
+    capacity: int = DEFAULT_CAPACITY,
+    *,
+    exact: str = "bnb",
+    node_limit: int = DEFAULT_NODE_LIMIT,
+    time_cap_s: float = DEFAULT_TIME_CAP_S,
+    progress: bool = True,
+) -> tuple[dict[str, Any], list[InstanceSetResult]]:
+    """Sample, budget and write every (split, size) set of a dataset folder; returns the manifest section.
+
+    Every size is checked against every pool before anything is written. A
+    file already there with the same parameters and inputs is kept (resume).
+    """
+    import json
+
+    import pandas as pd
+
+    from olistvrp.formats.native import NativeWriter, native_stem, read_native_meta
+    from olistvrp.io import sha256_file
+    from olistvrp.manifest import update_manifest
+
+    folder = Path(folder)
+    sizes = [int(s) for s in sizes]
+    if not sizes or any(s < 2 for s in sizes):
+        raise ValueError(f"--sizes must be integers >= 2 (nodes including the depot), got {sizes}")
+    bad = {k: v for k, v in counts.items() if k not in SPLITS or v < 0}
+    if bad:
+        raise ValueError(f"instance counts must be >= 0 for splits {SPLITS}, got {bad}")
+    splits = [s for s in SPLITS if counts.get(s, 0) > 0]
+    samplers = {s: PoolSampler.from_dataset(folder, s, capacity) for s in splits}
+    for split in splits:
+        largest = max(sizes)
+        if largest - 1 > samplers[split].n_customers:
+            raise ValueError(
+                f"size {largest} needs {largest - 1} distinct customers but the {split} pool has only "
+                f"{samplers[split].n_customers} (pool size {samplers[split].n_customers}, "
+                f"nodes-{split}.parquet); use smaller --sizes")
+    inputs = {}
+    for split in splits:
+        for name in (f"nodes-{split}.parquet", f"cost-{split}.npy"):
+            inputs[name] = sha256_file(folder / name)
+    results: list[InstanceSetResult] = []
+    files: dict[str, Any] = {}
+    for split in splits:
+        sampler = samplers[split]
+        for size in sizes:
+            n = int(counts[split])
+            params = {
+                "split": split, "size": size, "n": n, "seed": int(seed), "capacity": int(capacity),
+                "fleet_search": exact, "fleet_node_limit": int(node_limit), "fleet_time_cap_s": float(time_cap_s),
+                "inputs": {k: v for k, v in inputs.items() if k.endswith(f"-{split}.parquet") or k.endswith(f"-{split}.npy")},
+                "sampling": "N-1 customers without replacement, 1 depot uniformly; stream SeedSequence([seed, split, size])",
+                "chunk": CHUNK,
+            }
+            stem = native_stem(split, size)
+            path = folder / f"{stem}.npz"
+            reused = False
+            if path.exists() and (folder / f"{stem}.parquet").exists():
+                try:
+                    reused = read_native_meta(path).get("parameters") == json_roundtrip(params)
+                except (ValueError, OSError, KeyError):
+                    reused = False
+            if reused:
+                index = pd.read_parquet(folder / f"{stem}.parquet", columns=["fleet", "fleet_lower_bound", "provenance"])
+                fleet_info = [(int(f), int(lb), json.loads(p).get("fleet_method", "unknown"))
+                              for f, lb, p in zip(index["fleet"], index["fleet_lower_bound"], index["provenance"])]
+            else:
+                rng = split_rng(seed, split, size)
+                fleet_info = []
+                meta = {"stage": "instances", "parameters": params}
+                with NativeWriter(folder, stem, n=n, size=size, cost_dtype=np.int32 if sampler.cost.dtype.itemsize <= 4
+                                  else np.int64, meta=meta) as writer:
+                    # Fixed-size chunks: memory stays at CHUNK instances whatever n is, and the
+                    # draws (hence the files) do not depend on anything but seed, split and size.
+                    for start in range(0, n, CHUNK):
+                        count = min(CHUNK, n - start)
+                        batch = sampler.sample(count, size, rng)
+                        names = [f"{sampler.dataset}-{split}-n{size}-{i:04d}" for i in range(start, start + count)]
+                        extra = [{"seed": int(seed), "index": i} for i in range(start, start + count)]
+                        insts = batch.instances(names=names, seed=int(seed), exact_fleet=exact, node_limit=node_limit,
+                                                time_cap_s=time_cap_s, extra_provenance=extra, progress=progress)
+                        writer.add(insts)
+                        fleet_info += [(i.fleet, i.fleet_lower_bound, i.provenance["fleet_method"]) for i in insts]
+                path = writer.path
+            methods: dict[str, int] = {}
+            for _, _, key in fleet_info:
+                methods[key] = methods.get(key, 0) + 1
+            tight = sum(f == lb for f, lb, _ in fleet_info)
+            results.append(InstanceSetResult(split, size, n, path, reused, methods, tight))
+            files[path.name] = {
+                "split": split, "size": size, "n": n, "sha256": sha256_file(path),
+                "index": f"{stem}.parquet", "fleet_methods": methods, "fleet_at_lower_bound": tight,
+            }
+    section = {
+        "parameters": {"sizes": sizes, "counts": {s: int(counts.get(s, 0)) for s in SPLITS}, "seed": int(seed),
+                       "capacity": int(capacity), "fleet_search": exact, "fleet_node_limit": int(node_limit),
+                       "fleet_time_cap_s": float(time_cap_s)},
+        "inputs": inputs,
+        "files": files,
+        "fleet_rule": "smallest K with a known packing: ceil(sum d / Q), FFD, Martello-Toth L2, "
+                      f"then exact search '{exact}' (olistvrp.fleet)",
+    }
+    stale = sorted(p.name for p in folder.glob("instances-*.npz") if p.name not in files)
+    if stale:
+        # Not deleted (nothing is lost), but `olistvrp.load(folder)` would read them too: say so.
+        section["stale_files"] = stale
+        print(f"instances: warning: {', '.join(stale)} in {folder} are not part of this build "
+              "(other sizes or splits); olistvrp.load(folder) still reads them", file=sys.stderr)
+    update_manifest(folder, "instances", section)
+    return section, results
+
+
+def json_roundtrip(value: Any) -> Any:
+    import json
+
+    return json.loads(json.dumps(value, sort_keys=True, default=str))

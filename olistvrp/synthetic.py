@@ -16,6 +16,7 @@ are warped by a barrel / pincushion distortion (olistvrp.distortions).
 
 from __future__ import annotations
 
+import zlib
 from typing import Any
 
 import numpy as np
@@ -37,11 +38,24 @@ def capacity_rule(size: int) -> str:
 
 
 def euclidean_cost(xy: np.ndarray, scale: int = COST_SCALE) -> np.ndarray:
-    """round(scale * |p_i - p_j|) for (..., N, 2) points, int64 (..., N, N)."""
-    x, y = xy[..., 0], xy[..., 1]
-    dist = np.hypot(x[..., :, None] - x[..., None, :], y[..., :, None] - y[..., None, :])
-    dist *= scale
-    return np.rint(dist, out=dist).astype(np.int64)
+    """round(scale * |p_i - p_j|) for (B, N, 2) or (N, 2) points, int64 (B, N, N) / (N, N)."""
+    xy = np.asarray(xy, dtype=np.float64)
+    single = xy.ndim == 2
+    batch = xy[None] if single else xy
+    b, n, _ = batch.shape
+    out = np.empty((b, n, n), dtype=np.int64)
+    for i in range(b):
+        # One instance at a time, in place: the (N, N) temporaries stay in cache (~8x faster than batched).
+        x, y = batch[i, :, 0], batch[i, :, 1]
+        dx = x[:, None] - x[None, :]
+        dy = y[:, None] - y[None, :]
+        dx *= dx
+        dy *= dy
+        dx += dy
+        np.sqrt(dx, out=dx)
+        dx *= scale
+        out[i] = np.rint(dx, out=dx)
+    return out[0] if single else out
 
 
 def sample_batch(
@@ -94,6 +108,12 @@ def set_name(distortion: str | None = None, alpha: float = 0.0) -> str:
     return "synthetic" if not distortion else f"synthetic-{distortion}{float(alpha):g}"
 
 
+def set_rng(seed: int, size: int, split: str) -> np.random.Generator:
+    """The stream of one set: sizes and splits drawn with the same seed are independent
+    (no shared prefix), while a distortion reuses the undistorted draws."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), int(size), zlib.crc32(split.encode())]))
+
+
 def generate(
     size: int,
     n: int,
@@ -103,10 +123,14 @@ def generate(
     distortion: str | None = None,
     alpha: float = 0.0,
     capacity: int | None = None,
-    exact_fleet: bool = True,
+    exact_fleet: bool | str = "bnb",
 ) -> list[Instance]:
-    """n synthetic Instances named `synthetic-<split>-n<size>-<i>` with fleet budgets."""
-    batch = sample_batch(size, n, np.random.default_rng(seed), distortion=distortion, alpha=alpha,
+    """n synthetic Instances named `synthetic-<split>-n<size>-<i>` with fleet budgets.
+
+    Drawn from `set_rng(seed, size, split)`; the same seed with a distortion
+    gives the same instances with warped customers (Figure 6's alpha sweep).
+    """
+    batch = sample_batch(size, n, set_rng(seed, size, split), distortion=distortion, alpha=alpha,
                          capacity=capacity, split=split)
     base = set_name(distortion, alpha)
     names = [f"{base}-{split}-n{size}-{i:04d}" for i in range(n)]

@@ -65,7 +65,7 @@ def _handler(state: Behaviour) -> type[BaseHTTPRequestHandler]:
 def serve(state: Behaviour) -> Iterator[str]:
     """Run the server in a thread for the block; yields its base URL."""
     server = ThreadingHTTPServer(("127.0.0.1", 0), _handler(state))
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
     thread.start()
     try:
         yield f"http://127.0.0.1:{server.server_address[1]}"

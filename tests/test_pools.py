@@ -3,14 +3,13 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyarrow.parquet as pq
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from olistvrp.cities import PRESETS, City
 from olistvrp.cli.stages import pools as stage
@@ -140,6 +139,52 @@ def test_draw_ignores_geolocation_row_order() -> None:
     np.testing.assert_array_equal(a[1], b[1])
 
 
+@settings(max_examples=40, deadline=None)
+@given(
+    counts=st.lists(st.integers(1, 6), min_size=1, max_size=8),
+    queries=st.lists(st.integers(0, 9), min_size=0, max_size=30),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_draw_property(counts: list[int], queries: list[int], seed: int) -> None:
+    # Prefixes 0..len(counts)-1 exist (with `counts` rows each); larger ones do not.
+    prefixes = np.repeat([f"{k:05d}" for k in range(len(counts))], counts)
+    rng = np.random.default_rng(seed)
+    geo = pd.DataFrame({"geolocation_zip_code_prefix": prefixes,
+                        "geolocation_lat": rng.random(prefixes.size), "geolocation_lng": rng.random(prefixes.size)})
+    query = np.array([f"{q:05d}" for q in queries], dtype=object)
+    lat, lng, found = ZipIndex.from_geolocation(geo).draw(query, np.random.default_rng(seed))
+    assert found.tolist() == [q < len(counts) for q in queries]
+    for q, a, b, ok in zip(queries, lat, lng, found):
+        if ok:
+            rows = geo[geo["geolocation_zip_code_prefix"] == f"{q:05d}"]
+            assert ((rows["geolocation_lat"] == a) & (rows["geolocation_lng"] == b)).any()
+        else:
+            assert np.isnan(a) and np.isnan(b)
+
+
+@settings(max_examples=40, deadline=None)
+@given(dims=st.lists(st.tuples(*[st.one_of(st.none(), st.floats(0, 500))] * 3), min_size=1, max_size=6),
+       n_orders=st.integers(1, 8), seed=st.integers(0, 1000))
+def test_demand_property(dims, n_orders: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    products = pd.DataFrame(
+        [(f"p{k}", *[np.nan if v is None else v for v in d]) for k, d in enumerate(dims)],
+        columns=["product_id", "product_length_cm", "product_height_cm", "product_width_cm"],
+    )
+    orders = pd.DataFrame({"order_id": [f"o{k}" for k in range(n_orders)]})
+    n_items = int(rng.integers(1, 12))
+    items = pd.DataFrame({"order_id": rng.choice(orders["order_id"], n_items),
+                          "product_id": rng.choice(products["product_id"], n_items)})
+    known = products[["product_length_cm", "product_height_cm", "product_width_cm"]].notna().all(axis=1)
+    if not products.loc[known, "product_id"].isin(items["product_id"]).any():
+        with pytest.raises(ValueError, match="no item has product dimensions"):
+            order_demands(orders, items, products)
+        return
+    frame, _ = order_demands(orders, items, products)
+    assert frame["demand"].dtype == np.int64 and len(frame) == n_orders
+    assert frame["demand"].between(1, 100_000).all()
+
+
 # ------------------------------------------------------------ window, splits, dedupe
 
 
@@ -211,7 +256,7 @@ def test_manifest(built, raw_dir: Path) -> None:
     assert section["inputs"] == {p.name: _sha(p) for p in sorted(raw_dir.iterdir())}
     assert section["funnel"] == [list(row) for row in built.funnel]
     assert [row[0] for row in section["funnel"]] == [
-        "read", "with items", "located", "in area", "in window", "deduplicated", "train", "val", "test"]
+        "read", "with items or median", "located", "in area", "in window", "deduplicated", "train", "val", "test"]
     assert section["parameters"]["seed"] == 3 and section["parameters"]["days"] == 540
     assert section["parameters"]["city"]["box_km"] == 100.0
     for name in FILES:
@@ -261,6 +306,23 @@ def test_empty_split_is_an_error_and_writes_nothing(raw_dir: Path, tmp_path: Pat
     assert not out.exists()
 
 
+def test_no_depot_in_area_is_an_error(tmp_path: Path) -> None:
+    tables = make_tables()
+    tables["sellers"]["seller_zip_code_prefix"] = FAR
+    folder = write_raw(tmp_path / "raw", tables)
+    with pytest.raises(ValueError, match="no seller lies in the area of sao-paulo"):
+        build_pools(folder, tmp_path / "out", SP, seed=0, progress=False)
+    assert not (tmp_path / "out").exists()
+
+
+def test_bad_window_parameters(raw_dir: Path, tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="--start: not a date"):
+        build_pools(raw_dir, tmp_path, SP, seed=0, start="someday", progress=False)
+    with pytest.raises(ValueError, match="--days must be positive"):
+        build_pools(raw_dir, tmp_path, SP, seed=0, days=0, progress=False)
+    assert not list(tmp_path.iterdir())
+
+
 def test_explicit_split_dates(raw_dir: Path, tmp_path: Path) -> None:
     result = build_pools(raw_dir, tmp_path, SP, seed=0, split_dates=("2017-12-01", "2018-04-01"), progress=False)
     assert result.cuts == ("2017-12-01", "2018-04-01")
@@ -289,10 +351,12 @@ def _stage_args(out: Path, raw: Path, city: City, extra: list[str] = ()) -> argp
 def test_stage_prints_the_funnel(raw_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     assert stage.run(_stage_args(tmp_path, raw_dir, SP, ["--split-fractions", "0.5,0.25,0.25"])) == 0
     out = capsys.readouterr().out
-    for step in ("read", "with items", "located", "in area", "in window", "deduplicated", "train", "val", "test", "depots in area"):
+    for step in ("read", "with items or median", "located", "in area", "in window", "deduplicated", "train", "val", "test", "depots in area"):
         assert step in out
     manifest = json.loads((tmp_path / "manifest.json").read_text())
     assert manifest["pools"]["parameters"]["split_fractions"] == [0.5, 0.25, 0.25]
+    figure = (tmp_path / "pools.png").read_bytes()
+    assert figure[:8] == b"\x89PNG\r\n\x1a\n" and len(figure) > 10_000
 
 
 def test_stage_rejects_bad_fractions(raw_dir: Path) -> None:
@@ -324,13 +388,16 @@ def test_real_sample_counts(olist_dir: Path, tmp_path: Path, city: str, window, 
 
 
 @pytest.mark.realdata
-def test_build_command_end_to_end(olist_dir: Path, tmp_path: Path) -> None:
+def test_build_command_end_to_end(olist_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     # `olistvrp build` loads every stage's options; skip until the other stages exist.
     pytest.importorskip("olistvrp.cli.stages.matrices", reason="stage matrices not written yet")
     pytest.importorskip("olistvrp.cli.stages.instances", reason="stage instances not written yet")
-    cmd = [sys.executable, "-m", "olistvrp", "build", "--city", "sao-paulo", "--stage", "pools",
-           "--raw-dir", str(olist_dir), "--out", str(tmp_path)]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-    assert "in window" in done.stdout
+    from olistvrp.cli import main
+
+    argv = ["build", "--city", "sao-paulo", "--stage", "pools", "--raw-dir", str(olist_dir), "--out", str(tmp_path)]
+    assert main(argv) == 0
+    assert "in window" in capsys.readouterr().out
     assert all((tmp_path / name).exists() for name in FILES)
+    # A user error comes back as exit status 2 with a message, not a traceback.
+    assert main([*argv[:-4], "--raw-dir", str(tmp_path / "nowhere"), "--out", str(tmp_path / "x")]) == 2
+    assert "does not exist" in capsys.readouterr().err

@@ -211,3 +211,16 @@ def test_real_sample(olist_dir: Path, tmp_path: Path) -> None:
     zipped = read_raw(archive)
     pd.testing.assert_frame_equal(raw.orders, zipped.orders)
     shutil.rmtree(tmp_path, ignore_errors=True)
+
+
+def test_malformed_csv_row(raw_dir: Path) -> None:
+    path = raw_dir / TABLE_FILES["sellers"]
+    path.write_text(path.read_text() + "s99,01000,sao paulo,SP,one field too many\n")
+    with pytest.raises(RawTableError, match=r"olist_sellers_dataset\.csv: cannot be read as CSV .*columns"):
+        read_raw(raw_dir)
+
+
+def test_empty_file(raw_dir: Path) -> None:
+    (raw_dir / TABLE_FILES["products"]).write_text("")
+    with pytest.raises(RawTableError, match=r"olist_products_dataset\.csv: cannot be read as CSV"):
+        read_raw(raw_dir)

@@ -57,3 +57,11 @@ def test_fleet_packing_is_a_feasible_solution():
     fb = fleet_budget(inst.demand, inst.capacity)
     assert fb.fleet == inst.fleet
     assert Solution(fb.packing).is_feasible(inst)
+
+
+def test_sizes_and_splits_with_one_seed_are_independent():
+    a = synthetic.generate(100, 1, seed=1)[0]
+    b = synthetic.generate(200, 1, seed=1)[0]
+    c = synthetic.generate(100, 1, seed=1, split="train")[0]
+    assert not np.allclose(a.coords[:10], b.coords[:10])
+    assert not np.allclose(a.coords, c.coords)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -51,6 +52,9 @@ def heatmaps(model: HeatmapGNN | None, instances: list[Instance], *, k: int | No
 
 
 def checkpoint_bytes(model: HeatmapGNN, metadata: dict[str, Any]) -> bytes:
+    # A JSON round trip makes equal metadata pickle to equal bytes (pickle's
+    # memo depends on object identity, e.g. of strings loaded on resume).
+    metadata = json.loads(json.dumps(metadata, sort_keys=True))
     buffer = io.BytesIO()
     torch.save(
         {"format": CHECKPOINT_FORMAT, "config": model.config.to_dict(), "state_dict": model.state_dict(), "metadata": metadata},

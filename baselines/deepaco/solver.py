@@ -183,7 +183,14 @@ def solve_deepaco(
         if "params" in options:
             raise ValueError("give DeepACO either params= or n_ants/alpha/beta/rho/k, not both")
         options["params"] = AcoParams(**loose)
-    run = run_aco(instance, time_s, seed=seed, initial_solutions=tuple(initial_solutions), **options)
+    # One thread, like the other (single-threaded) solvers; torch's pool only
+    # slows these small per-step tensors down on a shared machine.
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        run = run_aco(instance, time_s, seed=seed, initial_solutions=tuple(initial_solutions), **options)
+    finally:
+        torch.set_num_threads(threads)
     extra = {
         "heatmap": run.heatmap, "heatmap_s": round(run.heatmap_s, 6), "iterations": run.iterations,
         "ants": run.ants, "fleet_repairs": run.repairs, "failed_fleet_repairs": run.failed_repairs,

@@ -294,7 +294,7 @@ def train(
     final = out / f"{name}.pt"
     save_checkpoint(final, model, metadata)
     write_json_atomic(out / f"{name}-history.json", history)
-    plot_history(history, out / f"{name}-curve.png", title=f"DeepACO training, {name}")
+    plot_history(history, out / f"{name}-curve.png", title=f"DeepACO training, {name}", ls=config.ls)
     return final
 
 
@@ -310,26 +310,27 @@ def _write_state(path, model, optimizer, schedule, rng, generator, history, epoc
     write_bytes_atomic(path, buffer.getvalue())
 
 
-def plot_history(history: list[dict], path: Path, *, title: str) -> None:
+def plot_history(history: list[dict], path: Path, *, title: str, ls: str = "after") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(5, 3.2))
-    ax.plot([h["epoch"] for h in history], [h["val_cost"] for h in history], marker="o", ms=3, label="validation (best ant after LS)")
-    train_rows = [h for h in history if "train_cost" in h]
-    if train_rows:
-        ax.plot([h["epoch"] for h in train_rows], [h["train_cost"] for h in train_rows], alpha=0.7, label="training (mean ant)")
-    ax.set_xlabel("epoch")
-    ax.set_ylabel("cost")
-    ax.set_title(title)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    with_suffix = path
     from olistvrp.io import atomic_path
 
-    with atomic_path(with_suffix) as tmp:
+    fig, (left, right) = plt.subplots(1, 2, figsize=(8, 3.2))
+    train_rows = [h for h in history if "train_cost" in h]
+    left.plot([h["epoch"] for h in train_rows], [h["train_cost"] for h in train_rows], color="tab:orange")
+    left.set_title(f"training: mean ant cost ({ls} local search)", fontsize=9)
+    right.plot([h["epoch"] for h in history], [h["val_cost"] for h in history], marker="o", ms=3)
+    right.set_title("validation: best of the ants after local search", fontsize=9)
+    for ax in (left, right):
+        ax.set_xlabel("epoch")
+        ax.set_ylabel("cost")
+        ax.grid(alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
     plt.close(fig)
 

@@ -78,19 +78,27 @@ def run_prepare(args: argparse.Namespace) -> int:
 
 @_errors
 def run_serve(args: argparse.Namespace) -> int:
+    from olistvrp.cli import CommandError
     from olistvrp.roads import osrm
 
     osrm.install(quiet=False)
     prepared = osrm.prepare(_pbf(args.pbf), algorithm=args.algorithm, profile=args.profile)
     # SIGTERM (e.g. from a process manager) ends the loop like Ctrl-C, so the server is stopped.
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-    with osrm.OsrmServer(prepared, port=args.port, max_table_size=args.max_table_size) as server:
-        print(f"serving {prepared.pbf_name} ({args.algorithm}) at {server.url}  (Ctrl-C stops it)", flush=True)
-        try:
-            while server.running:
-                time.sleep(0.5)
-        except KeyboardInterrupt:
-            print("stopping osrm-routed", file=sys.stderr)
-            return 0
-    print(f"osrm-routed exited unexpectedly", file=sys.stderr)
-    return 1
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        with osrm.OsrmServer(prepared, port=args.port, max_table_size=args.max_table_size) as server:
+            print(f"serving {prepared.pbf_name} ({args.algorithm}) at {server.url}  (Ctrl-C stops it)", flush=True)
+            try:
+                while server.running:
+                    time.sleep(0.2)
+            except KeyboardInterrupt:
+                print("stopping osrm-routed", file=sys.stderr)
+                return 0
+            status = server.process.returncode if server.process is not None else None
+        raise CommandError(f"osrm-routed exited by itself (status {status})")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt

@@ -42,6 +42,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("runs/earli"), help="run folder (checkpoints, log, curve)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its state.pt")
+    p.add_argument("--init", type=Path, default=None,
+                   help="earli: start from this checkpoint's weights (fine-tuning, e.g. synthetic -> city)")
     g = p.add_argument_group("earli (with --method earli)")
     g.add_argument("--reg", choices=("capacity", "vehicle"), default="capacity",
                    help="capacity: lambda*(Q-load)/Q per route end; vehicle: lambda per route")
@@ -111,6 +113,7 @@ def earli_config(args: argparse.Namespace):
         policy=PolicyConfig(width=args.width, heads=args.heads, layers=args.layers, ff=args.ff),
         ppo=PPOConfig(epochs=args.ppo_epochs, minibatches=args.minibatches, entropy_coef=args.entropy, reg=args.reg),
         val_n=args.val_n, val_seconds=args.val_seconds, threads=args.threads,
+        init_from=str(args.init) if args.init else None,
     )
 
 

@@ -41,12 +41,8 @@ def _failure(error: BaseException) -> dict[str, Any]:
 
 def _worker_main(conn: Connection, warm: tuple[str, ...]) -> None:
     """Loop of one worker process: receive (index, function path, job), send (index, result)."""
-    try:
-        import torch  # noqa: F401  (only if present: one thread per worker)
-
-        torch.set_num_threads(1)
-    except Exception:
-        pass
+    # Thread counts come from THREAD_ENV (torch reads OMP_NUM_THREADS too);
+    # importing torch here would cost every worker seconds it may not need.
     for module in warm:
         try:
             importlib.import_module(module)
@@ -128,16 +124,18 @@ class LocalBackend:
         while len(self._pool) < min(self.workers, len(jobs)):
             self._pool.append(self._start())
         outstanding = len(jobs)
+        deaths_in_a_row = 0
         while outstanding:
-            for worker in self._pool:
-                if worker.job is None and pending:
-                    index = pending.popleft()
-                    worker.job = index
-                    worker.deadline = time.monotonic() + float(jobs[index].get("deadline_s", float("inf")))
-                    worker.conn.send((index, path, jobs[index]))
+            if deaths_in_a_row > 2 * self.workers + 2:
+                raise RuntimeError(
+                    f"worker processes keep dying ({deaths_in_a_row} in a row without finishing a job); "
+                    "a script that starts the grid needs `if __name__ == '__main__':` (spawned workers import it)"
+                )
+            self._dispatch(path, jobs, pending)
             busy = [w for w in self._pool if w.job is not None]
             timeout = max(0.0, min(w.deadline for w in busy) - time.monotonic())
             ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=min(timeout, 3600))
+            finished: list[tuple[int, dict]] = []
             for i, worker in enumerate(self._pool):
                 if worker.job is None:
                     continue
@@ -151,6 +149,7 @@ class LocalBackend:
                     except (EOFError, OSError):
                         result = None
                     if result is None:
+                        deaths_in_a_row += 1
                         worker.process.join(timeout=5)
                         result = {"failed": f"worker process died (exit code {worker.process.exitcode})"}
                         self._stop(worker, kill=True)
@@ -160,9 +159,26 @@ class LocalBackend:
                     self._stop(worker, kill=True)
                     self._pool[i] = worker = self._start()
                 if result is not None:
+                    if "failed" not in result:
+                        deaths_in_a_row = 0
                     worker.job = None
                     outstanding -= 1
-                    yield index, result
+                    finished.append((index, result))
+            # Hand out the next jobs before the caller stores these results:
+            # workers should not wait on the driver's disk writes.
+            self._dispatch(path, jobs, pending)
+            yield from finished
+
+    def _dispatch(self, path: str, jobs: list[dict], pending: deque) -> None:
+        for worker in self._pool:
+            if worker.job is None and pending:
+                index = pending.popleft()
+                worker.job = index
+                worker.deadline = time.monotonic() + float(jobs[index].get("deadline_s", float("inf")))
+                try:
+                    worker.conn.send((index, path, jobs[index]))
+                except (BrokenPipeError, OSError):
+                    pass  # its sentinel fires on the next wait and the job is marked failed
 
     def close(self) -> None:
         for worker in self._pool:
@@ -185,6 +201,7 @@ class DaskBackend:
     """
 
     scheduler: str
+    connect_timeout_s: float = 20.0
     name: str = "dask"
     _client: Any = field(default=None, repr=False)
 
@@ -194,7 +211,7 @@ class DaskBackend:
         except ImportError as error:
             raise ValueError(f"--backend dask needs the 'dask' extra (pip install olistvrp[dask]): {error}") from None
         try:
-            self._client = Client(self.scheduler, timeout="20s")
+            self._client = Client(self.scheduler, timeout=f"{self.connect_timeout_s}s")
         except (OSError, TimeoutError) as error:
             raise ValueError(f"cannot reach the Dask scheduler at {self.scheduler}: {error}") from None
 

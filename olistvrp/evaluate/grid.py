@@ -25,7 +25,6 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from olistvrp import __version__
-from olistvrp.evaluate.store import ResultStore, canonical_tags, row_key
 from olistvrp.instance import Instance, Solution, check_solution
 
 COMPLETE_PIPELINES = ("deepaco",)  # solvers that bring their own start
@@ -89,9 +88,10 @@ def run_init_job(job: Mapping[str, Any]) -> dict[str, Any]:
     """Run one initializer (checked and fleet-gated) on one instance."""
     from olistvrp.initializers import run_initializer
 
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     instance = instance_from_payload(job["instance"])
     name = job["initializer"]
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         raw = run_initializer(name, instance, job["n_solutions"], job["seed"], job["time_cap_s"])
         result = raw
@@ -111,7 +111,10 @@ def run_init_job(job: Mapping[str, Any]) -> dict[str, Any]:
     except Exception as error:  # recorded on every row of this start; the solver is not run
         outcome = {"routes": [], "wall_s": 0.0, "fallback": None, "n_candidates": 0, "candidates_meet_fleet": 0,
                    "error": f"initializer {name!r} failed: {type(error).__name__}: {error}"}
-    outcome["call_s"] = time.perf_counter() - start
+    outcome["call_s"] = time.perf_counter() - t0
+    outcome["call_cpu_s"] = time.process_time() - c0
+    outcome["job_s"] = time.perf_counter() - start
+    outcome["job_cpu_s"] = time.process_time() - cpu_start
     return outcome
 
 
@@ -154,7 +157,7 @@ def run_solve_job(job: Mapping[str, Any]) -> dict[str, Any]:
     """One solver call (at the largest budget of the job) and the rows it answers."""
     from olistvrp.solvers import solve
 
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     instance = instance_from_payload(job["instance"])
     budgets = sorted(float(b) for b in job["budgets"])
     run_budget = budgets[-1]
@@ -164,18 +167,19 @@ def run_solve_job(job: Mapping[str, Any]) -> dict[str, Any]:
     if init and init.get("error"):
         for row in rows:
             row["errors"] = json.dumps([init["error"]])
-        return {"rows": rows, "call_s": 0.0, "wall_s": time.perf_counter() - start}
+        return {"rows": rows, "call_s": 0.0, "call_cpu_s": 0.0, "wall_s": time.perf_counter() - start,
+                "cpu_s": time.process_time() - cpu_start}
     initial = tuple(Solution(tuple(tuple(r) for r in routes)) for routes in (init["routes"] if init else []))
     result = None
     error = None
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         # solve() charges init_s itself and answers from the best start when no time is left.
         result = solve(instance, job["solver"], run_budget, initial_solutions=initial, seed=int(job["seed"]),
                        init_time_s=init_s)
     except Exception as exc:  # one failed run is a row with its error, not a dead grid
         error = f"solver {job['solver']!r} raised {type(exc).__name__}: {exc}"
-    call_s = time.perf_counter() - t0
+    call_s, call_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     for row, budget in zip(rows, budgets):
         if error is not None:
             row["errors"] = json.dumps([error])
@@ -188,7 +192,8 @@ def run_solve_job(job: Mapping[str, Any]) -> dict[str, Any]:
     wall = time.perf_counter() - start
     for row in rows:
         row["wall_s"] = wall
-    return {"rows": rows, "call_s": call_s, "wall_s": wall}
+    return {"rows": rows, "call_s": call_s, "call_cpu_s": call_cpu_s, "wall_s": wall,
+            "cpu_s": time.process_time() - cpu_start}
 
 
 def _answer_from_result(row: dict, result: Any) -> None:
@@ -285,6 +290,10 @@ class GridReport:
     fallbacks: int = 0
     wall_s: float = 0.0
     busy_s: float = 0.0  # seconds inside initializer and solver calls, all workers together
+    job_s: float = 0.0  # seconds the workers spent on jobs (calls plus decoding and row building)
+    busy_cpu_s: float = 0.0  # CPU seconds inside initializer and solver calls
+    job_cpu_s: float = 0.0  # CPU seconds of whole jobs in the workers
+    setup_s: float = 0.0  # driver time before the first job was handed out
     workers: int = 1
     skipped_solvers: dict[str, str] = field(default_factory=dict)
     skipped_initializers: dict[str, str] = field(default_factory=dict)
@@ -297,40 +306,41 @@ class GridReport:
 
 
 def resolve_solvers(requested: Sequence[str] | str) -> tuple[tuple[str, ...], dict[str, str]]:
-    """(usable solver names, {skipped name: reason}); unknown names are an error."""
+    """(usable solver names, {skipped name: reason}); unknown names are an error.
+
+    Only the named solvers are imported (`all` imports every registered one)."""
     from olistvrp import solvers as registry
 
-    available = tuple(registry.available_solvers())
-    status = getattr(registry, "solver_status", None)
-    reasons: dict[str, str | None] = status() if status else {}
-    known = set(available) | set(reasons)
-    names = list(reasons or available) if requested == "all" else list(requested)
+    names = list(registry.SOLVERS) if requested == "all" else list(requested)
     usable, skipped = [], {}
     for name in names:
-        if name in available:
+        if name not in registry.SOLVERS:
+            raise ValueError(f"unknown solver {name!r}; registered: {', '.join(sorted(registry.SOLVERS))}")
+        try:
+            registry.get_solver(name)
             usable.append(name)
-        elif name in known:
-            skipped[name] = reasons.get(name) or "not available here"
-        else:
-            raise ValueError(f"unknown solver {name!r}; known: {', '.join(sorted(known))}")
+        except registry.SolverUnavailable as error:
+            skipped[name] = str(error)
     return tuple(usable), skipped
 
 
 def resolve_initializers(requested: Sequence[str] | str) -> tuple[tuple[str, ...], dict[str, str]]:
+    """(usable initializer names, {skipped name: reason}); `none` = no injection."""
     from olistvrp import initializers as registry
 
-    reasons = registry.initializer_status()
-    names = list(reasons) if requested == "all" else list(requested)
+    names = list(registry.REGISTRY) if requested == "all" else list(requested)
     usable, skipped = [], {}
     for name in names:
         if name == NO_INIT:
             usable.append(name)
-        elif name not in reasons:
-            raise ValueError(f"unknown initializer {name!r}; registered: {', '.join(reasons)}, or none")
-        elif reasons[name] is None:
+            continue
+        if name not in registry.REGISTRY:
+            raise ValueError(f"unknown initializer {name!r}; registered: {', '.join(registry.REGISTRY)}, or none")
+        try:
+            registry.get_initializer(name)
             usable.append(name)
-        else:
-            skipped[name] = reasons[name]
+        except registry.InitializerUnavailable as error:
+            skipped[name] = str(error)
     return tuple(usable), skipped
 
 
@@ -422,6 +432,8 @@ def run_grid(
     """Run every missing row of the grid on `backend`, appending as jobs finish, then compact."""
     from tqdm import tqdm
 
+    from olistvrp.evaluate.store import ResultStore, row_key
+
     started = time.perf_counter()
     report = GridReport(workers=int(getattr(backend, "workers", 1)))
     if instances is None:
@@ -462,6 +474,7 @@ def run_grid(
 
     inits = store.load_inits()
     todo = [j for j in init_jobs if j["id"] not in inits]
+    report.setup_s = time.perf_counter() - started
     report.init_jobs = len(todo)
     if todo:
         bar = tqdm(total=len(todo), desc="initializers", unit="run", file=sys.stderr, disable=not progress)
@@ -471,6 +484,9 @@ def run_grid(
                 outcome = {"routes": [], "wall_s": 0.0, "fallback": None, "n_candidates": 0, "candidates_meet_fleet": 0,
                            "error": f"initializer {job['initializer']!r}: {outcome['failed']}", "call_s": 0.0}
             report.busy_s += float(outcome.get("call_s", 0.0))
+            report.job_s += float(outcome.get("job_s", 0.0))
+            report.busy_cpu_s += float(outcome.get("call_cpu_s", 0.0))
+            report.job_cpu_s += float(outcome.get("job_cpu_s", 0.0))
             store.save_init(job["id"], outcome)
             inits[job["id"]] = outcome
             bar.update(1)
@@ -480,8 +496,10 @@ def run_grid(
         if job["initializer"] != NO_INIT:
             job["init"] = inits[init_job_id(config, job["instance"]["name"], job["initializer"], job["seed"])]
     report.jobs = len(solve_jobs)
-    bar = tqdm(total=round(sum(max(j["budgets"]) for j in solve_jobs), 3), desc="solver runs", unit="budget-s",
-               file=sys.stderr, disable=not progress, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} budget-s [{elapsed}<{remaining}]")
+    # Progress in budget-seconds, so the ETA weighs a 10 s run ten times a 1 s one.
+    weights = [int(round(1000 * max(j["budgets"]))) for j in solve_jobs]
+    bar = tqdm(total=sum(weights), desc="solver runs", file=sys.stderr, disable=not progress,
+               bar_format="{l_bar}{bar}| {percentage:.0f}% of " + f"{sum(weights) / 1000:.1f}" + " budget-s [{elapsed}<{remaining}]")
     for index, result in backend.imap_unordered(SOLVE_JOB, solve_jobs):
         job = solve_jobs[index]
         if "failed" in result:
@@ -491,11 +509,14 @@ def run_grid(
         else:
             rows = result["rows"]
             report.busy_s += float(result.get("call_s", 0.0))
+            report.job_s += float(result.get("wall_s", 0.0))
+            report.busy_cpu_s += float(result.get("call_cpu_s", 0.0))
+            report.job_cpu_s += float(result.get("cpu_s", 0.0))
         assert all(row_key(r) not in done for r in rows)
         store.append(rows, job["id"])
         report.rows_written += len(rows)
         report.fallbacks += sum(1 for r in rows if r["fallback"])
-        bar.update(max(job["budgets"]))
+        bar.update(weights[index])
     bar.close()
     store.compact()
     report.wall_s = time.perf_counter() - started

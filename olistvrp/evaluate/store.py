@@ -65,8 +65,9 @@ SCHEMA = pa.schema(
     ]
 )
 COLUMNS = tuple(SCHEMA.names)
-# Columns that vary between identical runs (wall-clock dependent).
-TIMING_COLUMNS = ("init_s", "solver_s", "wall_s", "trace")
+# Columns that vary between identical runs: timings, the anytime trace, and
+# notes (they report wall-clock observations such as a solver's overrun).
+TIMING_COLUMNS = ("init_s", "solver_s", "wall_s", "trace", "notes")
 META_KEY = b"olistvrp.evaluate"
 
 
@@ -83,7 +84,21 @@ def rows_to_table(rows: Iterable[Mapping[str, Any]]) -> pa.Table:
     missing = [c for c in COLUMNS if rows and c not in rows[0]]
     if missing:
         raise ValueError(f"result rows lack columns {missing}")
-    return pa.Table.from_pylist([{c: r.get(c) for c in COLUMNS} for r in rows], schema=SCHEMA)
+    return pa.Table.from_pylist([{c: _clean(c, r.get(c)) for c in COLUMNS} for r in rows], schema=SCHEMA)
+
+
+_FLOAT_COLUMNS = {f.name for f in SCHEMA if pa.types.is_floating(f.type)}
+
+
+def _clean(column: str, value: Any) -> Any:
+    """Rows that went through pandas carry NaN / pd.NA for missing ints and strings."""
+    if value is None or column in _FLOAT_COLUMNS:
+        return value
+    if value is pd.NA or (isinstance(value, float) and value != value):
+        return None
+    if hasattr(value, "item"):  # numpy scalars
+        return value.item()
+    return value
 
 
 def _sorted(df: pd.DataFrame) -> pd.DataFrame:

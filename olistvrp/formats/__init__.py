@@ -19,12 +19,20 @@ def load_any(path: str | Path) -> list[Instance]:
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such dataset file or folder")
     if path.is_dir():
+        # One kind per folder, in this order: native files, .vrp files, pickles.
+        from olistvrp.formats.native import load_native, native_files
+
+        if native_files(path):
+            return load_native(path)
         vrp_files = sorted(path.glob("*.vrp"))
         if vrp_files:
             return [_read_vrp(p) for p in vrp_files]
-        from olistvrp.formats.native import load_native
+        pickles = sorted([*path.glob("*.pkl"), *path.glob("*.pickle")])
+        if pickles:
+            from olistvrp.formats.pickle import read_pickle
 
-        return load_native(path)
+            return [inst for p in pickles for inst in read_pickle(p)]
+        raise FileNotFoundError(f"{path}: no dataset files here (instances-*.npz, *.vrp or *.pkl)")
     suffix = path.suffix.lower()
     if suffix == ".vrp":
         return [_read_vrp(path)]

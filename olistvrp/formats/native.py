@@ -19,9 +19,10 @@ written without pandas' index metadata.
 
 from __future__ import annotations
 
-import io
+import contextlib
 import json
 import os
+import sys
 import zipfile
 from pathlib import Path
 from typing import Any, Iterable, Sequence
@@ -40,54 +41,10 @@ def native_stem(split: str, size: int) -> str:
     return f"instances-{split}-n{size}"
 
 
-def _compact_int(array: np.ndarray) -> np.ndarray:
-    """int32 when every value fits (road seconds do), else int64: halves the files."""
-    info = np.iinfo(np.int32)
-    if array.size == 0 or (array.min() >= info.min and array.max() <= info.max):
-        return array.astype(np.int32)
-    return array.astype(np.int64)
-
-
-def _arrays(instances: Sequence[Instance], meta: dict[str, Any]) -> dict[str, np.ndarray]:
-    sizes = {inst.size for inst in instances}
-    if len(sizes) != 1:
-        raise ValueError(f"one native file holds one instance size; got sizes {sorted(sizes)}")
-    has_coords = {inst.lat is not None and inst.lng is not None for inst in instances}
-    if len(has_coords) != 1:
-        raise ValueError("instances of one native file must all have lat/lng or all lack them")
-    arrays: dict[str, np.ndarray] = {
-        "cost": _compact_int(np.stack([inst.cost for inst in instances])),
-        "demand": _compact_int(np.stack([inst.demand for inst in instances])),
-        "capacity": np.array([inst.capacity for inst in instances], dtype=np.int64),
-        "fleet": np.array([inst.fleet for inst in instances], dtype=np.int64),
-        "x": np.stack([inst.x for inst in instances]),
-        "y": np.stack([inst.y for inst in instances]),
-        "name": np.array([inst.name for inst in instances], dtype=str),
-        "city": np.array([inst.city for inst in instances], dtype=str),
-        "split": np.array([inst.split for inst in instances], dtype=str),
-        "cost_unit": np.array([inst.cost_unit for inst in instances], dtype=str),
-        "seed": np.array([inst.seed if inst.seed is not None else 0 for inst in instances], dtype=np.int64),
-        "has_seed": np.array([inst.seed is not None for inst in instances], dtype=bool),
-        "provenance": np.array([json.dumps(dict(inst.provenance), sort_keys=True) for inst in instances], dtype=str),
-        "meta": np.array(json.dumps({"format": FORMAT, "version": VERSION, **meta}, sort_keys=True, default=str)),
-    }
-    if has_coords == {True}:
-        arrays["lat"] = np.stack([inst.lat for inst in instances])
-        arrays["lng"] = np.stack([inst.lng for inst in instances])
-    return arrays
-
-
-def _write_npz(path: Path, arrays: dict[str, np.ndarray], compresslevel: int) -> None:
-    with atomic_path(path) as tmp:
-        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=compresslevel) as zf:
-            for key in sorted(arrays):
-                info = zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_DATE)
-                info.compress_type = zipfile.ZIP_DEFLATED
-                info.external_attr = 0o644 << 16
-                array = arrays[key] if arrays[key].flags.c_contiguous else arrays[key].copy()  # keeps 0-d
-                with zf.open(info, "w", force_zip64=True) as handle:
-                    np.lib.format.write_array(handle, array, allow_pickle=False)
-        _chmod_readable(tmp)
+def _cost_dtype(instances: Sequence[Instance]) -> np.dtype:
+    """int32 when every cost fits (road seconds do), else int64: halves the files."""
+    top = max(int(inst.cost.max()) for inst in instances)
+    return np.dtype(np.int32) if top <= np.iinfo(np.int32).max else np.dtype(np.int64)
 
 
 def _chmod_readable(path: Path) -> None:
@@ -97,21 +54,129 @@ def _chmod_readable(path: Path) -> None:
     os.chmod(path, 0o666 & ~umask)
 
 
-def _index_table(instances: Sequence[Instance], file_name: str):
-    import pandas as pd
+def _zip_info(name: str) -> zipfile.ZipInfo:
+    info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = 0o644 << 16
+    return info
 
-    return pd.DataFrame({
-        "name": [inst.name for inst in instances],
-        "split": [inst.split for inst in instances],
-        "size": np.array([inst.size for inst in instances], dtype=np.int64),
-        "capacity": np.array([inst.capacity for inst in instances], dtype=np.int64),
-        "fleet": np.array([inst.fleet for inst in instances], dtype=np.int64),
-        "fleet_lower_bound": np.array([inst.fleet_lower_bound for inst in instances], dtype=np.int64),
-        "seed": pd.array([inst.seed for inst in instances], dtype="Int64"),
-        "provenance": [json.dumps(dict(inst.provenance), sort_keys=True) for inst in instances],
-        "file": file_name,
-        "row": np.arange(len(instances), dtype=np.int64),
-    })
+
+class NativeWriter:
+    """Streams one native file: the (B, N, N) cost entry is written instance by
+    instance, so a large train set never needs a stacked copy in memory; the
+    small per-instance fields are kept and written on close.
+
+        with NativeWriter(folder, stem, n=B, size=N) as writer:
+            for chunk in chunks:
+                writer.add(chunk)
+    """
+
+    def __init__(self, folder: str | Path, stem: str, *, n: int, size: int, cost_dtype: Any = np.int32,
+                 meta: dict[str, Any] | None = None, compresslevel: int = 1) -> None:
+        if n < 1:
+            raise ValueError("no instances to write")
+        self.folder, self.stem, self.n, self.size = Path(folder), stem, int(n), int(size)
+        self.cost_dtype = np.dtype(cost_dtype)
+        self.meta = dict(meta or {})
+        self.compresslevel = compresslevel
+        self.path = self.folder / f"{stem}.npz"
+        self.records: list[dict[str, Any]] = []
+        self._names: set[str] = set()
+
+    def __enter__(self) -> "NativeWriter":
+        self._stack = contextlib.ExitStack()
+        self._tmp = self._stack.enter_context(atomic_path(self.path))
+        self._zip = self._stack.enter_context(
+            zipfile.ZipFile(self._tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=self.compresslevel))
+        self._cost = self._zip.open(_zip_info("cost.npy"), "w", force_zip64=True)
+        header = {"descr": np.lib.format.dtype_to_descr(self.cost_dtype), "fortran_order": False,
+                  "shape": (self.n, self.size, self.size)}
+        np.lib.format.write_array_header_2_0(self._cost, header)
+        return self
+
+    def add(self, instances: Iterable[Instance]) -> None:
+        limit = np.iinfo(self.cost_dtype).max
+        for inst in instances:
+            if inst.size != self.size:
+                raise ValueError(f"one native file holds one instance size; got {inst.size} in a file of {self.size}")
+            if inst.name in self._names:
+                raise ValueError(f"instance names must be unique within a file; {inst.name!r} repeats")
+            if len(self.records) >= self.n:
+                raise ValueError(f"more than the announced {self.n} instances")
+            if int(inst.cost.max()) > limit:
+                raise ValueError(f"{inst.name}: a cost of {int(inst.cost.max())} does not fit {self.cost_dtype}")
+            self._names.add(inst.name)
+            self._cost.write(np.ascontiguousarray(inst.cost, dtype=self.cost_dtype).tobytes())
+            self.records.append({
+                "name": inst.name, "demand": inst.demand, "capacity": inst.capacity, "fleet": inst.fleet,
+                "fleet_lower_bound": inst.fleet_lower_bound, "x": inst.x, "y": inst.y, "lat": inst.lat,
+                "lng": inst.lng, "city": inst.city, "split": inst.split, "cost_unit": inst.cost_unit,
+                "seed": inst.seed, "provenance": json.dumps(dict(inst.provenance), sort_keys=True),
+            })
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        try:
+            self._cost.close()
+            if exc_type is None:
+                if len(self.records) != self.n:
+                    raise ValueError(f"{self.path}: {len(self.records)} instances written, {self.n} announced")
+                for key, array in sorted(self._small_arrays().items()):
+                    with self._zip.open(_zip_info(f"{key}.npy"), "w", force_zip64=True) as handle:
+                        np.lib.format.write_array(handle, array, allow_pickle=False)
+                self._zip.close()
+                _chmod_readable(self._tmp)
+        except BaseException:
+            self._stack.__exit__(*sys.exc_info())  # the temporary file is removed
+            raise
+        # On an exception in the block the stack discards the temporary file too.
+        self._stack.__exit__(exc_type, exc, tb)
+        if exc_type is None:
+            with atomic_path(self.folder / f"{self.stem}.parquet") as tmp:
+                self._index_table().to_parquet(tmp, index=False)
+                _chmod_readable(tmp)
+
+    def _small_arrays(self) -> dict[str, np.ndarray]:
+        r = self.records
+        has_coords = {rec["lat"] is not None and rec["lng"] is not None for rec in r}
+        if len(has_coords) != 1:
+            raise ValueError("instances of one native file must all have lat/lng or all lack them")
+        demand = np.stack([rec["demand"] for rec in r])
+        arrays: dict[str, np.ndarray] = {
+            "demand": demand.astype(np.int32) if demand.max() <= np.iinfo(np.int32).max else demand,
+            "capacity": np.array([rec["capacity"] for rec in r], dtype=np.int64),
+            "fleet": np.array([rec["fleet"] for rec in r], dtype=np.int64),
+            "x": np.stack([rec["x"] for rec in r]),
+            "y": np.stack([rec["y"] for rec in r]),
+            "name": np.array([rec["name"] for rec in r], dtype=str),
+            "city": np.array([rec["city"] for rec in r], dtype=str),
+            "split": np.array([rec["split"] for rec in r], dtype=str),
+            "cost_unit": np.array([rec["cost_unit"] for rec in r], dtype=str),
+            "seed": np.array([rec["seed"] if rec["seed"] is not None else 0 for rec in r], dtype=np.int64),
+            "has_seed": np.array([rec["seed"] is not None for rec in r], dtype=bool),
+            "provenance": np.array([rec["provenance"] for rec in r], dtype=str),
+            "meta": np.array(json.dumps({"format": FORMAT, "version": VERSION, **self.meta}, sort_keys=True, default=str)),
+        }
+        if has_coords == {True}:
+            arrays["lat"] = np.stack([rec["lat"] for rec in r])
+            arrays["lng"] = np.stack([rec["lng"] for rec in r])
+        return arrays
+
+    def _index_table(self):
+        import pandas as pd
+
+        r = self.records
+        return pd.DataFrame({
+            "name": [rec["name"] for rec in r],
+            "split": [rec["split"] for rec in r],
+            "size": np.full(len(r), self.size, dtype=np.int64),
+            "capacity": np.array([rec["capacity"] for rec in r], dtype=np.int64),
+            "fleet": np.array([rec["fleet"] for rec in r], dtype=np.int64),
+            "fleet_lower_bound": np.array([rec["fleet_lower_bound"] for rec in r], dtype=np.int64),
+            "seed": pd.array([rec["seed"] for rec in r], dtype="Int64"),
+            "provenance": [rec["provenance"] for rec in r],
+            "file": self.path.name,
+            "row": np.arange(len(r), dtype=np.int64),
+        })
 
 
 def write_native(
@@ -126,22 +191,18 @@ def write_native(
     instances = list(instances)
     if not instances:
         raise ValueError("no instances to write")
+    sizes = {inst.size for inst in instances}
+    if len(sizes) != 1:
+        raise ValueError(f"one native file holds one instance size; got sizes {sorted(sizes)}")
     if stem is None:
         splits = {inst.split for inst in instances}
         if len(splits) != 1:
             raise ValueError(f"one native file holds one split; got {sorted(splits)}")
         stem = native_stem(splits.pop(), instances[0].size)
-    names = [inst.name for inst in instances]
-    if len(set(names)) != len(names):
-        dup = next(n for n in names if names.count(n) > 1)
-        raise ValueError(f"instance names must be unique within a file; {dup!r} repeats")
-    folder = Path(folder)
-    npz_path = folder / f"{stem}.npz"
-    _write_npz(npz_path, _arrays(instances, dict(meta or {})), compresslevel)
-    with atomic_path(folder / f"{stem}.parquet") as tmp:
-        _index_table(instances, npz_path.name).to_parquet(tmp, index=False)
-        _chmod_readable(tmp)
-    return npz_path
+    with NativeWriter(folder, stem, n=len(instances), size=instances[0].size, cost_dtype=_cost_dtype(instances),
+                      meta=meta, compresslevel=compresslevel) as writer:
+        writer.add(instances)
+    return writer.path
 
 
 def read_native_meta(path: str | Path) -> dict[str, Any]:

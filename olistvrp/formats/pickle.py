@@ -64,7 +64,7 @@ def write_pickle(path: str | Path, instances: Sequence[Instance]) -> Path:
     return path
 
 
-def read_pickle(path: str | Path, *, exact_fleet: bool = True) -> list[Instance]:
+def read_pickle(path: str | Path, *, exact_fleet: bool | str = "bnb") -> list[Instance]:
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such pickle file")

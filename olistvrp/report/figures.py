@@ -8,18 +8,21 @@ when the results hold no data for it. Figure numbers follow the EARLI paper.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Any, Mapping
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from olistvrp.evaluate import stats  # noqa: E402
 
 MAIN_TAGS = "{}"
+MAX_GROUPS = 3  # (dataset, size) rows drawn in Figure 3
 PIPELINE_STYLE = {"color": "black", "linestyle": "--"}
 FOCUS = ("earli", "nn", "tnt", "qbl")  # which initializer a single-method figure shows, in preference
 
@@ -53,9 +56,38 @@ def _panels(n: int, width: float = 4.6, height: float = 3.6, rows: int = 1):
     return fig, axes
 
 
-def _band(ax, x, table: pd.DataFrame, value: str, label: str, **style) -> None:
+def _band(ax, x, table: pd.DataFrame, value: str, label: str, **style) -> bool:
+    """A line with its CI band; False (nothing drawn) when every value is missing."""
+    keep = table[value].notna().to_numpy()
+    if not keep.any():
+        return False
+    x = np.asarray(x)[keep]
+    table = table[keep]
     line = ax.plot(x, _pct(table[value]), marker="o", label=label, **style)[0]
     ax.fill_between(x, _pct(table["ci_lo"]), _pct(table["ci_hi"]), color=line.get_color(), alpha=0.18, linewidth=0)
+    return True
+
+
+def _finish(ax, drawn: bool, log_x: bool, why: str = "no instance where every method was feasible") -> None:
+    if drawn:
+        if log_x:
+            ax.set_xscale("log")
+            ticks = sorted({float(x) for line in ax.get_lines() for x in line.get_xdata()})
+            ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+            ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, why, transform=ax.transAxes, ha="center", va="center", fontsize=9, wrap=True)
+    ax.grid(alpha=0.3)
+
+
+def _counts(table: pd.DataFrame) -> str:
+    """'8 instances' or '7-8 instances (up to 1 excluded)': the common sets differ per budget."""
+    if table.empty:
+        return "no instances"
+    lo, hi, excluded = int(table["n_instances"].min()), int(table["n_instances"].max()), int(table["excluded"].max())
+    used = f"{hi}" if lo == hi else f"{lo}-{hi}"
+    return f"{used} instances" + (f" (up to {excluded} excluded)" if excluded else "")
 
 
 def _solver_groups(df: pd.DataFrame) -> tuple[list[str], pd.DataFrame]:
@@ -85,29 +117,36 @@ def figure_gap_vs_budget(df: pd.DataFrame):
         return None, "no results"
     if df["budget_s"].nunique() < 2:
         return None, "needs at least two budgets"
-    panels = solvers or sorted(pipelines["solver"].unique())
-    fig, axes = _panels(len(panels))
+    # One panel per solver (its initializers compared on a common set of instances);
+    # complete pipelines (deepaco) share one panel, as they have no initializer.
+    # One row of panels per (dataset, size): gaps of different problems are not pooled.
+    groups = df.groupby(["dataset", "customers"]).size().sort_values(ascending=False, kind="mergesort")
+    groups = list(groups.index[:MAX_GROUPS])
+    columns = solvers + (["complete pipelines"] if not pipelines.empty else [])
+    fig, axes = _panels(len(columns) * len(groups), rows=len(groups))
     colours = _colours(_initializer_order(df["initializer"].unique()))
-    for ax, solver in zip(axes.flat, panels):
-        rows = pd.concat([df[(df["solver"] == solver) & (df["initializer"] != "none")], pipelines])
-        table = stats.mean_gaps(rows, scope=("budget_s",), by=("solver", "initializer"))
-        for (name, init), part in table.groupby(["solver", "initializer"], sort=False):
-            part = part.sort_values("budget_s")
-            style = PIPELINE_STYLE if init == "none" else {"color": colours[init]}
-            _band(ax, part["budget_s"], part, "mean_gap", stats.method_label(name, init) if init == "none" else init, **style)
-        n = int(table["n_instances"].max()) if len(table) else 0
-        excluded = int(table["excluded"].max()) if len(table) else 0
-        ax.set_xscale("log")
-        ax.set_xlabel("time budget (s, log scale)")
-        ax.set_ylabel("mean gap to best known (%)")
-        ax.set_title(f"{solver}: {n} instances ({excluded} excluded)")
-        ax.grid(alpha=0.3)
-        ax.legend(title="initializer", fontsize=8)
-    for ax in list(axes.flat)[len(panels):]:
-        ax.axis("off")
+    for r, (dataset, customers) in enumerate(groups):
+        here = df[(df["dataset"] == dataset) & (df["customers"] == customers)]
+        for c, title in enumerate(columns):
+            ax = axes[r, c]
+            if title == "complete pipelines":
+                rows = here[here["initializer"] == "none"]
+            else:
+                rows = here[(here["solver"] == title) & (here["initializer"] != "none")]
+            table = stats.mean_gaps(rows, scope=("budget_s",), by=("solver", "initializer"))
+            drawn = False
+            for (name, init), part in table.groupby(["solver", "initializer"], sort=False):
+                part = part.sort_values("budget_s")
+                style = {"color": colours[init]} if init != "none" else {}
+                drawn |= _band(ax, part["budget_s"], part, "mean_gap", name if init == "none" else init, **style)
+            ax.set_xlabel("time budget (s, log scale)")
+            ax.set_ylabel("mean gap to best known (%)")
+            ax.set_title(f"{title}, {Path(str(dataset)).name} N-1={customers}\n{_counts(table)}", fontsize=10)
+            _finish(ax, drawn, log_x=True, why="no rows" if rows.empty else "no instance where every method was feasible")
     fig.suptitle("Gap vs time budget (paper Fig. 3); bands: 95% bootstrap CI over instances")
     fig.tight_layout()
-    return fig, "Mean gap to the best-known cost per solver and initializer vs time budget (instances where every method was feasible)."
+    return fig, ("Mean gap to the best-known cost vs time budget, one panel per solver, one line per initializer "
+                 "(instances where every line of the panel was feasible; the title gives how many were excluded).")
 
 
 # -- Figure 4: initializers vs problem size ----------------------------------------------------
@@ -126,15 +165,15 @@ def figure_gap_vs_size(df: pd.DataFrame, budget: float | None = None):
     for ax, solver in zip(axes.flat, panels):
         part_rows = pd.concat([rows[(rows["solver"] == solver) & (rows["initializer"] != "none")], pipelines])
         table = stats.mean_gaps(part_rows, scope=("customers",), by=("solver", "initializer"))
+        drawn = False
         for (name, init), part in table.groupby(["solver", "initializer"], sort=False):
             part = part.sort_values("customers")
             style = PIPELINE_STYLE if init == "none" else {"color": colours[init]}
-            _band(ax, part["customers"], part, "mean_gap", name if init == "none" else init, **style)
+            drawn |= _band(ax, part["customers"], part, "mean_gap", name if init == "none" else init, **style)
         ax.set_xlabel("customers per instance (N - 1)")
         ax.set_ylabel("mean gap to best known (%)")
         ax.set_title(f"{solver} at a {budget:g} s budget")
-        ax.grid(alpha=0.3)
-        ax.legend(title="initializer", fontsize=8)
+        _finish(ax, drawn, log_x=False)
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
     sizes = sorted(rows["customers"].unique())
@@ -157,17 +196,16 @@ def figure_win_ratio(df: pd.DataFrame):
     fig, axes = _panels(len(solvers))
     colours = _colours(_initializer_order(df["initializer"].unique()))
     for ax, solver in zip(axes.flat, solvers):
+        drawn = False
         for init, part in table[table["solver"] == solver].groupby("initializer", sort=False):
             part = part.sort_values("budget_s")
-            _band(ax, part["budget_s"], part, "win_ratio", init, color=colours[init])
+            drawn |= _band(ax, part["budget_s"], part, "win_ratio", init, color=colours[init])
         ax.axhline(50, color="grey", linestyle=":", linewidth=1)
-        ax.set_xscale("log")
         ax.set_ylim(0, 100)
         ax.set_xlabel("time budget (s, log scale)")
         ax.set_ylabel("wins vs random start (% of decisive instances)")
         ax.set_title(solver)
-        ax.grid(alpha=0.3)
-        ax.legend(title="initializer", fontsize=8)
+        _finish(ax, drawn, log_x=table["budget_s"].nunique() > 1)
     for ax in list(axes.flat)[len(solvers):]:
         ax.axis("off")
     fig.suptitle("Win ratio against the solver's random start (paper Fig. 5a); ties excluded")
@@ -331,15 +369,14 @@ def figure_train_size(df: pd.DataFrame):
     for ax, solver in zip(axes.flat, solvers):
         part_rows = rows[rows["solver"] == solver]
         table = stats.mean_gaps(part_rows, scope=("budget_s",), by=("train_size",))
+        drawn = False
         for budget, part in table.groupby("budget_s"):
             part = part.sort_values("train_size")
-            _band(ax, part["train_size"], part, "mean_gap", f"{budget:g} s", color=colours[f"{budget:g}"])
-        ax.set_xscale("log")
+            drawn |= _band(ax, part["train_size"], part, "mean_gap", f"{budget:g} s", color=colours[f"{budget:g}"])
         ax.set_xlabel("training instances (log scale)")
         ax.set_ylabel("mean gap to best known (%)")
         ax.set_title(solver)
-        ax.grid(alpha=0.3)
-        ax.legend(title="budget", fontsize=8)
+        _finish(ax, drawn, log_x=True)
     fig.suptitle("Sensitivity to the training-set size (paper Fig. 9)")
     fig.tight_layout()
     return fig, "Mean gap of runs tagged train_size=N vs N, one line per budget; bands: 95% bootstrap CI."

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import re
 import sys
 from pathlib import Path
 from typing import Callable, Mapping
@@ -43,7 +45,9 @@ def _save(fig, path: Path) -> None:
 
 def tables(df: pd.DataFrame) -> dict[str, pd.DataFrame]:
     main = figures.main_rows(df)
-    mean_gap = stats.mean_gaps(main, scope=("dataset", "customers", "budget_s"), by=("method",))
+    # Each solver's initializers are compared on their own common set (as the
+    # paper's Extended Data tables do); a complete pipeline forms its own set.
+    mean_gap = stats.mean_gaps(main, scope=("dataset", "customers", "solver", "budget_s"), by=("method",))
     return {
         "mean_gap": mean_gap,
         "win_ratio": stats.win_ratios(df, scope=("tags", "solver", "budget_s")),
@@ -129,9 +133,10 @@ def _index_text(results, df, meta, parts, made, captions, has_external) -> str:
     lines += ["| item | value |", "|---|---|"] + [f"| {k} | {v} |" for k, v in summary] + [""]
 
     lines += ["## Mean gap to best known (%), with 95% CI", "",
-              "Untagged (main) runs. `excluded`: instances left out because some method had no feasible solution.", ""]
+              "Untagged (main) runs. Each solver's methods are averaged over the instances where all of them were feasible; "
+              "`excluded` counts the instances left out.", ""]
     lines.append(_markdown(_gap_pivot(parts["mean_gap"])) if not parts["mean_gap"].empty else "_(no rows)_\n")
-    excl = parts["mean_gap"].groupby(["dataset", "customers", "budget_s"])[["n_instances", "excluded"]].max().reset_index()
+    excl = parts["mean_gap"].groupby(["dataset", "customers", "solver", "budget_s"])[["n_instances", "excluded"]].max().reset_index()
     lines += ["Instances used / excluded per budget:", "", _markdown(excl)]
 
     lines += ["## Win ratio against the random start", "",
@@ -151,6 +156,21 @@ def _index_text(results, df, meta, parts, made, captions, has_external) -> str:
         fe = fe.reset_index()
     lines.append(_markdown(fe))
 
+    lines += ["## Errors, fallbacks and notes", "",
+              "Every distinct message stored in the results (measured numbers shown as #), with the number of rows that carry it.", ""]
+    messages = []
+    for column in ("errors", "notes"):
+        for text in df[column].dropna():
+            messages.extend((column, m) for m in json.loads(text))
+    messages.extend(("fallback", m) for m in df["fallback"].dropna())
+    if messages:
+        # Measured numbers (0.064 s, ...) would split one message into many.
+        messages = [(kind, re.sub(r"\d+\.\d{2,}", "#", m)) for kind, m in messages]
+        counted = pd.DataFrame(messages, columns=["kind", "message"]).value_counts().reset_index(name="rows")
+        counted["message"] = counted["message"].str.slice(0, 200).str.replace("|", "/")
+        lines.append(_markdown(counted.head(25)))
+    else:
+        lines.append("_(none)_\n")
     lines += ["## Figures", ""]
     for name, title, _ in figures.FIGURES:
         got = made[name]

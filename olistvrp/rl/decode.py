@@ -68,8 +68,9 @@ def rollout(
     keys = ("a", "lp", "v", "c", "cl", "cd", "op", "ac", "cur", "ctx", "m")
     out: dict[str, list[torch.Tensor]] = {k: [] for k in keys}
     limit = 2 * batch.size + 1  # N-1 customers and at most N-1 depot returns
-    for _ in range(limit):
-        if env.all_finished():
+    for t in range(limit):
+        # Checking is a sync of a few ops; every 8 steps suffices (finished rows pad at zero cost).
+        if t % 8 == 0 and env.all_finished():
             break
         mask = env.mask()
         context = env.context()
@@ -83,28 +84,32 @@ def rollout(
             probs = torch.softmax(logits / temperature, dim=-1)
         if sample_any:
             action = torch.where(greedy_rows, action, _sample(probs, generator))
-        lp = logp_all.gather(1, action[:, None]).squeeze(1) if record else torch.zeros(r)
         info = env.step(action)
         out["a"].append(action)
-        out["lp"].append(torch.where(info.active, lp, torch.zeros_like(lp)))
+        out["c"].append(info.cost)
+        out["cd"].append(info.closed)
+        out["ac"].append(info.active)
         if value is not None:
             out["v"].append(value)
-        out["c"].append(info.cost)
-        out["cl"].append(info.closed_load)
-        out["cd"].append(info.closed)
-        out["op"].append(info.opened)
-        out["ac"].append(info.active)
         if record:
+            lp = logp_all.gather(1, action[:, None]).squeeze(1)
+            out["lp"].append(torch.where(info.active, lp, torch.zeros_like(lp)))
+            out["cl"].append(info.closed_load)
+            out["op"].append(info.opened)
             out["cur"].append(current)
             out["ctx"].append(context)
             out["m"].append(mask)
     if not env.all_finished():  # pragma: no cover - the masks make this unreachable
         raise RuntimeError("decoding did not finish within 2N steps")
     stack = lambda k: torch.stack(out[k], dim=1) if out[k] else None  # noqa: E731
+    actions = stack("a")
+    zeros = torch.zeros(actions.shape)
+    # Inference skips recording what only training reads (log-probs, loads, states).
     return Rollout(
-        actions=stack("a"), logp=stack("lp"), values=stack("v"), step_cost=stack("c"), closed_load=stack("cl"),
-        closed=stack("cd"), opened=stack("op"), active=stack("ac"), current=stack("cur"), context=stack("ctx"),
-        mask=stack("m"),
+        actions=actions, logp=stack("lp") if record else zeros, values=stack("v"), step_cost=stack("c"),
+        closed_load=stack("cl") if record else zeros.long(), closed=stack("cd"),
+        opened=stack("op") if record else zeros.bool(), active=stack("ac"), current=stack("cur"),
+        context=stack("ctx"), mask=stack("m"),
     )
 
 

@@ -1,11 +1,15 @@
 """A batched CVRP environment in torch over explicit (asymmetric) cost matrices.
 
-State per row: the current node, the load of the open route, the visited set.
-A move to a customer serves it; a move to the depot closes the route. Masks
-forbid visited customers, customers that do not fit in the remaining
-capacity, and depot-to-depot moves (no empty routes). A row is finished when
-every customer is served and the vehicle is back at the depot; finished rows
-keep "moving" to the depot at zero cost so the batch steps in lock-step.
+State per row: the current node, the remaining capacity of the open route,
+the unvisited set. A move to a customer serves it; a move to the depot closes
+the route. Masks forbid visited customers, customers that do not fit in the
+remaining capacity, and depot-to-depot moves (no empty routes). A row is
+finished when every customer is served and the vehicle is back at the depot;
+finished rows keep "moving" to the depot at zero cost so the batch steps in
+lock-step.
+
+The decoder calls `mask`, `context` and `step` once per node visited, so
+they are written with few tensor operations (the inference hot loop).
 """
 
 from __future__ import annotations
@@ -31,29 +35,37 @@ class CVRPEnv:
         self.batch = batch
         b, n = batch.demand.shape
         self.rows = torch.arange(b)
+        self.n_customers = n - 1
+        self.capacity = batch.capacity
         self.current = torch.zeros(b, dtype=torch.long)
-        self.load = torch.zeros(b, dtype=torch.long)
-        self.visited = torch.zeros(b, n, dtype=torch.bool)
-        self.visited[:, 0] = True  # the depot is never a customer to serve
+        self.remaining_cap = batch.capacity.clone()
+        self.unvisited = torch.ones(b, n, dtype=torch.bool)
+        self.unvisited[:, 0] = False  # the depot is never a customer to serve
         self.n_left = torch.full((b,), n - 1, dtype=torch.long)
         self.demand_left = batch.demand.sum(dim=1)
-        self.total_demand = self.demand_left.clone()
-        self.n_customers = n - 1
+        self._inv_q = 1.0 / batch.capacity.double()
+        self._inv_total = 1.0 / self.demand_left.double().clamp_min(1)
+        self._zero = torch.zeros(b, dtype=torch.long)
 
     @property
     def finished(self) -> torch.Tensor:
         return (self.n_left == 0) & (self.current == 0)
 
+    @property
+    def visited(self) -> torch.Tensor:
+        visited = ~self.unvisited
+        visited[:, 0] = True
+        return visited
+
     def all_finished(self) -> bool:
         return bool(self.finished.all())
 
     def remaining(self) -> torch.Tensor:
-        return self.batch.capacity - self.load
+        return self.remaining_cap
 
     def mask(self) -> torch.Tensor:
         """(B,N) bool: the moves allowed now."""
-        fits = self.batch.demand <= self.remaining()[:, None]
-        allowed = ~self.visited & fits
+        allowed = self.unvisited & (self.batch.demand <= self.remaining_cap[:, None])
         # The depot closes a route; from the depot it is only the finished rows' padding move.
         allowed[:, 0] = (self.current != 0) | (self.n_left == 0)
         return allowed
@@ -61,29 +73,24 @@ class CVRPEnv:
     def context(self) -> torch.Tensor:
         """(B,3) floats for the decoder: remaining capacity / Q, fraction of
         customers left, fraction of demand left."""
-        q = self.batch.capacity.float()
         return torch.stack(
-            [
-                self.remaining().float() / q,
-                self.n_left.float() / max(self.n_customers, 1),
-                self.demand_left.float() / self.total_demand.float().clamp_min(1),
-            ],
+            [self.remaining_cap * self._inv_q, self.n_left / max(self.n_customers, 1), self.demand_left * self._inv_total],
             dim=1,
-        )
+        ).float()
 
     def step(self, action: torch.Tensor) -> StepInfo:
-        active = ~self.finished
+        at_depot = self.current == 0
+        active = (self.n_left != 0) | ~at_depot
         cost = self.batch.cost[self.rows, self.current, action]
         to_depot = action == 0
-        closed = to_depot & (self.current != 0)
-        opened = (self.current == 0) & ~to_depot
-        closed_load = torch.where(closed, self.load, torch.zeros_like(self.load))
-        served = ~to_depot
-        d = self.batch.demand[self.rows, action]
-        self.visited[self.rows[served], action[served]] = True
-        self.load = torch.where(to_depot, torch.zeros_like(self.load), self.load + d)
-        self.n_left = self.n_left - served.long()
-        self.demand_left = self.demand_left - torch.where(served, d, torch.zeros_like(d))
+        closed = to_depot & ~at_depot
+        opened = at_depot & ~to_depot
+        closed_load = torch.where(closed, self.capacity - self.remaining_cap, self._zero)
+        d = self.batch.demand.gather(1, action[:, None]).squeeze(1)  # 0 for the depot
+        self.unvisited.scatter_(1, action[:, None], False)  # column 0 is never read as a customer
+        self.remaining_cap = torch.where(to_depot, self.capacity, self.remaining_cap - d)
+        self.n_left = self.n_left - (~to_depot).long()
+        self.demand_left = self.demand_left - d
         self.current = action
         return StepInfo(cost=cost, closed=closed, opened=opened, closed_load=closed_load, active=active)
 

@@ -2,7 +2,8 @@
 policy (1 greedy + K-1 sampled at temperature 0.3), each polished by PyVRP's
 local search, then the shared fleet gating rule (`baselines.gating.gate`).
 
-The checkpoint is the given one, else the shipped one (olistvrp/checkpoints/)
+The checkpoint is the given one (argument, else $OLISTVRP_EARLI_CHECKPOINT),
+else the shipped one (olistvrp/checkpoints/)
 of the instance's kind (synthetic vs city) trained nearest to its size. With
 no checkpoint at all the initializer says so (stderr and `fallback`) and the
 gating rule's fallback (nearest neighbour, else the solver's own start) takes
@@ -12,6 +13,7 @@ over. The whole call is timed: that is what the solver's budget is charged.
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from functools import lru_cache
@@ -30,6 +32,8 @@ from olistvrp.rl.policy import AttentionPolicy
 
 SHIPPED_DIR = Path(__file__).resolve().parents[1] / "checkpoints"
 TEMPERATURE = 0.3  # sampling temperature of the reference implementation
+# Lets a harness that calls initializers by registry name (4 arguments) pick a checkpoint.
+CHECKPOINT_ENV = "OLISTVRP_EARLI_CHECKPOINT"
 
 
 def instance_kind(instance: Instance) -> str:
@@ -46,9 +50,10 @@ def _shipped(folder: str) -> tuple[tuple[str, str, int], ...]:
     return tuple(found)
 
 
-def choose_checkpoint(instance: Instance, folder: Path = SHIPPED_DIR) -> tuple[Path | None, str | None]:
+def choose_checkpoint(instance: Instance, folder: Path | None = None) -> tuple[Path | None, str | None]:
     """The shipped checkpoint of the instance's kind nearest in size (log scale),
     and a note when only another kind was available (None if it matched)."""
+    folder = SHIPPED_DIR if folder is None else Path(folder)
     shipped = _shipped(str(folder)) if folder.is_dir() else ()
     if not shipped:
         return None, None
@@ -93,13 +98,18 @@ def earli_initializer(
     check_arguments("earli", n_solutions, time_cap_s)
     start = time.perf_counter()
     note = None
+    source = "argument"
+    if checkpoint is None and os.environ.get(CHECKPOINT_ENV):
+        checkpoint, source = os.environ[CHECKPOINT_ENV], f"${CHECKPOINT_ENV}"
     if checkpoint is not None:
         path = Path(checkpoint)
         if not path.is_file():
-            raise FileNotFoundError(f"{path}: EARLI checkpoint not found")
+            raise FileNotFoundError(f"{path}: EARLI checkpoint not found (given by {source})")
     else:
         path, note = choose_checkpoint(instance)
-    extra: dict = {"n_requested": int(n_solutions), "seed": int(seed), "temperature": TEMPERATURE}
+        source = "shipped"
+    extra: dict = {"n_requested": int(n_solutions), "seed": int(seed), "temperature": TEMPERATURE,
+                   "checkpoint_source": source}
     if path is None or n_solutions == 0:
         why = (f"earli: no checkpoint in {SHIPPED_DIR} (train one with `olistvrp train` or pass --checkpoint)"
                if path is None else "earli: 0 solutions requested")
@@ -120,19 +130,34 @@ def earli_initializer(
     extra["decoded_routes"] = [s.n_routes for s in decoded]
     solutions = decoded
     if local_search:
-        from olistvrp.rl.search import InstanceSearch
-
-        t_ls = time.perf_counter()
-        search = InstanceSearch(instance, max(instance.fleet, max(s.n_routes for s in decoded)), seed=seed)
-        solutions, skipped = [], 0
-        for sol in decoded:
-            over = time_cap_s is not None and time.perf_counter() - start >= time_cap_s
-            if over:
-                skipped += 1
-                solutions.append(sol)
-            else:
-                solutions.append(search.improve(sol))
-        extra["local_search_s"] = time.perf_counter() - t_ls
-        extra["local_search_skipped"] = skipped
+        solutions = _polish(instance, decoded, seed, start, time_cap_s, extra)
     result = make_result("earli", instance, solutions, time.perf_counter() - start, extra=extra)
     return gate(instance, result)
+
+
+def _polish(instance: Instance, decoded: list[Solution], seed: int, start: float, time_cap_s: float | None,
+            extra: dict) -> list[Solution]:
+    """PyVRP local search on the decoded solutions that keep within the fleet
+    budget. The others are passed on as decoded: the gating rule drops them
+    anyway, and the search does not remove routes, so polishing them would only
+    spend the solver's time. Past `time_cap_s` the rest are passed on unpolished."""
+    from olistvrp.rl.search import InstanceSearch
+
+    t_ls = time.perf_counter()
+    polished, skipped_cap, skipped_fleet = [], 0, 0
+    search = None
+    for sol in decoded:
+        if sol.n_routes > instance.fleet:
+            skipped_fleet += 1
+            polished.append(sol)
+        elif time_cap_s is not None and time.perf_counter() - start >= time_cap_s:
+            skipped_cap += 1
+            polished.append(sol)
+        else:
+            if search is None:  # built lazily: nothing to polish, nothing to build
+                search = InstanceSearch(instance, instance.fleet, seed=seed)
+            polished.append(search.improve(sol))
+    extra["local_search_s"] = time.perf_counter() - t_ls
+    extra["local_search_skipped_time_cap"] = skipped_cap
+    extra["local_search_skipped_over_fleet"] = skipped_fleet
+    return polished

@@ -38,10 +38,11 @@ class Cache:
 
     nodes: torch.Tensor  # (B,N,d) node embeddings
     fixed: torch.Tensor  # (B,d) projected graph embedding (the fixed part of the query)
+    node_query: torch.Tensor  # (B,N,d) fixed part + projection of each node as the current node
     graph: torch.Tensor  # (B,d) mean node embedding
-    k_glimpse: torch.Tensor  # (B,H,N,dh)
+    k_glimpse: torch.Tensor  # (B,d,N) glimpse keys, transposed once here for the per-step products
     v_glimpse: torch.Tensor  # (B,H,N,dh)
-    k_logit: torch.Tensor  # (B,N,d)
+    k_logit: torch.Tensor  # (B,d,N) logit keys, transposed (a (1,d)x(d,N) product per row is the fast layout)
     cost_norm: torch.Tensor  # (B,N,N)
 
     def repeat(self, k: int) -> "Cache":
@@ -97,10 +98,12 @@ class AttentionPolicy(nn.Module):
         h = self.cfg.heads
         graph = x.mean(dim=1)
         kg, vg, kl = self.project_nodes(x).chunk(3, dim=-1)
-        split = lambda t: t.view(b, n, h, d // h).transpose(1, 2)  # noqa: E731
+        fixed = self.project_graph(graph)
+        # project_step is linear in [h_current, context]: its node part is computed once per node here.
+        node_query = fixed[:, None, :] + x @ self.project_step.weight[:, :d].t()
         return Cache(
-            nodes=x, fixed=self.project_graph(graph), graph=graph, k_glimpse=split(kg),
-            v_glimpse=split(vg), k_logit=kl, cost_norm=batch.cost_norm,
+            nodes=x, fixed=fixed, node_query=node_query, graph=graph, k_glimpse=kg.transpose(1, 2).contiguous(),
+            v_glimpse=vg.view(b, n, h, d // h).transpose(1, 2).contiguous(), k_logit=kl.transpose(1, 2).contiguous(), cost_norm=batch.cost_norm,
         )
 
     def step(
@@ -108,39 +111,28 @@ class AttentionPolicy(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor | None]:
         """One decoding step: clipped logits (B,N) with forbidden moves at -inf, and optionally V(s) (B,).
 
-        Same maths as `steps` with T=1, arranged for speed: the per-head
-        products are done as one (N,d)x(d,H) product per row with a
-        block-diagonal query instead of B*H tiny ones (the decoder runs ~N
-        times per solution, so this is the inference hot loop)."""
+        Same maths as `steps` with T=1, arranged for speed (the decoder runs
+        ~N times per solution: this is the inference hot loop): per-head
+        products as (B*H) row-vector x matrix products over the cached,
+        pre-transposed keys, and one additive 0/-inf bias for both masks."""
         b, n, d = cache.nodes.shape
         h = self.cfg.heads
         dh = d // h
         rows = torch.arange(b)
-        here = cache.nodes[rows, current]
-        query = cache.fixed + self.project_step(torch.cat([here, context], dim=1))  # (B,d)
-        block = self._block_eye(h, dh)  # (d,H): 1 where feature j belongs to head k
-        q_block = query[:, :, None] * block  # (B,d,H)
-        keys = cache.k_glimpse.transpose(1, 2).reshape(b, n, d)
-        compat = torch.bmm(keys, q_block) / math.sqrt(dh)  # (B,N,H)
-        compat = compat.masked_fill(~mask[:, :, None], float("-inf"))
-        attn = torch.softmax(compat, dim=1)
-        values = cache.v_glimpse.transpose(1, 2).reshape(b, n, d)
-        heads = torch.bmm(attn.transpose(1, 2), values)  # (B,H,d); head k's slice of row k is its output
-        glimpse = self.project_out((heads * block.t()[None]).sum(dim=1))
-        u = torch.bmm(cache.k_logit, glimpse[:, :, None]).squeeze(2) / math.sqrt(d)
+        query = cache.node_query[rows, current] + context @ self.project_step.weight[:, d:].t()  # (B,d)
+        forbid = torch.zeros(mask.shape).masked_fill_(~mask, float("-inf"))
+        compat = torch.bmm(query.view(b * h, 1, dh), cache.k_glimpse.view(b * h, dh, n)).view(b, h, n)
+        attn = torch.softmax(compat / math.sqrt(dh) + forbid[:, None, :], dim=2)
+        heads = torch.bmm(attn.view(b * h, 1, n), cache.v_glimpse.view(b * h, n, dh))  # (B*H,1,dh)
+        glimpse = self.project_out(heads.view(b, d))
+        u = torch.bmm(glimpse[:, None, :], cache.k_logit).squeeze(1) / math.sqrt(d)
         u = u - F.softplus(self.logit_cost) * cache.cost_norm[rows, current]
-        logits = (self.cfg.clip * torch.tanh(u)).masked_fill(~mask, float("-inf"))
+        logits = self.cfg.clip * torch.tanh(u) + forbid
         value = None
         if with_value:
             value = self.value(torch.cat([glimpse, cache.graph, context], dim=1)).squeeze(1)
         return logits, value
 
-    def _block_eye(self, h: int, dh: int) -> torch.Tensor:
-        cached = getattr(self, "_block_cache", None)
-        if cached is None or cached.shape != (h * dh, h):
-            cached = torch.eye(h).repeat_interleave(dh, dim=0)
-            self._block_cache = cached
-        return cached
 
     def steps(
         self, cache: Cache, current: torch.Tensor, context: torch.Tensor, mask: torch.Tensor, with_value: bool = False
@@ -154,11 +146,12 @@ class AttentionPolicy(nn.Module):
         here = cache.nodes.gather(1, current[:, :, None].expand(b, t, d))
         query = cache.fixed[:, None, :] + self.project_step(torch.cat([here, context], dim=2))  # (B,T,d)
         q = query.view(b, t, h, d // h).transpose(1, 2)  # (B,H,T,dh)
-        compat = (q @ cache.k_glimpse.transpose(2, 3)) / math.sqrt(d // h)  # (B,H,T,N)
+        keys = cache.k_glimpse.view(b, h, d // h, n)
+        compat = (q @ keys) / math.sqrt(d // h)  # (B,H,T,N)
         compat = compat.masked_fill(~mask.unsqueeze(1), float("-inf"))
         glimpse = (torch.softmax(compat, dim=-1) @ cache.v_glimpse).transpose(1, 2).reshape(b, t, d)
         glimpse = self.project_out(glimpse)
-        u = (glimpse @ cache.k_logit.transpose(1, 2)) / math.sqrt(d)  # (B,T,N)
+        u = (glimpse @ cache.k_logit) / math.sqrt(d)  # (B,T,N)
         row_cost = cache.cost_norm.gather(1, current[:, :, None].expand(b, t, n))
         u = u - F.softplus(self.logit_cost) * row_cost
         logits = (self.cfg.clip * torch.tanh(u)).masked_fill(~mask, float("-inf"))
@@ -167,6 +160,20 @@ class AttentionPolicy(nn.Module):
             feats = torch.cat([glimpse, cache.graph[:, None, :].expand(b, t, d), context], dim=2)
             value = self.value(feats).squeeze(2)
         return logits, value
+
+
+def init_weights(policy: AttentionPolicy, generator: torch.Generator) -> AttentionPolicy:
+    """Re-draw every linear layer's weights and biases from `generator`
+    (uniform +-1/sqrt(fan_in), torch's default range), so a seed fixes the
+    initial model without touching torch's global RNG."""
+    with torch.no_grad():
+        for module in policy.modules():
+            if isinstance(module, nn.Linear):
+                bound = 1.0 / math.sqrt(module.in_features)
+                module.weight.copy_(torch.empty_like(module.weight).uniform_(-bound, bound, generator=generator))
+                if module.bias is not None:
+                    module.bias.copy_(torch.empty_like(module.bias).uniform_(-bound, bound, generator=generator))
+    return policy
 
 
 def count_parameters(model: nn.Module) -> int:

@@ -30,7 +30,7 @@ from olistvrp.io import atomic_path, write_json_atomic
 from olistvrp.rl.checkpoint import read_checkpoint, save_checkpoint
 from olistvrp.rl.data import TensorBatch, from_arrays
 from olistvrp.rl.decode import rollout
-from olistvrp.rl.policy import AttentionPolicy, PolicyConfig
+from olistvrp.rl.policy import AttentionPolicy, PolicyConfig, init_weights
 from olistvrp.rl.ppo import PPOConfig, ppo_update
 
 VAL_SEED = 20_240_000  # validation draws: fixed across runs, far from training seeds
@@ -58,6 +58,7 @@ class TrainConfig:
     val_n: int = 32
     val_seconds: float = 2.0  # PyVRP seconds per validation instance (best-known costs)
     threads: int = 1
+    init_from: str | None = None  # fine-tune from this checkpoint's weights (its history is carried over)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -102,7 +103,9 @@ def make_source(dataset: str) -> Source:
         val = PoolSampler.from_dataset(folder, "val")
     except FileNotFoundError as error:
         raise FileNotFoundError(f"{folder}: the validation pool is missing ({error})") from error
-    return Source("city", folder.name, train.sample, val.sample)
+    # PoolSampler.sample takes (n_instances, size, rng); Source callables take (size, n, rng).
+    return Source("city", folder.name, lambda size, n, rng: train.sample(n, size, rng),
+                  lambda size, n, rng: val.sample(n, size, rng))
 
 
 def batch_tensors(sampled: Any) -> TensorBatch:
@@ -208,6 +211,24 @@ def _plot_curve(curve: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def _init_from(policy: AttentionPolicy, state: dict, cfg: TrainConfig, log: Callable) -> None:
+    payload = read_checkpoint(cfg.init_from)
+    if PolicyConfig(**payload["policy_config"]) != cfg.policy:
+        raise ValueError(f"{cfg.init_from}: its model {payload['policy_config']} differs from the requested "
+                         f"{cfg.policy.to_dict()} (pass the same --width/--heads/--layers/--ff)")
+    policy.load_state_dict(payload["state_dict"])
+    meta = payload["meta"]
+    # Time and instances already spent count towards this model's training budget.
+    state["seconds"] = float(meta.get("seconds_trained", 0.0))
+    state["instances"] = int(meta.get("instances_seen", 0))
+    state["epochs_total"] = int(meta.get("epochs", 0))
+    state["curve"] = list(meta.get("curve", []))
+    state["init_from"] = {"path": str(cfg.init_from), "kind": meta.get("kind"), "dataset": meta.get("dataset"),
+                          "size": meta.get("size")}
+    log(f"initialised from {cfg.init_from} ({meta.get('kind')} N={meta.get('size')}, "
+        f"{state['seconds'] / 60:.1f} min trained)")
+
+
 def _meta(cfg: TrainConfig, source: Source, stage_index: int, state: dict) -> dict[str, Any]:
     stage = cfg.stages[stage_index]
     return {
@@ -223,6 +244,7 @@ def _meta(cfg: TrainConfig, source: Source, stage_index: int, state: dict) -> di
         "epochs": state["epochs_total"],
         "instances_seen": state["instances"],
         "curve": state["curve"],
+        "init_from": state.get("init_from"),
         "last_val": state["curve"][-1]["val"] if state["curve"] else None,
         "torch": torch.__version__,
     }
@@ -241,11 +263,7 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
     policy = AttentionPolicy(cfg.policy)
     rng = np.random.default_rng(cfg.seed)
     gen = torch.Generator().manual_seed(cfg.seed)
-    torch_init = torch.Generator().manual_seed(cfg.seed)
-    with torch.no_grad():  # weights from an explicit generator, not torch's global state
-        for p in policy.parameters():
-            if p.dim() > 1:
-                p.copy_(torch.empty_like(p).uniform_(-1, 1, generator=torch_init) / np.sqrt(p.shape[-1]))
+    init_weights(policy, torch.Generator().manual_seed(cfg.seed))  # explicit generator, not torch's global RNG
     state: dict[str, Any] = {"stage": 0, "stage_epochs": 0, "stage_seconds": 0.0, "seconds": 0.0,
                              "epochs_total": 0, "instances": 0, "curve": []}
     optim_state = None
@@ -262,8 +280,11 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
         optim_state = payload["optimizer"]
         log(f"resuming from {state_path}: stage {state['stage']} (N={cfg.stages[min(state['stage'], len(cfg.stages) - 1)].size}), "
             f"{state['stage_epochs']} epochs, {state['seconds'] / 60:.1f} min trained")
-    elif resume:
-        log(f"--resume: no {state_path} yet; starting a new run")
+    else:
+        if resume:
+            log(f"--resume: no {state_path} yet; starting a new run")
+        if cfg.init_from:
+            _init_from(policy, state, cfg, log)
     val_sizes = sorted({s.size for s in cfg.stages})
     val_sets = {size: validation_set(source, size, cfg.val_n, cfg.val_seconds, out / "val", log) for size in val_sizes}
     paths = [out / f"earli-{source.kind}-{s.size}.pt" for s in cfg.stages]
@@ -275,6 +296,10 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
         if optim_state is not None:
             optimizer.load_state_dict(optim_state)
             optim_state = None
+            for group in optimizer.param_groups:  # the configuration given now wins (e.g. a new --lr on resume)
+                if group["lr"] != stage.lr:
+                    log(f"learning rate {group['lr']:g} -> {stage.lr:g} (from the current configuration)")
+                    group["lr"] = stage.lr
         budget_s = None if stage.minutes is None else stage.minutes * 60
         if budget_s is None and stage.epochs is None:
             raise ValueError(f"stage N={stage.size} has neither minutes nor epochs")

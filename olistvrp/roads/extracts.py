@@ -1,9 +1,9 @@
 """Named OSM extracts (osrm/extracts.json): find, download, verify, clip.
 
 A name resolves to a local copy under $OLISTVRP_DATA when the table has one
-and it is there, else to a download into `<cache>/osm/`. Downloads stream
-into `<file>.part`, resume from it with an HTTP Range request, and are moved
-into place only after the sha256 (when pinned) matches. Big regional extracts
+and it is there, else to a download into `<cache>/osm/` (olistvrp.download:
+streamed into `<file>.part`, resumed with an HTTP Range request, moved into
+place only after the sha256, when pinned, matches). Big regional extracts
 are clipped to the city box with pyosmium before OSRM sees them.
 """
 
@@ -15,9 +15,6 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import urlparse
-
-import requests
-from tqdm import tqdm
 
 from olistvrp.io import atomic_path, sha256_file
 from olistvrp.paths import cache_dir, data_root
@@ -75,109 +72,61 @@ def get_extract(name: str, path: Path = TABLE) -> Extract:
 # --- download -----------------------------------------------------------------
 
 
-def download(url: str, dest: str | os.PathLike, sha256: str | None = None, timeout: tuple[float, float] = (5.0, 60.0),
-             chunk: int = 1 << 16, progress: bool = True, session: requests.Session | None = None) -> Path:
-    """Stream `url` to `dest`, resuming a previous `dest.part`; verify `sha256` when given.
+def fetch(url: str, dest: Path, sha256: str | None, progress: bool = True) -> Path:
+    """olistvrp.download.download (streamed, resumable, checksummed), with the road tooling's error type.
 
-    No retry on a failed connection: offline, it fails at once, naming the host.
+    Offline it fails at once (5 s connect timeout, no retry) and says what to do instead.
     """
-    dest = Path(dest)
-    if dest.exists():
-        if sha256 is None or sha256_file(dest) == sha256:
-            return dest
-        raise DownloadError(f"{dest} exists but its sha256 is not {sha256}: delete it to download again")
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    part = dest.with_name(dest.name + ".part")
-    offset = part.stat().st_size if part.exists() else 0
-    headers = {"Range": f"bytes={offset}-"} if offset else {}
-    http = session or requests.Session()
-    host = urlparse(url).netloc or url
-    try:
-        response = http.get(url, stream=True, timeout=timeout, headers=headers)
-    except requests.ConnectionError as error:
-        raise DownloadError(f"cannot reach {host} to download {url} (offline? {type(error).__name__}); "
-                            f"put the file at {dest} by hand or pass --osm FILE") from None
-    except requests.Timeout:
-        raise DownloadError(f"{host} did not answer within {timeout[0]} s for {url} (offline?)") from None
-    with response:
-        if response.status_code == 416 and offset:  # nothing left to fetch: the part is complete
-            pass
-        elif response.status_code == 206 and offset:
-            _stream(response, part, "ab", offset, chunk, progress, url)
-        elif response.status_code == 200:
-            _stream(response, part, "wb", 0, chunk, progress, url)  # server ignored Range: start over
-        else:
-            raise DownloadError(f"{url}: HTTP {response.status_code} {response.reason}")
-    if sha256 is not None:
-        actual = sha256_file(part)
-        if actual != sha256:
-            part.unlink()
-            raise DownloadError(f"{url}: sha256 {actual} does not match the expected {sha256}; the partial file was deleted")
-    os.replace(part, dest)
-    return dest
+    from olistvrp import download as dl
 
-
-def _stream(response: requests.Response, part: Path, mode: str, offset: int, chunk: int, progress: bool, url: str) -> None:
-    length = response.headers.get("Content-Length")
-    total = offset + int(length) if length and length.isdigit() else None
-    bar = tqdm(total=total, initial=offset, unit="B", unit_scale=True, desc=part.name, file=sys.stderr, disable=not progress)
     try:
-        with open(part, mode) as handle:
-            for block in response.iter_content(chunk_size=chunk):
-                handle.write(block)
-                bar.update(len(block))
-            handle.flush()
-            os.fsync(handle.fileno())
-    except (requests.RequestException, OSError) as error:
-        raise DownloadError(f"download of {url} broke off after {part.stat().st_size:,} bytes ({type(error).__name__}); "
-                            f"{part} is kept and a rerun resumes from it") from None
-    finally:
-        bar.close()
-    if total is not None and part.stat().st_size < total:
-        raise DownloadError(f"download of {url} ended early at {part.stat().st_size:,} of {total:,} bytes; "
-                            f"{part} is kept and a rerun resumes from it")
+        return dl.download(url, dest, sha256, progress=progress)
+    except dl.DownloadError as error:
+        hint = (f"; offline? put the file at {dest} by hand or pass --osm FILE.osm.pbf"
+                if str(error).startswith("cannot reach") else "")
+        raise DownloadError(f"OSM extract download failed: {error}{hint}") from None
 
 
 # --- clipping -----------------------------------------------------------------
 
 
-def clip_pbf(src: str | os.PathLike, bbox: tuple[float, float, float, float], dest: str | os.PathLike) -> Path:
-    """Ways with at least one node in `bbox`, all their nodes, and relations among them.
+ROUTING_KEYS = ("highway", "route")  # what OSRM's car profile reads from ways (route=ferry)
 
-    Whole ways are kept (not cut at the box edge) so that roads leaving the
-    box stay routable to their end; written atomically.
+
+def clip_pbf(src: str | os.PathLike, bbox: tuple[float, float, float, float], dest: str | os.PathLike) -> Path:
+    """Ways tagged highway / route with at least one node in `bbox`, all their nodes
+    (tags kept: barriers, signals), and the relations (turn restrictions) among them.
+
+    Whole ways are kept, not cut at the box edge, so that roads leaving the box
+    stay routable to their end. Node locations and tag filtering run inside
+    libosmium; Python sees only the routing ways. Written atomically.
     """
     import osmium  # optional dependency (extra `osm`)
 
     src, dest = Path(src), Path(dest)
     min_lng, min_lat, max_lng, max_lat = bbox
-    # Plain Python sets and lists: IdTracker.add_references / contains_any_references
-    # are ~20x slower per object in pyosmium 4.3.
-    inside: set[int] = set()
-    for node in osmium.FileProcessor(str(src), osmium.osm.NODE):
+
+    def inside(node) -> bool:
         loc = node.location
-        if loc.valid() and min_lng <= loc.lon <= max_lng and min_lat <= loc.lat <= max_lat:
-            inside.add(node.id)
-    keep = osmium.IdTracker()
-    kept_ways: set[int] = set()
-    for way in osmium.FileProcessor(str(src), osmium.osm.WAY):
-        refs = [ref.ref for ref in way.nodes]
-        if any(ref in inside for ref in refs):
-            kept_ways.add(way.id)
-            keep.add_way(way.id)
-            for ref in refs:
-                keep.add_node(ref)
-    for relation in osmium.FileProcessor(str(src), osmium.osm.RELATION):
-        if any(m.type == "w" and m.ref in kept_ways for m in relation.members):
-            keep.add_relation(relation.id)
+        return loc.valid() and min_lng <= loc.lon <= max_lng and min_lat <= loc.lat <= max_lat
+
+    ways = (osmium.FileProcessor(str(src), osmium.osm.NODE | osmium.osm.WAY).with_locations()
+            .with_filter(osmium.filter.EntityFilter(osmium.osm.WAY)).with_filter(osmium.filter.KeyFilter(*ROUTING_KEYS)))
     with atomic_path(dest) as tmp:
         # The temporary name ends in .tmp: name the format explicitly.
-        writer = osmium.SimpleWriter(osmium.io.File(str(tmp), "pbf"), overwrite=True)
+        writer = osmium.BackReferenceWriter(osmium.io.File(str(tmp), "pbf"), ref_src=str(src), overwrite=True,
+                                            remove_tags=False)
         try:
-            for obj in osmium.FileProcessor(str(src)).with_filter(keep.id_filter()):
-                writer.add(obj)
+            kept: set[int] = set()
+            for way in ways:
+                if any(inside(node) for node in way.nodes):
+                    kept.add(way.id)
+                    writer.add_way(way)
+            for relation in osmium.FileProcessor(str(src), osmium.osm.RELATION):
+                if any(m.type == "w" and m.ref in kept for m in relation.members):
+                    writer.add_relation(relation)
         finally:
-            writer.close()
+            writer.close()  # adds the referenced nodes, in order
     return dest
 
 
@@ -197,7 +146,7 @@ def resolve(name: str, cache: Path | None = None, data: Path | None = None, prog
             raise ValueError(f"{source}: sha256 differs from the one in {table_path} for {name!r} (another version of the extract?)")
     elif extract.url:
         filename = Path(urlparse(extract.url).path).name or f"{name}.osm.pbf"
-        source = download(extract.url, cache / "osm" / filename, extract.sha256, progress=progress)
+        source = fetch(extract.url, cache / "osm" / filename, extract.sha256, progress=progress)
     else:
         where = f"$OLISTVRP_DATA/{extract.local}" if data is None else str(data / extract.local)
         raise FileNotFoundError(f"OSM extract {name!r} is only available locally, at {where}, which is missing")

@@ -3,7 +3,8 @@
 Reads `pool-<split>.parquet` and `depots.parquet`, writes per split
 `nodes-<split>.parquet`, `cost-<split>.npy` (int32), `metres-<split>.npy`
 (int32, osrm only) and `dropped-<split>.parquet` (every point left out, with
-why), and the manifest section `matrices` (docs/contracts.md, docs/roads.md).
+why), the manifest section `matrices` (docs/contracts.md, docs/roads.md) and
+`matrices.png`.
 
 Policies (osrm metric):
 - snapping: a point whose snap distance (Table `sources[i].distance`) is more
@@ -28,6 +29,7 @@ import pandas as pd
 
 from olistvrp.io import atomic_path, sha256_file
 from olistvrp.manifest import update_manifest
+from olistvrp.roads.figures import plot_matrices
 from olistvrp.roads.flying import METRICS as FLYING_METRICS
 from olistvrp.roads.flying import flying_matrix
 from olistvrp.roads.table import ROUNDING, OsrmUnavailable, TableClient, full_matrix, to_int32
@@ -177,6 +179,9 @@ def build_matrices(out_dir: str | Path, metric: str = "osrm", pbf: str | Path | 
     pools = {split: _read(path, POOL_COLUMNS) for split, path in pool_paths.items()}
     inputs = {p.name: sha256_file(p) for p in [*pool_paths.values(), depots_path]}
 
+    # Split files are replaced one by one: until all are, the manifest must not vouch for them.
+    update_manifest(out, "matrices", {"complete": False, "metric": metric,
+                                      "note": "being built or interrupted: rerun `olistvrp build --stage matrices`"})
     if metric != "osrm":
         return _build_flying(out, metric, pools, depots, inputs)
     if server is None and pbf is None:
@@ -186,12 +191,14 @@ def build_matrices(out_dir: str | Path, metric: str = "osrm", pbf: str | Path | 
 
     own = server is None
     if own:
-        server = OsrmServer(prepare(pbf, algorithm=algorithm, profile=profile, cache=cache))
+        # OSRM refuses sources x destinations > max-table-size^2: fit the tiles.
+        server = OsrmServer(prepare(pbf, algorithm=algorithm, profile=profile, cache=cache),
+                            max_table_size=max(1000, tile_size))
         server.start()
     try:
         described = server.prepared.describe()
         key_extra = f"{described['pbf_sha256']}|{described['algorithm']}|{described['profile']}|{max_snap_m}"
-        results = []
+        results, dropped_counts = [], {}
         with TableClient(server.url) as client:
             for split in SPLITS:
                 nodes = nodes_table(pools[split], depots)
@@ -214,20 +221,26 @@ def build_matrices(out_dir: str | Path, metric: str = "osrm", pbf: str | Path | 
                     raise ValueError(f"split {split}: {n_customers} customers and {n_depots} depots are on the road network "
                                      f"of {described['pbf']} (max snap {max_snap_m:g} m): does the extract cover the city?")
                 _write_split(out, split, kept, dropped, cost, metres)
+                reason = dropped["reason"].str.split(":").str[0]
+                dropped_counts[split] = {
+                    why: {kind: int(((reason == why) & (dropped["kind"] == kind)).sum()) for kind in ("customer", "depot")}
+                    for why in ("off-network", "unroutable")}
                 results.append(SplitResult(split, n_customers, n_depots, tuple(funnel), computed, reused))
     finally:
         if own:
             server.stop()
     section = {
-        "metric": "osrm", "cost_unit": "s", "distance_unit": "m", "rounding": ROUNDING,
+        "complete": True, "metric": "osrm", "cost_unit": "s", "distance_unit": "m", "rounding": ROUNDING,
         "server": described, "max_snap_m": float(max_snap_m),
         "unroutable_policy": "drop the point with the most unroutable pairs, repeatedly, until all pairs route",
         "inputs": inputs,
         "splits": {r.split: {"customers": r.customers, "depots": r.depots, "nodes": r.customers + r.depots,
+                             "dropped": dropped_counts[r.split],
                              "funnel": [list(step) for step in r.funnel]} for r in results},
     }
     update_manifest(out, "matrices", section)
     shutil.rmtree(out / TILES, ignore_errors=True)  # all splits stored: the tiles have served
+    plot_matrices(out, max_snap_m, "s")
     return MatricesResult(section, tuple(results))
 
 
@@ -256,10 +269,11 @@ def _build_flying(out: Path, metric: str, pools: dict[str, pd.DataFrame], depots
         results.append(SplitResult(split, len(pools[split]), len(depots), funnel))
     print(f"matrices: metric {metric}: straight-line metres, chosen explicitly (no road network)", file=sys.stderr)
     section = {
-        "metric": metric, "cost_unit": "m", "rounding": "round half up of float metres: floor(v + 0.5)",
+        "complete": True, "metric": metric, "cost_unit": "m", "rounding": "round half up of float metres: floor(v + 0.5)",
         "server": None, "inputs": inputs,
         "splits": {r.split: {"customers": r.customers, "depots": r.depots, "nodes": r.customers + r.depots,
                              "funnel": [list(step) for step in r.funnel]} for r in results},
     }
     update_manifest(out, "matrices", section)
+    plot_matrices(out, None, "m")
     return MatricesResult(section, tuple(results))

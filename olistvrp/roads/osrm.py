@@ -11,7 +11,6 @@ from __future__ import annotations
 import atexit
 import contextlib
 import errno
-import json
 import os
 import shutil
 import signal
@@ -24,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import requests
+from tqdm import tqdm
 
 from olistvrp.io import sha256_file, write_json_atomic
 from olistvrp.paths import cache_dir
@@ -162,7 +162,7 @@ def graphs_dir(cache: Path | None = None) -> Path:
 
 
 def prepare(pbf: str | os.PathLike, algorithm: str = "mld", profile: str = "car",
-            cache: Path | None = None, root: Path | None = None) -> Prepared:
+            cache: Path | None = None, root: Path | None = None, progress: bool = True) -> Prepared:
     """osrm-extract, then partition + customize (MLD) or contract (CH); cached.
 
     `cache` holds prepared graphs (default the user cache), `root` the binaries.
@@ -188,11 +188,14 @@ def prepare(pbf: str | os.PathLike, algorithm: str = "mld", profile: str = "car"
             steps += [[str(binary("osrm-partition", root)), "graph.osrm"], [str(binary("osrm-customize", root)), "graph.osrm"]]
         else:
             steps += [[str(binary("osrm-contract", root)), "graph.osrm"]]
-        for cmd in steps:
+        bar = tqdm(steps, desc=f"osrm prepare {pbf.name}", unit="step", file=sys.stderr, disable=not progress)
+        for cmd in bar:
+            bar.set_postfix_str(Path(cmd[0]).name)
             result = subprocess.run(cmd, cwd=work, capture_output=True, text=True)
             if result.returncode != 0:
                 tail = "\n".join((result.stdout + result.stderr).strip().splitlines()[-8:])
                 raise PrepareError(f"{Path(cmd[0]).name} failed on {pbf} (exit {result.returncode}); is it a valid OSM extract?\n{tail}")
+        bar.close()
         (work / "graph.osm.pbf").unlink()
         write_json_atomic(work / "prepared.json", {**prepared.describe(), "source": str(pbf.resolve())})
         if folder.exists():  # a concurrent prepare finished first; its graph is the same
@@ -344,6 +347,3 @@ class OsrmServer:
             self._log.unlink(missing_ok=True)
             self._log = None
 
-
-def read_prepared(folder: Path) -> dict:
-    return json.loads((folder / "prepared.json").read_text())

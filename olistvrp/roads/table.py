@@ -88,7 +88,7 @@ class TableClient:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def _get(self, path: str, params: dict[str, str]) -> dict:
+    def _get(self, path: str, params: dict[str, str], accept: tuple[str, ...] = ("Ok",)) -> dict:
         last: str = ""
         for attempt in range(self.retries + 1):
             if attempt:
@@ -105,16 +105,18 @@ class TableClient:
                 payload = response.json()
             except ValueError:
                 raise OsrmRequestError(f"{self.url} answered HTTP {response.status_code} with non-JSON: {response.text[:200]!r}") from None
-            if payload.get("code") != "Ok":
-                raise OsrmRequestError(f"{self.url} answered {payload.get('code')}: {payload.get('message', '')}")
+            if payload.get("code") not in accept:
+                hint = " (a tile larger than the server's --max-table-size? lower --tile-size)" if payload.get("code") == "TooBig" else ""
+                raise OsrmRequestError(f"{self.url} answered {payload.get('code')}: {payload.get('message', '')}{hint}")
             return payload
         raise OsrmUnavailable(f"OSRM server at {self.url} did not answer after {self.retries + 1} tries ({last})")
 
     def table(self, sources: np.ndarray, destinations: np.ndarray | None = None) -> Block:
         """Durations and distances from each of `sources` to each of `destinations` ((k, 2) lng, lat)."""
         src = np.asarray(sources, dtype=np.float64).reshape(-1, 2)
-        same = destinations is None
-        dst = src if same else np.asarray(destinations, dtype=np.float64).reshape(-1, 2)
+        # OSRM wants two coordinates at least: a lone point goes in as source and destination.
+        same = destinations is None and len(src) > 1
+        dst = src if destinations is None else np.asarray(destinations, dtype=np.float64).reshape(-1, 2)
         coords = src if same else np.vstack([src, dst])
         params = {"annotations": "duration,distance", "generate_hints": "false"}
         if not same:
@@ -133,9 +135,11 @@ class TableClient:
         )
 
     def route_duration(self, a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
-        """(duration s, distance m) of one Route query from a to b ((lng, lat) each): the slow way."""
+        """(duration s, distance m) of one Route query from a to b ((lng, lat) each), NaN if none: the slow way."""
         path = f"/route/v1/{self.profile}/{a[0]:.6f},{a[1]:.6f};{b[0]:.6f},{b[1]:.6f}"
-        payload = self._get(path, {"overview": "false", "steps": "false", "generate_hints": "false"})
+        payload = self._get(path, {"overview": "false", "steps": "false", "generate_hints": "false"}, accept=("Ok", "NoRoute"))
+        if payload["code"] == "NoRoute":
+            return float("nan"), float("nan")  # as Table's null
         route = payload["routes"][0]
         return float(route["duration"]), float(route["distance"])
 

@@ -187,22 +187,36 @@ SOLVERS: dict[str, str] = {
 
 # Measured by `olistvrp bench traces` (docs/solvers.md): True where the trace
 # of one long run gives the same answers as separate runs at shorter budgets.
+# pyvrp and ortools follow a budget-independent trajectory on a wall clock:
+# trace and separate runs agree within the seed-to-seed spread. hgs limits CPU
+# seconds, so on a shared CPU a run at t overruns t in wall time and beats the
+# long run's wall-clock trace at t (+0.4..0.8 % here); it also reports nothing
+# while its population is built. Run it once per budget.
 ANSWERS_BUDGETS: dict[str, bool] = {
     "pyvrp": True,
-    "hgs": True,
     "ortools": True,
+    "hgs": False,
 }
+
+
+# Wall-clock past the budget beyond which a result notes that it overran, and
+# beyond which the overrun is an error (the result no longer answers its budget).
+OVERSHOOT_NOTE_S = 0.05
+BUDGET_TOLERANCE_S = 0.5
 
 
 class SolverUnavailable(RuntimeError):
     """The solver's library is missing or cannot run here (the message says why)."""
 
 
-def register_solver(name: str, target: str) -> None:
-    """Add or replace a registry entry `name -> "module:callable"`."""
+def register_solver(name: str, target: str, answers_budgets: bool | None = None) -> None:
+    """Add or replace a registry entry `name -> "module:callable"` (and, once measured,
+    whether one run's trace answers shorter budgets)."""
     if ":" not in target:
         raise ValueError(f"solver target must be 'module:callable', got {target!r}")
     SOLVERS[name] = target
+    if answers_budgets is not None:
+        ANSWERS_BUDGETS[name] = bool(answers_budgets)
     _load.cache_clear()
 
 
@@ -328,6 +342,15 @@ def solve(
     if run.solution is None and starts:
         errors.append("solver returned no solution although feasible initial solutions were given")
     extra = {"n_initial_given": len(initial_solutions), "n_initial_used": len(starts), **dict(run.extra)}
+    over = init_s + solver_s - budget_s
+    if remaining > 0 and over > OVERSHOOT_NOTE_S:
+        extra["over_budget_s"] = round(over, 6)
+        message = f"the solver call ended {over:.3f} s after the {budget_s:g} s budget"
+        if over > BUDGET_TOLERANCE_S:
+            # Not an answer at this budget any more: stored results must show it.
+            errors.append(f"budget overrun: {message}")
+        else:
+            notes.append(message)
     return SolveResult(
         solution=run.solution,
         cost=verdict.cost,

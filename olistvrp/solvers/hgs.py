@@ -1,17 +1,29 @@
 """HGS-CVRP (Vidal's hybrid genetic search) through hybgensea, behind the solver interface.
 
-Every given initial solution is injected into the population. HGS-CVRP
+Seeds: every given initial solution is injected into the population. HGS-CVRP
 builds a random initial population of 4 * mu individuals (each improved by
 local search) before the genetic loop starts, seeded or not; when seeds are
 given, `mu` is lowered to `SEEDED_MU` so that phase is short and the seeds
-compete at once (docs/solvers.md has the measurement). The periodic log is
-too coarse for a trace, so the log is asked for after every iteration
-(`nbIterTraces = 1`) and each line is time-stamped as it arrives.
+compete at once (`olistvrp bench hgs_population`, docs/solvers.md).
+
+Trace: the periodic log is too coarse, so the log is asked for after every
+iteration (`nbIterTraces = 1`) and each line is time-stamped as it arrives.
+
+Clock: HGS-CVRP's `timeLimit` counts process CPU seconds (C `clock()`), not
+wall-clock. On a CPU shared with other work a run would overrun a wall-clock
+budget by the inverse of its CPU share (3x was measured here). So the budget
+is spent in slices: each slice's CPU limit is the wall time left times the
+CPU share measured so far (the load average before the first slice); on a
+shared CPU each slice takes only half of that, so a drop in share cannot
+double the overrun. Each later slice is seeded with the previous slice's
+feasible population. On an idle machine the share is 1 and this is one ordinary HGS
+call. `sliced=False` gives the plain single call (and its overrun).
 """
 
 from __future__ import annotations
 
 import importlib.metadata
+import os
 import re
 import time
 from typing import Any, Sequence
@@ -31,6 +43,9 @@ else:
 
 DEFAULT_MU = 25  # HGS-CVRP's default
 SEEDED_MU = 5  # with seeds: 4 * 5 = 20 random individuals instead of 100
+MIN_SLICE_CPU_S = 0.05  # below this a new slice would only rebuild a population
+RESEED = 25  # feasible individuals carried into the next slice
+CONTENDED_FRACTION = 0.5  # of the remaining wall time (times the CPU share) per slice on a shared CPU
 
 # "It  785  62 | T(s) 1.00 | Feas 25 25261.00 25510.16 | Inf ..."
 _LINE = re.compile(r"^It\s+\d+\s+\d+\s+\|\s+T\(s\)\s+\S+\s+\|\s+Feas\s+(\d+)\s+(\S+)")
@@ -44,6 +59,16 @@ def version() -> str:
     return f"hybgensea {importlib.metadata.version('hybgensea')}"
 
 
+def _load_share() -> float:
+    """This process's expected CPU share from the 1-minute load average (1 on an idle machine)."""
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        return 1.0
+    cores = os.cpu_count() or 1
+    return float(min(1.0, max(0.05, cores / max(load, 1.0))))
+
+
 def run(
     instance: Instance,
     time_s: float,
@@ -54,52 +79,82 @@ def run(
     if _hgs is None:
         raise RuntimeError(_IMPORT_ERROR)
     start = time.perf_counter()
+    cpu_start = time.process_time()
+    deadline = start + float(time_s)
     mu = int(options.pop("mu", SEEDED_MU if initial_solutions else DEFAULT_MU))
+    sliced = bool(options.pop("sliced", True))
     if options:
         raise TypeError(f"hgs adapter: unknown options {sorted(options)}")
+
     stamped: list[tuple[float, str]] = []
 
     def on_line(line: str) -> None:
         stamped.append((time.perf_counter() - start, line))
 
+    cost = np.ascontiguousarray(instance.cost, dtype=np.float64)
+    demand = instance.demand.astype(np.float64)
+    # writable copies: nanobind refuses read-only arrays
+    xs, ys = np.array(instance.x, dtype=np.float64), np.array(instance.y, dtype=np.float64)
     seeds = [[list(route) for route in sol.routes] for sol in initial_solutions]
-    # HGS-CVRP counts timeLimit from its own start; what Python spent before
-    # the call is taken off so the whole adapter stays within time_s.
-    left = float(time_s) - (time.perf_counter() - start)
-    try:
-        result = _hgs.solve_cvrp_dist_mtx(
-            np.ascontiguousarray(instance.cost, dtype=np.float64),
-            instance.demand.astype(np.float64),
-            float(instance.capacity),
-            x_coords=np.array(instance.x, dtype=np.float64),  # writable copies: nanobind refuses read-only arrays
-            y_coords=np.array(instance.y, dtype=np.float64),
-            num_vehicles=int(instance.fleet),
-            initial_solutions=seeds or None,
-            extract_all_feasible=False,
-            verbose=True,
-            log_callback=on_line,
-            timeLimit=max(left, 1e-3),
-            seed=int(seed),
-            mu=mu,
-            nbIterTraces=1,
-        )
-    except RuntimeError as exc:  # "found no feasible solution" within the time
-        return SolverRun(None, None, (), version(), {"mu": mu, "n_seeds": len(seeds)}, (f"hgs: {exc}",))
-    end = time.perf_counter()
     trace: list[tuple[float, float]] = []
     if initial_solutions:
         # The seeds are in the population before the search starts.
         trace.append((0.0, float(initial_solutions[0].cost(instance))))
+
+    share = _load_share() if sliced else 1.0
+    best = None
+    slices: list[dict[str, float]] = []
+    notes: list[str] = []
+    while True:
+        left = deadline - time.perf_counter()
+        cpu_limit = left * share
+        if share < 0.95:
+            # A shared CPU: the share is a guess (the load average, then the
+            # last slice), and other work comes and goes; each slice takes
+            # half of what is left so a drop in share costs at most half.
+            cpu_limit *= CONTENDED_FRACTION
+        if slices and (cpu_limit < MIN_SLICE_CPU_S or not sliced):
+            break
+        slice_mu = mu if not slices else SEEDED_MU
+        w0, c0 = time.perf_counter(), time.process_time()
+        try:
+            result = _hgs.solve_cvrp_dist_mtx(
+                cost, demand, float(instance.capacity), x_coords=xs, y_coords=ys,
+                num_vehicles=int(instance.fleet), initial_solutions=seeds or None,
+                extract_all_feasible=sliced, verbose=True, log_callback=on_line,
+                timeLimit=max(cpu_limit, 1e-3), seed=int(seed) + len(slices), mu=slice_mu, nbIterTraces=1,
+            )
+        except RuntimeError as exc:  # "found no feasible solution" within the time
+            notes.append(f"hgs slice {len(slices)}: {exc}")
+            result = None
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        slices.append({"cpu_limit_s": round(cpu_limit, 6), "wall_s": round(wall, 6), "cpu_s": round(cpu, 6)})
+        if wall > 0:
+            share = float(min(1.0, max(0.05, cpu / wall)))
+        if result is None:
+            if best is None and time.perf_counter() < deadline and sliced:
+                continue
+            break
+        if best is None or result.cost < best.cost:
+            best = result
+        if result.feasible_population is not None and len(result.feasible_population):
+            seeds = [ind.routes for ind in result.feasible_population[:RESEED]]
+    end = time.perf_counter()
+    cpu_s = time.process_time() - cpu_start
     for t, line in stamped:
         match = _LINE.match(line)
         if match and int(match.group(1)) > 0:
             trace.append((t, float(match.group(2))))
-    solution = Solution(tuple(tuple(int(c) for c in r) for r in result.routes))
-    trace.append((end - start, float(result.cost)))
+    extra = {"mu": mu, "n_seeds": len(initial_solutions), "cpu_s": round(cpu_s, 6), "slices": slices,
+             "log_lines": len(stamped)}
+    if best is None:
+        return SolverRun(None, None, tuple(trace), version(), extra, tuple(notes))
+    trace.append((end - start, float(best.cost)))
     return SolverRun(
-        solution=solution,
-        reported_cost=float(result.cost),
+        solution=Solution(tuple(tuple(int(c) for c in r) for r in best.routes)),
+        reported_cost=float(best.cost),
         trace=tuple(trace),
         version=version(),
-        extra={"mu": mu, "n_seeds": len(seeds), "hgs_time_s": float(result.time), "log_lines": len(stamped)},
+        extra=extra,
+        notes=tuple(notes),
     )

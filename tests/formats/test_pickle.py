@@ -52,3 +52,9 @@ def test_refuses_code_and_bad_shapes(tmp_path):
     with pytest.raises(ValueError, match="missing key"):
         (tmp_path / "m.pkl").write_bytes(pickle.dumps({"positions": np.zeros((1, 2, 2))}))
         read_pickle(tmp_path / "m.pkl")
+
+
+def test_folder_of_pickles_loads_sorted(tmp_path):
+    write_pickle(tmp_path / "b.pkl", synthetic.generate(12, 2, seed=1))
+    write_pickle(tmp_path / "a.pkl", synthetic.generate(10, 1, seed=1))
+    assert [i.name for i in olistvrp.load(tmp_path)] == ["a-0000", "b-0000", "b-0001"]

@@ -11,6 +11,7 @@ import pytest
 
 from olistvrp.cities import PRESETS
 from olistvrp.roads import osrm
+from olistvrp.roads.table import TableClient
 
 # Where the centro extract has dense car roads (shared/README.md).
 DENSE = (-46.671, -23.587, -46.597, -23.517)  # min_lng, min_lat, max_lng, max_lat
@@ -37,9 +38,10 @@ def server(prepared: osrm.Prepared):
 
 
 @pytest.fixture(scope="session")
-def geo_points(olist_dir: Path) -> dict[str, np.ndarray]:
-    """Real Olist geolocation points, (k, 2) lng/lat: `inside` the dense area, `outside` the extract
-    (but inside the city's 100 km box). Deterministic: the first points after sorting."""
+def geo_points(olist_dir: Path, server: osrm.OsrmServer) -> dict[str, np.ndarray]:
+    """Real Olist geolocation points, (k, 2) lng/lat: `inside` the dense area and within 50 m of
+    a road (a fifth of the dense area's points snap farther: parks, rail yards, holes in the
+    extract), `outside` the extract (but inside the city's 100 km box). Deterministic."""
     geo = pd.read_csv(olist_dir / "olist_geolocation_dataset.csv", dtype={"geolocation_zip_code_prefix": str})
     geo = geo.sort_values(["geolocation_zip_code_prefix", "geolocation_lat", "geolocation_lng"])
     lng, lat = geo["geolocation_lng"].to_numpy(), geo["geolocation_lat"].to_numpy()
@@ -50,6 +52,8 @@ def geo_points(olist_dir: Path) -> dict[str, np.ndarray]:
     inside_pts = np.unique(pts[inside], axis=0)
     rng = np.random.default_rng(7)
     inside_pts = inside_pts[rng.permutation(len(inside_pts))]
+    with TableClient(server.url) as client:
+        inside_pts = inside_pts[client.snap_distances(inside_pts) <= 50]
     return {"inside": inside_pts, "outside": np.unique(pts[beyond], axis=0)[::7]}
 
 

@@ -1,122 +1,76 @@
-"""Extract table, download (against a real local HTTP server), clipping with pyosmium."""
+"""Extract table, download of a named extract (against a real local HTTP server), clipping with pyosmium."""
 
 from __future__ import annotations
 
 import hashlib
-import http.server
 import json
-import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from olistvrp.roads import extracts
-from olistvrp.roads.osrm import free_port
+from tests.local_http import Behaviour, closed_port, serve
 
 
-class _RangeHandler(http.server.BaseHTTPRequestHandler):
-    """Serves files from `root`, honouring `Range: bytes=N-`; logs the Range headers it saw."""
-
-    root: Path
-    seen: list[str | None]
-    cut_after: int | None = None  # send only this many bytes of a full answer, then hang up
-
-    def do_GET(self) -> None:  # noqa: N802
-        path = self.root / self.path.lstrip("/")
-        self.seen.append(self.headers.get("Range"))
-        if not path.is_file():
-            self.send_error(404, "no such file")
-            return
-        data = path.read_bytes()
-        start = 0
-        if self.headers.get("Range"):
-            start = int(self.headers["Range"].split("=")[1].rstrip("-"))
-            if start >= len(data):
-                self.send_response(416)
-                self.end_headers()
-                return
-            self.send_response(206)
-            self.send_header("Content-Range", f"bytes {start}-{len(data) - 1}/{len(data)}")
-        else:
-            self.send_response(200)
-        body = data[start:]
-        self.send_header("Content-Length", str(len(body)))
-        self.end_headers()
-        if self.cut_after is not None and not self.headers.get("Range"):
-            body = body[: self.cut_after]
-        self.wfile.write(body)
-
-    def log_message(self, *args) -> None:
-        pass
-
-
-@pytest.fixture
-def http_root(tmp_path: Path):
-    root = tmp_path / "www"
-    root.mkdir()
-    handler = type("Handler", (_RangeHandler,), {"root": root, "seen": []})
-    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
-    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
-    thread.start()
-    yield root, f"http://127.0.0.1:{httpd.server_address[1]}", handler
-    httpd.shutdown()
-    httpd.server_close()
+def _table(tmp_path: Path, url: str, sha: str | None, clip: bool = False,
+           bbox: tuple[float, ...] = (-46.65, -23.57, -46.62, -23.54)) -> Path:
+    path = tmp_path / "extracts.json"
+    path.write_text(json.dumps({"town": {"url": url, "sha256": sha, "clip": clip, "bbox": list(bbox)}}))
+    return path
 
 
 def _payload(size: int = 300_000) -> bytes:
     return np.random.default_rng(0).integers(0, 256, size, dtype=np.uint8).tobytes()
 
 
-def test_download_checks_the_sha256(http_root, tmp_path: Path) -> None:
-    root, url, handler = http_root
+def test_named_download_checks_the_sha256(tmp_path: Path) -> None:
     data = _payload()
-    (root / "x.osm.pbf").write_bytes(data)
-    dest = extracts.download(f"{url}/x.osm.pbf", tmp_path / "dl" / "x.osm.pbf", hashlib.sha256(data).hexdigest(), progress=False)
-    assert dest.read_bytes() == data
-    assert handler.seen == [None]
-    # Present and matching: nothing is fetched again.
-    extracts.download(f"{url}/x.osm.pbf", dest, hashlib.sha256(data).hexdigest(), progress=False)
-    assert handler.seen == [None]
+    state = Behaviour(files={"/x.osm.pbf": data})
+    with serve(state) as url:
+        table = _table(tmp_path, f"{url}/x.osm.pbf", hashlib.sha256(data).hexdigest())
+        path = extracts.resolve("town", cache=tmp_path / "c", data=None, progress=False, table_path=table)
+        assert path == tmp_path / "c" / "osm" / "x.osm.pbf" and path.read_bytes() == data
+        # Present and matching: nothing is fetched again.
+        extracts.resolve("town", cache=tmp_path / "c", data=None, progress=False, table_path=table)
+    assert state.requests == [("/x.osm.pbf", None)]
 
 
-def test_wrong_checksum_keeps_nothing(http_root, tmp_path: Path) -> None:
-    root, url, _ = http_root
-    (root / "x.osm.pbf").write_bytes(_payload())
-    dest = tmp_path / "x.osm.pbf"
-    with pytest.raises(extracts.DownloadError, match="does not match the expected " + "0" * 64):
-        extracts.download(f"{url}/x.osm.pbf", dest, "0" * 64, progress=False)
-    assert not dest.exists() and not (tmp_path / "x.osm.pbf.part").exists()
+def test_wrong_checksum_keeps_nothing(tmp_path: Path) -> None:
+    with serve(Behaviour(files={"/x.osm.pbf": _payload()})) as url:
+        table = _table(tmp_path, f"{url}/x.osm.pbf", "0" * 64)
+        with pytest.raises(extracts.DownloadError, match="sha256 mismatch: expected " + "0" * 64):
+            extracts.resolve("town", cache=tmp_path / "c", data=None, progress=False, table_path=table)
+    assert not list((tmp_path / "c" / "osm").iterdir())
 
 
-def test_a_broken_download_resumes_with_a_range_request(http_root, tmp_path: Path) -> None:
-    root, url, handler = http_root
+def test_a_broken_download_resumes_with_a_range_request(tmp_path: Path) -> None:
     data = _payload()
-    (root / "x.osm.pbf").write_bytes(data)
-    handler.cut_after = 100_000
-    dest = tmp_path / "x.osm.pbf"
-    with pytest.raises(extracts.DownloadError, match="rerun resumes"):
-        extracts.download(f"{url}/x.osm.pbf", dest, hashlib.sha256(data).hexdigest(), progress=False)
-    part = tmp_path / "x.osm.pbf.part"
-    assert part.exists() and 0 < part.stat().st_size < len(data) and not dest.exists()
-    kept = part.stat().st_size
-    handler.cut_after = None
-    extracts.download(f"{url}/x.osm.pbf", dest, hashlib.sha256(data).hexdigest(), progress=False)
-    assert dest.read_bytes() == data
-    assert handler.seen[-1] == f"bytes={kept}-"
+    state = Behaviour(files={"/x.osm.pbf": data}, cut_after=100_000)
+    with serve(state) as url:
+        table = _table(tmp_path, f"{url}/x.osm.pbf", hashlib.sha256(data).hexdigest())
+        with pytest.raises(extracts.DownloadError, match="resume"):
+            extracts.resolve("town", cache=tmp_path / "c", data=None, progress=False, table_path=table)
+        part = tmp_path / "c" / "osm" / "x.osm.pbf.part"
+        kept = part.stat().st_size
+        assert 0 < kept < len(data)
+        path = extracts.resolve("town", cache=tmp_path / "c", data=None, progress=False, table_path=table)
+    assert path.read_bytes() == data
+    assert state.requests[-1] == ("/x.osm.pbf", f"bytes={kept}-")
 
 
-def test_offline_fails_at_once_naming_the_host(tmp_path: Path) -> None:
-    port = free_port()  # nothing listens: the connection is refused, as offline
-    with pytest.raises(extracts.DownloadError, match=rf"cannot reach 127.0.0.1:{port} .*offline"):
-        extracts.download(f"http://127.0.0.1:{port}/sudeste-latest.osm.pbf", tmp_path / "s.osm.pbf", progress=False)
-    assert not list(tmp_path.iterdir())
+def test_offline_fails_at_once_saying_what_to_do(tmp_path: Path) -> None:
+    port = closed_port()  # nothing listens: refused at once, as offline
+    table = _table(tmp_path, f"http://127.0.0.1:{port}/sudeste-latest.osm.pbf", None, clip=True)
+    with pytest.raises(extracts.DownloadError, match=rf"cannot reach http://127.0.0.1:{port}/.*offline\? put the file at"):
+        extracts.resolve("town", cache=tmp_path / "c", data=None, progress=False, table_path=table)
 
 
-def test_http_errors_are_named(http_root, tmp_path: Path) -> None:
-    _, url, _ = http_root
-    with pytest.raises(extracts.DownloadError, match="HTTP 404"):
-        extracts.download(f"{url}/missing.osm.pbf", tmp_path / "m.osm.pbf", progress=False)
+def test_http_errors_are_named(tmp_path: Path) -> None:
+    with serve(Behaviour()) as url:
+        table = _table(tmp_path, f"{url}/missing.osm.pbf", None)
+        with pytest.raises(extracts.DownloadError, match="HTTP 404"):
+            extracts.resolve("town", cache=tmp_path / "c", data=None, progress=False, table_path=table)
 
 
 def test_table_entries_are_valid() -> None:
@@ -128,12 +82,19 @@ def test_table_entries_are_valid() -> None:
         assert city.extract in table, city.name
     for name in ("sao-paulo", "rio-de-janeiro"):
         assert table[name].url.startswith("https://download.geofabrik.de/") and table[name].clip
+        # The clip box covers the preset's 100 km box.
+        box = PRESETS["sao-paulo" if name == "sao-paulo" else "rio"].bbox()
+        got = table[name].bbox
+        assert got[0] <= box[0] and got[1] <= box[1] and got[2] >= box[2] and got[3] >= box[3]
 
 
 def test_bad_table_is_named(tmp_path: Path) -> None:
     path = tmp_path / "extracts.json"
     path.write_text(json.dumps({"x": {"url": "http://a/b.pbf", "bbox": [1, 2, 0, 3]}}))
     with pytest.raises(ValueError, match="entry 'x': bbox must be"):
+        extracts.load_table(path)
+    path.write_text("{not json")
+    with pytest.raises(ValueError, match="extracts.json: not valid JSON"):
         extracts.load_table(path)
     with pytest.raises(ValueError, match="unknown OSM extract 'nope'"):
         extracts.get_extract("nope")
@@ -151,7 +112,7 @@ def test_local_only_extract_missing(tmp_path: Path) -> None:
 
 
 @pytest.mark.realdata
-def test_clip_keeps_whole_ways_touching_the_box(centro_pbf: Path, tmp_path: Path) -> None:
+def test_clip_keeps_whole_routing_ways_touching_the_box(centro_pbf: Path, tmp_path: Path) -> None:
     import osmium
 
     box = (-46.65, -23.57, -46.62, -23.54)
@@ -159,34 +120,48 @@ def test_clip_keeps_whole_ways_touching_the_box(centro_pbf: Path, tmp_path: Path
     again = extracts.clip_pbf(centro_pbf, box, tmp_path / "b.osm.pbf")
     assert out.read_bytes() == again.read_bytes()  # deterministic
 
-    def count(path: Path) -> tuple[int, int, dict[int, tuple[float, float]], list[list[int]]]:
-        nodes, ways = {}, []
+    def read(path: Path):
+        nodes, ways, node_tags = {}, {}, {}
         for obj in osmium.FileProcessor(str(path)):
             if obj.type_str() == "n":
                 nodes[obj.id] = (obj.location.lon, obj.location.lat)
+                node_tags[obj.id] = dict(obj.tags)
             elif obj.type_str() == "w":
-                ways.append([r.ref for r in obj.nodes])
-        return len(nodes), len(ways), nodes, ways
+                routing = any(key in obj.tags for key in extracts.ROUTING_KEYS)
+                ways[obj.id] = ([r.ref for r in obj.nodes], routing)
+        return nodes, ways, node_tags
 
-    n_all, w_all, _, _ = count(centro_pbf)
-    n_cut, w_cut, nodes, ways = count(out)
-    assert 0 < n_cut < n_all and 0 < w_cut < w_all
-    for refs in ways:
-        assert all(r in nodes for r in refs)  # no dangling node references
-        assert any(box[0] <= nodes[r][0] <= box[2] and box[1] <= nodes[r][1] <= box[3] for r in refs)
+    def touches(refs, nodes) -> bool:
+        return any(box[0] <= nodes[r][0] <= box[2] and box[1] <= nodes[r][1] <= box[3] for r in refs)
+
+    all_nodes, all_ways, all_tags = read(centro_pbf)
+    nodes, ways, tags = read(out)
+    assert 0 < len(nodes) < len(all_nodes) and 0 < len(ways) < len(all_ways)
+    for refs, routing in ways.values():
+        assert routing and touches(refs, nodes)
+        assert all(r in nodes for r in refs)  # reference-complete
+    expected = {i for i, (refs, routing) in all_ways.items() if routing and touches(refs, all_nodes)}
+    assert set(ways) == expected  # whole ways, none missing
+    assert all(tags[i] == all_tags[i] for i in nodes)  # node tags (signals, barriers) kept
 
 
 @pytest.mark.realdata
-def test_named_download_is_clipped(http_root, centro_pbf: Path, tmp_path: Path) -> None:
-    root, url, _ = http_root
-    (root / "region.osm.pbf").write_bytes(centro_pbf.read_bytes())
-    table = tmp_path / "extracts.json"
-    sha = hashlib.sha256(centro_pbf.read_bytes()).hexdigest()
-    table.write_text(json.dumps({"town": {"url": f"{url}/region.osm.pbf", "sha256": sha, "clip": True,
-                                          "bbox": [-46.65, -23.57, -46.62, -23.54]}}))
-    cache = tmp_path / "cache"
-    clipped = extracts.resolve("town", cache=cache, data=None, progress=False, table_path=table)
+@pytest.mark.osrm
+def test_named_download_is_clipped_and_prepares(centro_pbf: Path, tmp_path: Path, osrm_bins: Path) -> None:
+    data = centro_pbf.read_bytes()
+    with serve(Behaviour(files={"/region.osm.pbf": data})) as url:
+        table = _table(tmp_path, f"{url}/region.osm.pbf", hashlib.sha256(data).hexdigest(), clip=True)
+        cache = tmp_path / "cache"
+        clipped = extracts.resolve("town", cache=cache, data=None, progress=False, table_path=table)
     assert (cache / "osm" / "region.osm.pbf").exists()
     assert clipped.parent == cache / "osm" and "clip" in clipped.name
-    assert 0 < clipped.stat().st_size < centro_pbf.stat().st_size
+    assert 0 < clipped.stat().st_size < len(data)
+    # Cached: no server needed the second time.
     assert extracts.resolve("town", cache=cache, data=None, progress=False, table_path=table) == clipped
+    # OSRM takes the clipped file and routes inside the box.
+    from olistvrp.roads.osrm import OsrmServer, prepare
+    from olistvrp.roads.table import TableClient
+
+    with OsrmServer(prepare(clipped, cache=cache)) as server, TableClient(server.url) as client:
+        block = client.table(np.array([[-46.64, -23.56], [-46.63, -23.55]]))
+    assert block.durations[0, 1] > 0 and block.source_snap_m.max() < 200

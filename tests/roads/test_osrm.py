@@ -51,6 +51,7 @@ def test_prepare_is_cached_by_content(prepared: osrm.Prepared, centro_pbf: Path,
     assert not list(prepared.base.parent.glob("*.pbf"))  # the input is not kept in the cache
 
 
+@pytest.mark.slow
 def test_prepare_ch_contracts(centro_pbf: Path, tmp_path: Path, osrm_bins: Path) -> None:
     ch = osrm.prepare(centro_pbf, algorithm="ch", cache=tmp_path)
     assert ch.algorithm == "ch" and Path(str(ch.base) + ".hsgr").exists()

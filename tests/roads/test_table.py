@@ -97,3 +97,11 @@ def test_dead_server_is_reported_after_retries() -> None:
 def test_server_error_codes_are_passed_on(client: TableClient) -> None:
     with pytest.raises(OsrmRequestError, match="InvalidQuery|InvalidValue|InvalidUrl|InvalidOptions"):
         client._get("/table/v1/driving/-46.63,-23.55", {"sources": "5"})
+
+
+def test_too_big_tiles_are_explained(prepared: osrm.Prepared, points: np.ndarray) -> None:
+    with osrm.OsrmServer(prepared, max_table_size=10) as small, TableClient(small.url) as client:
+        with pytest.raises(OsrmRequestError, match=r"TooBig.*lower --tile-size"):
+            full_matrix(client, points[:30], tile=20, progress=False)
+        tiled = full_matrix(client, points[:30], tile=10, progress=False)  # fits: 10 x 10 per request
+    assert not np.isnan(tiled.durations).any()

@@ -51,6 +51,11 @@ def run(args: argparse.Namespace) -> int:
     for split in result.splits:
         print()
         print(format_funnel(list(split.funnel), title=f"nodes ({split.split})"))
+        dropped = result.section["splits"][split.split].get("dropped")
+        if dropped:
+            off, bad = dropped["off-network"], dropped["unroutable"]
+            print(f"dropped as off-network (> {args.max_snap_m:g} m): {off['customer']:,} customers, {off['depot']:,} depots; "
+                  f"unroutable: {bad['customer']:,} customers, {bad['depot']:,} depots (listed in dropped-{split.split}.parquet)")
         if split.tiles_reused:
             print(f"resumed: {split.tiles_reused} of {split.tiles_computed + split.tiles_reused} tiles were kept from an earlier run")
     return 0

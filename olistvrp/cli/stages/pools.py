@@ -8,7 +8,7 @@ from pathlib import Path
 
 from olistvrp.manifest import format_funnel
 from olistvrp.paths import default_raw_dir
-from olistvrp.pools import DEFAULT_DAYS, DEFAULT_START, WITHOUT_ITEMS_POLICIES, build_pools
+from olistvrp.pools import DEFAULT_DAYS, DEFAULT_START, WITHOUT_ITEMS_POLICIES, build_pools, plot_pools
 
 
 def _floats(text: str) -> tuple[float, ...]:
@@ -61,5 +61,7 @@ def run(args: argparse.Namespace) -> int:
         + f"; {d.items_without_dimensions:,} items without dimensions got the median item volume "
         f"{d.item_median_ml:,.0f} mL; {d.clipped_high:,} orders clipped to 100 L"
     )
-    print(f"wrote {result.out_dir}/pool-{{train,val,test}}.parquet, depots.parquet, manifest.json", file=sys.stderr)
+    figure = plot_pools(result.out_dir)
+    print(f"wrote {result.out_dir}/pool-{{train,val,test}}.parquet, depots.parquet, manifest.json, {figure.name}",
+          file=sys.stderr)
     return 0

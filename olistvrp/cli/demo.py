@@ -1,0 +1,120 @@
+"""`olistvrp demo`: build -> evaluate -> report on the default dataset, in a few minutes.
+
+The build is the real one (the same `olistvrp build` command): Sao Paulo
+orders from $OLISTVRP_DATA/olist, the central Sao Paulo OSM extract, OSRM
+driving seconds, instances of 20 nodes. Then every available solver and
+initializer on the test instances at short budgets, then the report.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from olistvrp.cli import CommandError
+from olistvrp.cli.evaluate import parse_budgets, parse_names
+
+SIZE = 20
+# The centro extract holds only ~50 km2 of dense roads: a 60/20/20 date split
+# leaves fewer than 19 routable test customers, so the demo splits 40/30/30.
+SPLIT_FRACTIONS = "0.4,0.3,0.3"
+PBF = Path("osm") / "sao-paulo-centro.osm.pbf"
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("demo", help="build Sao Paulo (centro, OSRM), evaluate a small grid, write reports/index.md")
+    p.add_argument("--out", type=Path, default=Path("reports"), help="report folder (default reports/)")
+    p.add_argument("--dataset-dir", type=Path, default=Path("datasets") / "demo-sao-paulo",
+                   help="where the demo dataset is built (default datasets/demo-sao-paulo)")
+    p.add_argument("--results", type=Path, default=None, help="results parquet (default <out>/results.parquet)")
+    p.add_argument("--solvers", type=parse_names, default="all", help="default: every available solver")
+    p.add_argument("--initializers", type=parse_names, default="all", help="default: every available initializer")
+    p.add_argument("--budgets", type=parse_budgets, default=(0.1, 0.2, 0.5, 1.0), help="seconds (default 0.1,0.2,0.5,1)")
+    p.add_argument("--instances", type=int, default=8, help="test instances to evaluate (default 8)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--seed", type=int, default=0, help="build seed (default 0); the grid uses seed 1")
+    p.add_argument("--synthetic", action="store_true",
+                   help="use synthetic instances (olistvrp synth) instead of building the city, e.g. without the data")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=run)
+
+
+def _step(number: int, text: str) -> float:
+    print(f"[demo {number}/3] {text}", flush=True)
+    return time.perf_counter()
+
+
+def _call(argv: list[str]) -> None:
+    from olistvrp.cli import main
+
+    print("  $ olistvrp " + " ".join(argv), flush=True)
+    code = main(argv)
+    if code != 0:
+        raise CommandError(f"`olistvrp {argv[0]}` failed with exit status {code} (its message is above)")
+
+
+def build_city(folder: Path, n_test: int, seed: int) -> Path:
+    data = os.environ.get("OLISTVRP_DATA")
+    if not data:
+        raise CommandError("OLISTVRP_DATA is not set: point it at the shared data folder "
+                           "(make demo does), or run `olistvrp demo --synthetic`")
+    pbf = Path(data) / PBF
+    if not (Path(data) / "olist").is_dir() or not pbf.exists():
+        raise CommandError(f"{data} lacks olist/ or {PBF}; run `olistvrp demo --synthetic` to use synthetic instances")
+    target = folder / f"instances-test-n{SIZE}.npz"
+    if target.exists():
+        print(f"  {target} exists: reusing the built dataset (delete {folder} to rebuild)")
+        return target
+    _call(["build", "--city", "sao-paulo", "--out", str(folder), "--seed", str(seed), "--osm", str(pbf),
+           "--metric", "osrm", "--sizes", str(SIZE), "--n-train", "20", "--n-val", str(n_test),
+           "--n-test", str(n_test), "--split-fractions", SPLIT_FRACTIONS])
+    if not target.exists():
+        raise CommandError(f"the build finished but {target} is missing")
+    return target
+
+
+def build_synthetic(folder: Path, n_test: int, seed: int) -> Path:
+    target = folder / f"instances-test-n{SIZE}.npz"
+    if target.exists():
+        print(f"  {target} exists: reusing it")
+        return target
+    _call(["synth", "--size", str(SIZE), "--n", str(n_test), "--seed", str(seed), "--out", str(folder)])
+    return target
+
+
+def run(args: argparse.Namespace) -> int:
+    from olistvrp.cli.evaluate import evaluate, summary
+    from olistvrp.report.index import write_report
+
+    started = time.perf_counter()
+    results = args.results or args.out / "results.parquet"
+    if args.synthetic:
+        folder = args.dataset_dir.with_name(args.dataset_dir.name + "-synthetic")
+        t = _step(1, f"synthetic instances (--synthetic: NOT the city benchmark) into {folder}")
+        dataset = build_synthetic(folder, args.instances, args.seed)
+    else:
+        t = _step(1, f"build Sao Paulo (centro extract, OSRM driving seconds, N={SIZE}) into {args.dataset_dir}")
+        dataset = build_city(args.dataset_dir, args.instances, args.seed)
+    print(f"  done in {time.perf_counter() - t:.1f} s: {dataset}")
+
+    t = _step(2, f"evaluate solvers={args.solvers} initializers={args.initializers} budgets={list(args.budgets)} "
+                 f"on {args.instances} test instances -> {results}")
+    grid_args = argparse.Namespace(
+        solvers=args.solvers, initializers=args.initializers, budgets=args.budgets, seeds=(1,),
+        workers=args.workers, backend="local", scheduler=None, n_init=8, no_progress=args.no_progress,
+        out=results, limit=args.instances, tag=[],
+    )
+    report = evaluate(grid_args, str(dataset), extra_meta={"demo": {"synthetic": bool(args.synthetic)}})
+    print(summary(report, results))
+    print(f"  done in {time.perf_counter() - t:.1f} s")
+
+    t = _step(3, f"report into {args.out}")
+    made = write_report(results, args.out, say=lambda m: print("  " + m, file=sys.stderr))
+    drawn = [name for name, got in made.items() if isinstance(got, Path)]
+    print(f"  {len(drawn)} figures ({', '.join(drawn)}); {len(made) - len(drawn)} skipped for lack of data")
+    print(f"  done in {time.perf_counter() - t:.1f} s")
+    print(f"demo finished in {time.perf_counter() - started:.1f} s: open {args.out / 'index.md'}")
+    return 0

@@ -1,0 +1,49 @@
+"""`olistvrp export`: write a dataset as VRPLIB files, the published pickle format, or native files."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("export", help="convert a dataset to vrplib (.vrp per instance), pickle, or native files")
+    p.add_argument("--format", choices=("vrplib", "pickle", "native"), required=True,
+                   help="vrplib: one <name>.vrp per instance (EXPLICIT FULL_MATRIX); pickle: the published "
+                   "EARLI dict (one file per split and size); native: instances-<split>-n<size>.npz")
+    p.add_argument("dataset", type=Path, help="anything `olistvrp.load` reads: native file or folder, .vrp, .pkl")
+    p.add_argument("out", type=Path, help="output folder (for pickle with a single size also a .pkl file)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import olistvrp
+    from olistvrp.formats.native import group_by_split_size, write_native
+
+    instances = olistvrp.load(args.dataset)
+    if not instances:
+        raise ValueError(f"{args.dataset}: no instances")
+    groups = group_by_split_size(instances)
+    if args.format == "vrplib":
+        from olistvrp.formats.vrplib import write_vrplib_folder
+
+        paths = write_vrplib_folder(args.out, instances)
+        print(f"{args.out}: {len(paths)} .vrp files")
+    elif args.format == "pickle":
+        from olistvrp.formats.pickle import write_pickle
+
+        if args.out.suffix in {".pkl", ".pickle"}:
+            if len(groups) != 1:
+                raise ValueError(f"{len(groups)} (split, size) groups: give a folder, not a single file {args.out}")
+            targets = {next(iter(groups)): args.out}
+        else:
+            targets = {key: args.out / f"{key[0]}-n{key[1]}.pkl" for key in groups}
+        for key, path in targets.items():
+            write_pickle(path, groups[key])
+            print(f"{path}: {len(groups[key])} instances of {key[1]} nodes (fleet budgets and names are not "
+                  "part of this format; they are rebuilt on read)")
+    else:
+        for key, group in groups.items():
+            path = write_native(args.out, group, meta={"stage": "export", "source": str(args.dataset)})
+            print(f"{path}: {len(group)} instances")
+    return 0

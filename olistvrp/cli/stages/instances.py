@@ -1,0 +1,54 @@
+"""Stage `instances` of `olistvrp build`: pools + matrices -> benchmark instance files (no OSRM call)."""
+
+from __future__ import annotations
+
+import argparse
+
+from olistvrp.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, EXACT_METHODS
+from olistvrp.sampling import DEFAULT_CAPACITY
+
+
+def _sizes(text: str) -> tuple[int, ...]:
+    try:
+        sizes = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected integers separated by commas, got {text!r}") from None
+    if any(s < 2 for s in sizes):
+        raise argparse.ArgumentTypeError(f"sizes count nodes including the depot and must be >= 2, got {text!r}")
+    return sizes
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("stage instances")
+    g.add_argument("--sizes", type=_sizes, default=(100, 200, 500), metavar="N1,N2,...",
+                   help="instance sizes N, nodes including the depot (default 100,200,500)")
+    g.add_argument("--n-train", type=int, default=1000, help="train instances per size (default 1000)")
+    g.add_argument("--n-val", type=int, default=64, help="validation instances per size (default 64)")
+    g.add_argument("--n-test", type=int, default=256, help="test instances per size (default 256)")
+    g.add_argument("--capacity", type=int, default=DEFAULT_CAPACITY,
+                   help=f"vehicle capacity in mL (default {DEFAULT_CAPACITY}: 160 L)")
+    g.add_argument("--fleet-search", choices=EXACT_METHODS, default="bnb",
+                   help="exact search when first-fit decreasing misses the lower bound: bnb (branch and bound, "
+                   "deterministic; default), milp (scipy/HiGHS with a time cap) or none")
+    g.add_argument("--fleet-node-limit", type=int, default=DEFAULT_NODE_LIMIT,
+                   help=f"nodes per exact fleet search and K (default {DEFAULT_NODE_LIMIT})")
+    g.add_argument("--fleet-time-cap", type=float, default=DEFAULT_TIME_CAP_S,
+                   help=f"seconds per MILP fleet search and K (milp only; default {DEFAULT_TIME_CAP_S:g})")
+
+
+def run(args: argparse.Namespace) -> int:
+    from olistvrp.sampling import build_instance_sets
+
+    counts = {"train": args.n_train, "val": args.n_val, "test": args.n_test}
+    section, results = build_instance_sets(
+        args.out, args.sizes, counts, args.seed, args.capacity,
+        exact=args.fleet_search, node_limit=args.fleet_node_limit, time_cap_s=args.fleet_time_cap,
+    )
+    print(f"\ninstances ({args.out}): seed {args.seed}, capacity {args.capacity:,} mL")
+    print(f"{'file':<28} {'n':>6}  {'fleet = bound':>13}  fleet methods")
+    for r in results:
+        name = r.path.name if r.path else "-"
+        note = " (kept from an earlier run)" if r.reused else ""
+        methods = ", ".join(f"{k}: {v}" for k, v in sorted(r.fleet_methods.items()))
+        print(f"{name:<28} {r.n:>6}  {r.fleet_at_lower_bound:>6}/{r.n:<6}  {methods}{note}")
+    return 0

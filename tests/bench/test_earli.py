@@ -1,0 +1,40 @@
+"""`olistvrp bench earli` runs end to end on tiny sizes (timings are measured, never asserted)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import pytest
+import torch
+
+from olistvrp.bench import earli as bench_earli
+from olistvrp.rl.checkpoint import save_checkpoint
+from olistvrp.rl.policy import AttentionPolicy, PolicyConfig, init_weights
+
+
+def _args(tmp_path, *extra):
+    ckpt = tmp_path / "tiny.pt"
+    if not ckpt.exists():
+        policy = init_weights(AttentionPolicy(PolicyConfig(width=16, heads=2, layers=1, ff=32)), torch.Generator().manual_seed(0))
+        save_checkpoint(ckpt, policy, {"kind": "synthetic", "size": 20})
+    parser = argparse.ArgumentParser()
+    bench_earli.add_arguments(parser)
+    return parser.parse_args(["--sizes", "20,30", "--instances", "1", "--repeat", "1", "--checkpoint", str(ckpt),
+                              "--out", str(tmp_path), *extra])
+
+
+def test_bench_writes_split_timings_json_and_plot(tmp_path, capsys):
+    assert bench_earli.run(_args(tmp_path)) == 0
+    assert "network" in capsys.readouterr().out
+    stored = json.loads((tmp_path / "bench-earli.json").read_text())
+    assert [s["size"] for s in stored["summary"]] == [20, 30]
+    for row in stored["rows"]:
+        assert row["earli_s"] >= row["network_s"] > 0 and row["nn_s"] > 0
+    assert (tmp_path / "bench-earli.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("extra, message", [(("--sizes", "a"), "--sizes"), (("--sizes", "2"), ">= 3")])
+def test_bad_options_are_refused(tmp_path, extra, message):
+    with pytest.raises(ValueError, match=message):
+        bench_earli.run(_args(tmp_path, *extra))

@@ -1,0 +1,53 @@
+"""`olistvrp train` option handling (the training itself is tested in tests/rl/test_train.py)."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from olistvrp.cli import CommandError
+from olistvrp.cli import train as cli_train
+
+
+def _parse(*argv):
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers(dest="command")
+    cli_train.add_parser(sub)
+    return parser.parse_args(["train", *argv])
+
+
+def test_per_stage_options_become_a_curriculum():
+    args = _parse("--sizes", "50,100,200", "--minutes", "30", "--lambda", "0,0,8", "--reg", "vehicle")
+    cfg = cli_train.earli_config(args)
+    assert [s.size for s in cfg.stages] == [50, 100, 200]
+    assert [s.minutes for s in cfg.stages] == [10.0, 10.0, 10.0]
+    assert [s.lam for s in cfg.stages] == [0.0, 0.0, 8.0]
+    assert [s.lr for s in cfg.stages] == [3e-4, 2.5e-4, 1.5e-4]
+    assert [s.batch for s in cfg.stages] == [64, 64, 32]
+    assert cfg.reg == "vehicle" and cfg.ppo.reg == "vehicle"
+
+
+def test_epochs_replace_the_time_budget():
+    cfg = cli_train.earli_config(_parse("--sizes", "20,30", "--epochs", "3,1"))
+    assert [(s.epochs, s.minutes) for s in cfg.stages] == [(3, None), (1, None)]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (("--sizes", "50,100", "--lambda", "1,2,3"), "--lambda: 3 values for 2 stages"),
+    (("--sizes", "2"), "at least 2 customers"),
+    (("--sizes", "50", "--minutes", "0"), "positive"),
+])
+def test_bad_options_are_named(argv, message):
+    with pytest.raises(CommandError, match=message):
+        cli_train.earli_config(_parse(*argv))
+
+
+def test_unparseable_lists_are_refused():
+    with pytest.raises(SystemExit):
+        _parse("--sizes", "fifty")
+
+
+def test_deepaco_options_are_on_the_same_command():
+    args = _parse("--method", "deepaco", "--aco-ants", "4")
+    assert args.method == "deepaco" and args.aco_ants == 4

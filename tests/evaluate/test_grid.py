@@ -1,0 +1,167 @@
+"""The run grid end to end on tiny real runs (PyVRP on 8-node asymmetric instances,
+where it reaches the optimum at once, so costs and routes are deterministic)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from olistvrp.evaluate import grid
+from olistvrp.evaluate.store import KEY_COLUMNS, TIMING_COLUMNS, read_results
+from olistvrp.formats.native import write_native
+from tests.conftest import make_random_instance
+
+pytestmark = pytest.mark.slow
+
+BUDGETS = "0.2,0.3"
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def evaluate_cmd(dataset: Path, out: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "olistvrp", "evaluate", "--dataset", str(dataset), "--solvers", "pyvrp,cuopt",
+            "--initializers", "random,nn", "--budgets", BUDGETS, "--seeds", "1", "--workers", "1",
+            "--out", str(out), "--no-progress", *extra]
+
+
+def comparable(df: pd.DataFrame) -> pd.DataFrame:
+    return df.drop(columns=list(TIMING_COLUMNS)).sort_values(list(KEY_COLUMNS)).reset_index(drop=True)
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("ds")
+    instances = [make_random_instance(size=8, seed=s).replace(name=f"tiny-{s}") for s in range(4)]
+    write_native(folder, instances)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def reference(dataset, tmp_path_factory) -> tuple[pd.DataFrame, dict, str]:
+    out = tmp_path_factory.mktemp("ref") / "results.parquet"
+    done = subprocess.run(evaluate_cmd(dataset, out), cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    df, meta = read_results(out)
+    return df, meta, done.stderr + done.stdout
+
+
+def test_rows_trace_answers_and_skips(reference, dataset):
+    df, meta, output = reference
+    # 4 instances x pyvrp x {random, nn} x 2 budgets; cuopt (no GPU here) skipped and said so.
+    assert len(df) == 16 and set(df["solver"]) == {"pyvrp"}
+    assert "skipping solver cuopt" in output and "cuopt" in meta["skipped_solvers"]
+    assert df[list(KEY_COLUMNS)].duplicated().sum() == 0
+    # PyVRP's trace answers the 0.2 s budget from the 0.3 s run.
+    short, full = df[df["budget_s"] == 0.2], df[df["budget_s"] == 0.3]
+    assert short["trace_derived"].all() and not full["trace_derived"].any()
+    assert (short["run_budget_s"] == 0.3).all() and short["routes"].isna().all()
+    assert full["verified"].all() and full["feasible"].all() and full["routes"].notna().all()
+    # The recorded routes really cost what the row says.
+    for _, row in full.iterrows():
+        inst = make_random_instance(size=8, seed=int(row["instance"].split("-")[1]))
+        routes = json.loads(row["routes"])
+        from olistvrp.instance import Solution
+
+        assert Solution(tuple(map(tuple, routes))).cost(inst) == row["cost"]
+    # The initializer is charged once per (instance, seed): same init_s on every row of that start.
+    assert (df.groupby(["instance", "initializer"])["init_s"].nunique() == 1).all()
+    assert (df.loc[df["initializer"] == "nn", "init_n_solutions"] >= 1).all()
+    assert set(meta["instances"]) == {f"{dataset}::tiny-{s}" for s in range(4)}
+
+
+def test_resume_after_sigkill_gives_the_same_rows(reference, dataset, tmp_path):
+    out = tmp_path / "killed.parquet"
+    parts = out.with_name(out.name + ".parts")
+    proc = subprocess.Popen(evaluate_cmd(dataset, out), cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and len(list(parts.glob("part-*.parquet"))) < 3:
+            time.sleep(0.02)
+        os.kill(proc.pid, signal.SIGKILL)  # the driver, mid-grid
+        proc.wait(timeout=10)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)  # and any orphaned worker
+        except ProcessLookupError:
+            pass
+    n_parts = len(list(parts.glob("part-*.parquet")))
+    assert 3 <= n_parts < 8, "the kill should land mid-grid (8 solver runs)"
+    assert not out.exists()
+    done = subprocess.run(evaluate_cmd(dataset, out), cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert f"{2 * n_parts} were already stored" in done.stdout
+    resumed, _ = read_results(out)
+    ref, _, _ = reference
+    pd.testing.assert_frame_equal(comparable(resumed), comparable(ref))
+
+
+def test_budget_spent_by_the_initializer():
+    """An init slower than the short budget: that row is answered by the best start, the long one is solved."""
+    inst = make_random_instance(size=8, seed=3)
+    from baselines.nearest import nearest_neighbour
+
+    nn = nearest_neighbour(inst)
+    job = {"dataset": "d", "instance": grid.instance_payload(inst), "solver": "pyvrp", "initializer": "nn", "seed": 1,
+           "tags": "{}", "budgets": (0.05, 0.3),
+           "init": {"routes": [[list(r) for r in nn.routes]], "wall_s": 0.1, "fallback": None, "n_candidates": 1,
+                    "candidates_meet_fleet": 1, "error": None}}
+    result = grid.run_solve_job(job)
+    short, full = result["rows"]
+    assert short["budget_s"] == 0.05 and short["cost"] == nn.cost(inst) and short["feasible"]
+    assert "no time left for the solver" in json.loads(short["notes"])[0] and not short["trace_derived"]
+    assert full["feasible"] and full["cost"] <= nn.cost(inst) and full["init_s"] == 0.1
+    assert result["call_s"] > 0.15  # the solver had the other 0.2 s
+
+
+def test_initializer_failure_is_recorded_not_replaced():
+    inst = make_random_instance(size=8, seed=1)
+    init = grid.run_init_job({"instance": grid.instance_payload(inst), "initializer": "nn", "n_solutions": -1,
+                              "seed": 0, "time_cap_s": 1.0})
+    assert init["error"] and "n_solutions" in init["error"]
+    job = {"dataset": "d", "instance": grid.instance_payload(inst), "solver": "pyvrp", "initializer": "nn", "seed": 1,
+           "tags": "{}", "budgets": (0.1,), "init": init}
+    (row,) = grid.run_solve_job(job)["rows"]
+    assert not row["feasible"] and row["cost"] is None and "failed" in json.loads(row["errors"])[0]
+
+
+def test_plan_uses_traces_only_where_valid_and_deepaco_once_per_budget():
+    inst = make_random_instance(size=8, seed=1)
+    config = grid.GridConfig(dataset="d", solvers=(), initializers=(), budgets=(0.5, 1.0, 2.0), seeds=(1, 2))
+    jobs, inits = grid.plan(config, [inst], ["pyvrp", "slow", "deepaco"], ["random", "nn"], set(),
+                            trace_ok=lambda s: s == "pyvrp")
+    by_solver = pd.Series([j["solver"] for j in jobs]).value_counts().to_dict()
+    assert by_solver == {"pyvrp": 4, "slow": 12, "deepaco": 6}
+    assert all(j["initializer"] == "none" for j in jobs if j["solver"] == "deepaco")
+    assert all(len(j["budgets"]) == 3 for j in jobs if j["solver"] == "pyvrp")
+    assert len(inits) == 4  # one per (instance, initializer, seed), shared by every solver and budget
+    done = {("d", inst.name, "slow", "nn", 1.0, 1, "{}")}
+    jobs2, _ = grid.plan(config, [inst], ["slow"], ["random", "nn"], done, trace_ok=lambda s: False)
+    assert len(jobs2) == 11
+    with pytest.raises(ValueError):
+        grid.GridConfig(dataset="d", solvers=(), initializers=(), budgets=(1.0, 1.0), seeds=(1,))
+
+
+def test_unknown_names_are_errors():
+    with pytest.raises(ValueError, match="unknown solver"):
+        grid.resolve_solvers(["nosuch"])
+    with pytest.raises(ValueError, match="unknown initializer"):
+        grid.resolve_initializers(["nosuch"])
+
+
+def test_workers_above_cores_warns(capsys):
+    from olistvrp.cli.evaluate import check_workers
+    from olistvrp.evaluate.backends import usable_cores
+
+    check_workers(usable_cores() + 1, "local")
+    assert "exceeds" in capsys.readouterr().err
+    check_workers(1, "local")
+    assert capsys.readouterr().err == ""

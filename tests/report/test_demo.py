@@ -1,0 +1,35 @@
+"""`olistvrp demo` end to end on the real data (a reduced grid: the full demo takes minutes)."""
+
+from __future__ import annotations
+
+import pytest
+
+from olistvrp.cli import main
+from olistvrp.evaluate.store import read_results
+
+pytestmark = [pytest.mark.realdata, pytest.mark.osrm, pytest.mark.slow]
+
+
+def test_demo_builds_the_city_evaluates_and_reports(data_root, tmp_path, monkeypatch, capsys):
+    from olistvrp.roads import osrm
+
+    osrm.install(quiet=True)  # no-op once `make setup` has run
+    monkeypatch.setenv("OLISTVRP_DATA", str(data_root))
+    out = tmp_path / "reports"
+    code = main(["demo", "--out", str(out), "--dataset-dir", str(tmp_path / "ds"), "--solvers", "pyvrp",
+                 "--initializers", "random,nn", "--budgets", "0.05,0.1", "--instances", "2", "--workers", "1",
+                 "--no-progress"])
+    printed = capsys.readouterr().out
+    assert code == 0
+    for step in ("[demo 1/3] build Sao Paulo", "[demo 2/3] evaluate", "[demo 3/3] report", "demo finished"):
+        assert step in printed
+    df, meta = read_results(out / "results.parquet")
+    assert len(df) == 2 * 2 * 2 and set(df["city"]) == {"sao-paulo"} and set(df["cost_unit"]) == {"s"}
+    assert df["feasible"].all() and meta["demo"] == {"synthetic": False}
+    assert (out / "index.md").exists() and (out / "fig3_gap_vs_budget.png").exists()
+    # A second demo reuses the dataset and the stored rows.
+    assert main(["demo", "--out", str(out), "--dataset-dir", str(tmp_path / "ds"), "--solvers", "pyvrp",
+                 "--initializers", "random,nn", "--budgets", "0.05,0.1", "--instances", "2", "--workers", "1",
+                 "--no-progress"]) == 0
+    again = capsys.readouterr().out
+    assert "reusing the built dataset" in again and "wrote 0 rows" in again and "(8 were already stored)" in again

@@ -1,0 +1,35 @@
+"""Small models and instances for the RL tests (seconds, not minutes)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from olistvrp.rl.data import TensorBatch, from_arrays
+from olistvrp.rl.policy import AttentionPolicy, PolicyConfig, init_weights
+
+TINY = PolicyConfig(width=32, heads=4, layers=1, ff=64)
+
+
+def tiny_policy(seed: int = 0) -> AttentionPolicy:
+    return init_weights(AttentionPolicy(TINY), torch.Generator().manual_seed(seed))
+
+
+def random_batch(size: int, n: int, seed: int, capacity: int = 20, asymmetric: bool = True) -> TensorBatch:
+    rng = np.random.default_rng(seed)
+    xy = rng.random((n, size, 2))
+    dist = np.sqrt(((xy[:, :, None] - xy[:, None]) ** 2).sum(-1)) * 1000
+    if asymmetric:
+        dist = dist * (1 + 0.3 * rng.random((n, size, size)))
+    cost = np.rint(dist).astype(np.int64)
+    for c in cost:
+        np.fill_diagonal(c, 0)
+    demand = rng.integers(1, 10, (n, size))
+    demand[:, 0] = 0
+    return from_arrays(cost, demand, xy, np.full(n, capacity))
+
+
+@pytest.fixture
+def policy() -> AttentionPolicy:
+    return tiny_policy()

@@ -1,0 +1,92 @@
+import json
+
+import pytest
+import torch
+
+from olistvrp.rl.checkpoint import load_checkpoint, read_checkpoint
+from olistvrp.rl.train import Stage, TrainConfig, train
+
+from .conftest import TINY
+
+
+def _config(**changes) -> TrainConfig:
+    base = dict(
+        dataset="synthetic", stages=(Stage(8, epochs=2, batch=8), Stage(10, epochs=1, batch=8, lam=1.0)), seed=3,
+        iters_per_epoch=2, policy=TINY, val_n=2, val_seconds=0.05,
+    )
+    base.update(changes)
+    return TrainConfig(**base)
+
+
+def _quiet(_msg: str) -> None:
+    pass
+
+
+def test_curriculum_writes_one_checkpoint_per_stage_with_metadata(tmp_path):
+    paths = train(_config(), tmp_path, log=_quiet, progress=False)
+    assert [p.name for p in paths] == ["earli-synthetic-8.pt", "earli-synthetic-10.pt"]
+    policy, meta = load_checkpoint(paths[1])
+    assert meta["kind"] == "synthetic" and meta["size"] == 10 and meta["lam"] == 1.0
+    assert meta["epochs"] == 3 and meta["instances_seen"] == 3 * 2 * 8 and meta["seconds_trained"] > 0
+    assert len(meta["curve"]) == 3
+    val = meta["curve"][-1]["val"]
+    assert {v["size"] for v in val} == {8, 10}
+    assert all(0 <= v["fleet_bound_rate"] <= 1 for v in val)
+    # the stage-1 checkpoint is the model as it was when stage 1 ended
+    assert read_checkpoint(paths[0])["meta"]["epochs"] == 2
+    log = [json.loads(line) for line in (tmp_path / "log.jsonl").read_text().splitlines()]
+    assert [e["stage_size"] for e in log] == [8, 8, 10]
+    assert (tmp_path / "curve.png").stat().st_size > 0
+    cached = json.loads(next((tmp_path / "val").glob("val-synthetic-n10-*.json")).read_text())
+    assert len(cached["costs"]) == 2 and all(c > 0 for c in cached["costs"])
+
+
+def test_same_seed_gives_the_same_weights_and_resume_continues(tmp_path):
+    train(_config(), tmp_path / "a", log=_quiet, progress=False)
+    # b: stop after stage 1, then resume the full curriculum
+    train(_config(stages=_config().stages[:1]), tmp_path / "b", log=_quiet, progress=False)
+    messages = []
+    train(_config(), tmp_path / "b", resume=True, log=messages.append, progress=False)
+    assert any("resuming" in m for m in messages)
+    a = read_checkpoint(tmp_path / "a" / "earli-synthetic-10.pt")
+    b = read_checkpoint(tmp_path / "b" / "earli-synthetic-10.pt")
+    assert a["meta"]["epochs"] == b["meta"]["epochs"] == 3
+    for k in a["state_dict"]:
+        assert torch.equal(a["state_dict"][k], b["state_dict"][k]), k
+
+
+def test_init_from_carries_weights_and_history(tmp_path):
+    first = train(_config(stages=(Stage(8, epochs=1, batch=8),)), tmp_path / "a", log=_quiet, progress=False)[0]
+    paths = train(_config(stages=(Stage(10, epochs=1, batch=8),), init_from=str(first)), tmp_path / "b",
+                  log=_quiet, progress=False)
+    meta = read_checkpoint(paths[0])["meta"]
+    assert meta["epochs"] == 2 and len(meta["curve"]) == 2
+    assert meta["init_from"]["size"] == 8
+
+
+def test_resume_refuses_a_different_model(tmp_path):
+    train(_config(stages=(Stage(8, epochs=1, batch=8),)), tmp_path, log=_quiet, progress=False)
+    other = TINY.__class__(width=16, heads=2, layers=1, ff=32)
+    with pytest.raises(ValueError, match="same model"):
+        train(_config(policy=other), tmp_path, resume=True, log=_quiet, progress=False)
+
+
+def test_missing_dataset_folder_is_named(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nowhere"):
+        train(_config(dataset=str(tmp_path / "nowhere")), tmp_path / "out", log=_quiet, progress=False)
+
+
+def test_trains_on_a_city_dataset_folder_through_the_pool_sampler(tmp_path):
+    from ..test_sampling import write_dataset
+
+    folder = tmp_path / "mini-city"
+    folder.mkdir()
+    write_dataset(folder, "train", n_customers=40, n_depots=3, seed=1)
+    write_dataset(folder, "val", n_customers=15, n_depots=2, seed=2)
+    paths = train(_config(dataset=str(folder), stages=(Stage(12, epochs=1, batch=8),)), tmp_path / "out",
+                  log=_quiet, progress=False)
+    meta = read_checkpoint(paths[0])["meta"]
+    assert paths[0].name == "earli-city-12.pt" and meta["kind"] == "city" and meta["dataset"] == "mini-city"
+    with pytest.raises(ValueError, match="only 15 customers"):
+        train(_config(dataset=str(folder), stages=(Stage(20, epochs=1, batch=8),)), tmp_path / "out2",
+              log=_quiet, progress=False)

@@ -1,0 +1,37 @@
+from tests.solvers import _checks
+
+
+def test_solves_and_verifies():
+    _checks.check_solves_and_verifies("hgs")
+
+
+def test_asymmetric_costs_are_respected():
+    _checks.check_asymmetric_costs("hgs")
+
+
+def test_injected_solution_is_used():
+    _checks.check_injected_solution_is_used("hgs")
+
+
+def test_budget_respected():
+    _checks.check_budget_respected("hgs")
+
+
+def test_fleet_cap_respected():
+    _checks.check_fleet_cap("hgs")
+
+
+def test_hgs_slices_keep_the_wall_clock_and_each_slice_is_recorded():
+    from olistvrp.solvers import solve
+    from tests.conftest import make_random_instance
+
+    inst = make_random_instance(50, seed=2)
+    result = solve(inst, "hgs", 0.4, seed=0)
+    slices = result.extra["slices"]
+    assert slices and all(s["cpu_s"] <= s["wall_s"] + 0.01 for s in slices)
+    assert result.extra["cpu_s"] <= result.solver_s + 0.01
+    one = solve(inst, "hgs", 0.4, seed=0, sliced=False)
+    assert len(one.extra["slices"]) == 1 and one.extra["slices"][0]["cpu_limit_s"] > 0.39
+    # unsliced, HGS limits CPU seconds: on a shared CPU it overruns, and the result says so
+    overran = one.total_s > 0.4 + 0.5
+    assert overran == any("budget overrun" in e for e in one.errors)
