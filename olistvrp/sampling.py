@@ -186,6 +186,8 @@ class PoolSampler:
             raise ValueError(f"{cost_path}: cost matrix must be integer, got {cost.dtype}")
         manifest = read_manifest(folder)
         matrices = manifest.get("matrices", {})
+        if matrices.get("complete") is False:
+            raise ValueError(f"{folder}: the matrices stage did not finish; rerun `olistvrp build --stage matrices`")
         city = (manifest.get("pools", {}).get("parameters", {}).get("city") or {}).get("name", folder.name)
         return cls(
             cost, nodes["demand"].to_numpy(dtype=np.int64), nodes[["x", "y"]].to_numpy(dtype=np.float64),

@@ -57,6 +57,11 @@ def _cached_checkpoint(path: str):
     return load_checkpoint(path)
 
 
+@functools.lru_cache(maxsize=4)
+def _cached_published(path: str, loader):
+    return loader(path)
+
+
 def run_aco(
     instance: Instance,
     budget_s: float,
@@ -72,17 +77,26 @@ def run_aco(
     start = time.perf_counter()
     if budget_s <= 0:
         raise ValueError(f"budget_s must be positive, got {budget_s}")
-    if heatmap not in ("learned", "uniform"):
-        raise ValueError(f"heatmap must be 'learned' or 'uniform', got {heatmap!r}")
+    if heatmap not in ("learned", "uniform", "published"):
+        raise ValueError(f"heatmap must be 'learned', 'uniform' or 'published', got {heatmap!r}")
     if instance.size < 3:
         raise ValueError(f"{instance.name}: DeepACO needs at least 2 customers, got {instance.n_customers}")
-    if heatmap == "learned":
-        path = Path(checkpoint) if checkpoint is not None else nearest_checkpoint(instance.size)
-        model = _cached_checkpoint(str(path.resolve())).model
-        label = str(path)
+    if heatmap == "published":
+        # The fidelity check (baselines/deepaco/published.py): the published weights, their own inputs.
+        from baselines.deepaco.published import load_published, published_heatmap
+
+        if checkpoint is None:
+            raise ValueError("heatmap='published' needs checkpoint= the published state dict (e.g. cvrp100_nls.pt)")
+        heat = published_heatmap(_cached_published(str(Path(checkpoint).resolve()), load_published), instance)
+        label = f"published:{checkpoint}"
     else:
-        model, label = None, "uniform"
-    heat = heatmaps(model, [instance], k=params.k)
+        if heatmap == "learned":
+            path = Path(checkpoint) if checkpoint is not None else nearest_checkpoint(instance.size)
+            model = _cached_checkpoint(str(path.resolve())).model
+            label = str(path)
+        else:
+            model, label = None, "uniform"
+        heat = heatmaps(model, [instance], k=params.k)
     heatmap_s = time.perf_counter() - start
 
     cost_t, demand_t, capacity_t = instance_tensors([instance])

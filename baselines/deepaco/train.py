@@ -163,8 +163,14 @@ def validation_cost(model: HeatmapGNN, arrays: Arrays, config: TrainConfig, seed
 # --------------------------------------------------------------------------- data
 
 
-def training_source(dataset: str, size: int) -> tuple[Callable[[int, np.random.Generator], Arrays], dict]:
-    """A sampler of training batches for `dataset` ("synthetic" or a dataset folder / city name)."""
+def training_source(
+    dataset: str, size: int, split: str = "train"
+) -> tuple[Callable[[int, np.random.Generator], Arrays], dict]:
+    """A sampler of batches for `dataset` ("synthetic" or a dataset folder / city name).
+
+    For a dataset folder, `split` picks its pool (train for training, val for
+    the validation curve); synthetic batches are independent draws either way.
+    """
     if dataset == "synthetic":
         from olistvrp import synthetic
 
@@ -180,13 +186,13 @@ def training_source(dataset: str, size: int) -> tuple[Callable[[int, np.random.G
         folder = Path("datasets") / dataset
     if not folder.is_dir():
         raise FileNotFoundError(f"{dataset}: neither 'synthetic' nor a dataset folder (looked in ./{dataset} and ./datasets/{dataset})")
-    sampler = PoolSampler.from_dataset(folder, "train")
+    sampler = PoolSampler.from_dataset(folder, split)
 
     def draw_pool(n: int, rng: np.random.Generator) -> Arrays:
         b = sampler.sample(n, size, rng)
         return Arrays(b.cost.astype(np.int64), b.demand.astype(np.int64), b.xy, b.capacity.astype(np.int64))
 
-    return draw_pool, {"dataset": folder.name, "source": str(folder / "cost-train.npy")}
+    return draw_pool, {"dataset": folder.name, "source": str(folder / f"cost-{split}.npy")}
 
 
 # --------------------------------------------------------------------------- loop
@@ -228,7 +234,8 @@ def train(
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max(total_steps, 1))
     rng = np.random.default_rng(seed)
     generator = torch.Generator().manual_seed(seed)
-    val_arrays = draw(config.val_instances, np.random.default_rng([seed, 1]))
+    draw_val, _ = training_source(dataset, size, "val")
+    val_arrays = draw_val(config.val_instances, np.random.default_rng([seed, 1]))
     history: list[dict[str, Any]] = []
     epoch = 0
     train_s = 0.0
@@ -362,7 +369,8 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     )
     for field in ("n_ants", "batch", "steps_per_epoch", "epochs", "depth", "width", "threads"):
         if getattr(config, field) < 1:
-            raise ValueError(f"--aco-{field.replace('_', '-')} must be at least 1, got {getattr(config, field)}")
+            option = "ants" if field == "n_ants" else field.replace("_", "-")
+            raise ValueError(f"--aco-{option} must be at least 1, got {getattr(config, field)}")
     if config.lr <= 0:
         raise ValueError(f"--aco-lr must be positive, got {config.lr}")
     return config

@@ -16,6 +16,7 @@ from tqdm import tqdm
 from olistvrp.io import atomic_path, write_json_atomic
 
 METHODS = ("learned", "uniform")
+PUBLISHED = "published"  # optional: the published DeepACO weights (fidelity check)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,6 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", type=Path, default=None, help="heatmap checkpoint (default: the shipped one nearest in size)")
     parser.add_argument("--reference-s", type=float, default=0.0,
                         help="also run PyVRP this long per instance as a reference for the gaps (0: gap to the best DeepACO run)")
+    parser.add_argument("--published", type=Path, default=None,
+                        help="also run the published DeepACO weights (e.g. cvrp100_nls.pt) with their own ant rule "
+                             "(heatmap only, beta=0); a fidelity check, not shipped")
     parser.add_argument("--out", type=Path, default=Path("runs/bench-deepaco"),
                         help="folder for results.jsonl (resumable), bench-deepaco.json and bench-deepaco.png")
 
@@ -82,15 +86,16 @@ def summarise(rows: list[dict], seed: int) -> dict[str, Any]:
         if r["cost"] is not None:
             best[r["instance"]] = min(best.get(r["instance"], float("inf")), r["cost"])
     out: dict[str, Any] = {}
+    methods = list(METHODS) + ([PUBLISHED] if any(r["method"] == PUBLISHED for r in rows) else [])
     budgets = sorted({r["budget_s"] for r in rows if r["method"] in METHODS})
     for b in budgets:
         per: dict[str, dict[str, float]] = {}
-        for m in METHODS:
+        for m in methods:
             sel = {r["instance"]: r for r in rows if r["method"] == m and r["budget_s"] == b}
             per[m] = {i: (100.0 * (r["cost"] / best[i] - 1.0) if r["cost"] is not None else float("nan")) for i, r in sel.items()}
         common = sorted(set(per["learned"]) & set(per["uniform"]))
         entry: dict[str, Any] = {"n_instances": len(common)}
-        for m in METHODS:
+        for m in methods:
             g = np.array([per[m][i] for i in common])
             infeasible = int(np.isnan(g).sum())
             g = g[~np.isnan(g)]
@@ -105,8 +110,15 @@ def summarise(rows: list[dict], seed: int) -> dict[str, Any]:
                                                   "learned_better": int((diff > 0).sum()), "ties": int((diff == 0).sum()),
                                                   "uniform_better": int((diff < 0).sum())}
         entry["iterations_mean"] = {m: float(np.mean([r["iterations"] for r in rows if r["method"] == m and r["budget_s"] == b]))
-                                    for m in METHODS}
+                                    for m in methods}
         out[f"{b:g}"] = entry
+    ref = [r for r in rows if r["method"] == "pyvrp"]
+    if ref:
+        g = np.array([100.0 * (r["cost"] / best[r["instance"]] - 1.0) for r in ref if r["cost"] is not None])
+        lo, hi = _ci(g, seed) if g.size else (float("nan"), float("nan"))
+        out["pyvrp_reference"] = {"budget_s": ref[0]["budget_s"], "n_instances": len(ref),
+                                  "mean_gap_pct": float(g.mean()) if g.size else float("nan"), "ci95": [lo, hi],
+                                  "no_feasible_solution": int(sum(r["cost"] is None for r in ref))}
     return out
 
 
@@ -121,10 +133,11 @@ def _plot(rows: list[dict], summary: dict, path: Path, title: str) -> None:
         if r["cost"] is not None:
             best[r["instance"]] = min(best.get(r["instance"], float("inf")), r["cost"])
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
-    budgets = sorted(float(b) for b in summary)
+    budgets = sorted(float(b) for b in summary if b != "pyvrp_reference")
     top = max(budgets)
     grid = np.linspace(0, top, 101)[1:]
-    for m, colour in zip(METHODS, ("tab:blue", "tab:orange")):
+    shown = [m for m in (*METHODS, PUBLISHED) if m in summary[f"{budgets[0]:g}"]]
+    for m, colour in zip(shown, ("tab:blue", "tab:orange", "tab:green")):
         curves = []
         for r in rows:
             if r["method"] != m or r["budget_s"] != top or not r["trace"]:
@@ -180,12 +193,18 @@ def run(args: argparse.Namespace) -> int:
               f"evaluated at N={args.size}", file=sys.stderr)
     settings = {"size": args.size, "n": args.instances, "seed": args.seed, "checkpoint": checkpoint.name,
                 "reference_s": args.reference_s}
+    methods = list(METHODS)
+    if args.published is not None:
+        if not Path(args.published).exists():
+            raise FileNotFoundError(f"{args.published}: published weights not found")
+        settings["published"] = Path(args.published).name
+        methods.append(PUBLISHED)
     out = Path(args.out)
     results_path = out / "results.jsonl"
     done = _read_done(results_path, settings)
     rows = list(done.values())
     instances = synthetic.generate(args.size, args.instances, args.seed, split="val")
-    jobs = [(inst, m, b) for inst in instances for b in budgets for m in METHODS]
+    jobs = [(inst, m, b) for inst in instances for b in budgets for m in methods]
     if args.reference_s > 0:
         jobs += [(inst, "pyvrp", args.reference_s) for inst in instances]
     todo = [j for j in jobs if (j[0].name, j[1], j[2]) not in done]
@@ -195,9 +214,12 @@ def run(args: argparse.Namespace) -> int:
         if method == "pyvrp":
             res = solve(inst, "pyvrp", budget, seed=args.seed)
         else:
-            options = {"heatmap": method}
+            options: dict[str, Any] = {"heatmap": method}
             if method == "learned":
                 options["checkpoint"] = checkpoint
+            elif method == PUBLISHED:
+                # The published ants use the heatmap alone as heuristic (no inverse cost).
+                options.update(checkpoint=args.published, beta=0.0)
             res = solve(inst, "deepaco", budget, seed=args.seed, **options)
         if not res.verified and res.solution is not None:
             raise RuntimeError(f"{inst.name} {method}: result failed verification: {res.errors}")
@@ -220,7 +242,12 @@ def run(args: argparse.Namespace) -> int:
     write_json_atomic(out / "bench-deepaco.json", report)
     _plot(rows, summary, out / "bench-deepaco.png", f"DeepACO on synthetic-{args.size} val ({args.instances} instances)")
     for b, entry in summary.items():
-        line = ", ".join(f"{m} {entry[m]['mean_gap_pct']:.3f}% [{entry[m]['ci95'][0]:.3f}, {entry[m]['ci95'][1]:.3f}]" for m in METHODS)
+        if b == "pyvrp_reference":
+            print(f"PyVRP reference, {entry['budget_s']:g} s: {entry['mean_gap_pct']:.3f}% "
+                  f"[{entry['ci95'][0]:.3f}, {entry['ci95'][1]:.3f}]")
+            continue
+        line = ", ".join(f"{m} {entry[m]['mean_gap_pct']:.3f}% [{entry[m]['ci95'][0]:.3f}, {entry[m]['ci95'][1]:.3f}]"
+                         for m in (*METHODS, PUBLISHED) if m in entry)
         d = entry.get("uniform_minus_learned_pct")
         extra = (f"; uniform - learned {d['mean']:.3f} pp [{d['ci95'][0]:.3f}, {d['ci95'][1]:.3f}], "
                  f"learned better on {d['learned_better']}/{entry['n_instances']}") if d else ""

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 import time
@@ -24,11 +23,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _time_call(fn, repeat: int):
+    """The fastest of `repeat` calls and that call's result (its own time split)."""
     best, result = float("inf"), None
     for _ in range(max(1, repeat)):
         t = time.perf_counter()
-        result = fn()
-        best = min(best, time.perf_counter() - t)
+        out = fn()
+        elapsed = time.perf_counter() - t
+        if elapsed < best:
+            best, result = elapsed, out
     return best, result
 
 

@@ -27,6 +27,25 @@ def _cpu(usage: resource.struct_rusage) -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+def _idle(report, end: float) -> dict[str, float]:
+    """Idle worker time from the job timeline: start-up, hand-offs, tail.
+
+    Replacement workers (after a crash) get their own pid; a pid's idle time
+    counts from the grid's start, so this splits the pool's idle time.
+    """
+    by_pid: dict[int, list[tuple[float, float]]] = {}
+    for pid, start, stop in report.spans:
+        by_pid.setdefault(pid, []).append((start, stop))
+    startup = between = tail = 0.0
+    for spans in by_pid.values():
+        spans.sort()
+        startup += max(0.0, spans[0][0] - report.started_at)
+        between += sum(max(0.0, b[0] - a[1]) for a, b in zip(spans, spans[1:]))
+        tail += max(0.0, end - spans[-1][1])
+    n = max(1, len(report.spans) - len(by_pid))
+    return {"startup": startup, "between": between, "tail": tail, "between_ms": 1000 * between / n}
+
+
 def run(args: argparse.Namespace) -> int:
     from olistvrp.evaluate.backends import LocalBackend
     from olistvrp.evaluate.grid import GridConfig, load_instances, run_grid
@@ -55,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
         driver_cpu = _cpu(resource.getrusage(resource.RUSAGE_SELF)) - _cpu(self_before)
         workers_cpu = _cpu(resource.getrusage(resource.RUSAGE_CHILDREN)) - _cpu(children_before)
     capacity = total * report.workers
+    idle = _idle(report, report.started_at + total)
     harness_cpu = driver_cpu + workers_cpu - report.busy_cpu_s
     runs = max(1, report.jobs + report.init_jobs)
     in_jobs = report.job_s - report.busy_s
@@ -67,7 +87,10 @@ def run(args: argparse.Namespace) -> int:
         f"  inside solver and initializer calls          {report.busy_s:9.2f} s",
         f"  in workers but outside those calls           {in_jobs:9.2f} s  (instance decoding, row building)",
         f"  driver setup before the first job            {report.setup_s:9.2f} s  (loading, planning, imports)",
-        f"  idle workers, start-up, dispatch, writes     {capacity - report.job_s:9.2f} s",
+        f"  idle workers, start-up, dispatch, writes     {capacity - report.job_s:9.2f} s, of which:",
+        f"    before each worker's first job (start-up)  {idle['startup']:9.2f} s",
+        f"    between jobs (hand-offs)                   {idle['between']:9.2f} s  ({idle['between_ms']:.1f} ms per job)",
+        f"    after each worker's last job (tail, exit)  {idle['tail']:9.2f} s",
         f"  harness overhead = 1 - calls / available     {100 * (1 - report.busy_s / capacity):8.2f} %  (target < 5 %)",
         "CPU time (insensitive to other users of the cores):",
         f"  driver process                               {driver_cpu:9.2f} s",

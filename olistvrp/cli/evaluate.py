@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -82,7 +83,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dataset", required=True, type=Path, help="native dataset file/folder, folder of .vrp files, or a published pickle")
     add_grid_arguments(p)
     p.add_argument("--out", type=Path, default=Path("results.parquet"), help="results parquet (default results.parquet); reruns skip stored rows")
-    p.add_argument("--limit", type=int, default=None, help="use only the first N instances")
+    p.add_argument("--split", default="test", help="which split of a built dataset to evaluate: train, val, test (default) or all")
+    p.add_argument("--limit", type=int, default=None, help="use only the first N instances (of the split)")
     p.add_argument("--best-known", type=Path, default=None, help="CSV name,cost or CVRPLIB .sol file/folder; stored in the results' metadata for `olistvrp report`")
     p.add_argument("--tag", type=parse_tag, action="append", default=[], metavar="KEY=VALUE",
                    help="label every row (part of the row key), e.g. train_size=40 or reg=capacity; repeatable")
@@ -109,7 +111,7 @@ def evaluate(args: argparse.Namespace, dataset: str, instances=None, extra_meta=
     config = GridConfig(
         dataset=dataset, solvers=(), initializers=(), budgets=tuple(args.budgets), seeds=tuple(args.seeds),
         n_init_solutions=args.n_init, tags=canonical_tags(dict(getattr(args, "tag", []) or [])),
-        limit=getattr(args, "limit", None),
+        limit=getattr(args, "limit", None), split=getattr(args, "split", "test"),
     )
     with make_backend(args.backend, args.workers, args.scheduler) as backend:
         return run_grid(config, args.out, backend, instances=instances, solver_names=args.solvers,
@@ -139,6 +141,7 @@ def run(args: argparse.Namespace) -> int:
 
         # Read now (fail before hours of runs, not after); stored for `olistvrp report`.
         extra["best_known"] = read_best_known(args.best_known)
-    report = evaluate(args, str(args.dataset), extra_meta=extra)
+    # The dataset string keys the rows: `./d` and `d` must resume each other.
+    report = evaluate(args, os.path.normpath(str(args.dataset)), extra_meta=extra)
     print(summary(report, args.out))
     return 1 if report.failed_jobs else 0

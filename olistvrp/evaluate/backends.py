@@ -29,6 +29,10 @@ def usable_cores() -> int:
         return os.cpu_count() or 1
 
 
+def _deadline(job: dict) -> float:
+    return float(job.get("deadline_s", float("inf")))
+
+
 def resolve(path: str) -> Callable[[dict], dict]:
     module, _, name = path.partition(":")
     return getattr(importlib.import_module(module), name)
@@ -40,7 +44,27 @@ def _failure(error: BaseException) -> dict[str, Any]:
 
 
 def _worker_main(conn: Connection, warm: tuple[str, ...]) -> None:
-    """Loop of one worker process: receive (index, function path, job), send (index, result)."""
+    """Loop of one worker process: receive (index, function path, job), send (index, result).
+
+    A reader thread drains the pipe into a local queue, so the driver's send of
+    the next job never blocks on a busy worker (the job waits here instead).
+    """
+    import queue
+    import threading
+
+    inbox: "queue.SimpleQueue" = queue.SimpleQueue()
+
+    def reader() -> None:
+        while True:
+            try:
+                message = conn.recv()
+            except (EOFError, OSError):
+                message = None
+            inbox.put(message)
+            if message is None:
+                return
+
+    threading.Thread(target=reader, daemon=True).start()
     # Thread counts come from THREAD_ENV (torch reads OMP_NUM_THREADS too);
     # importing torch here would cost every worker seconds it may not need.
     for module in warm:
@@ -50,8 +74,8 @@ def _worker_main(conn: Connection, warm: tuple[str, ...]) -> None:
             pass  # the job itself reports an import failure where it matters
     while True:
         try:
-            message = conn.recv()
-        except (EOFError, KeyboardInterrupt):
+            message = inbox.get()
+        except KeyboardInterrupt:
             return
         if message is None:
             return
@@ -67,8 +91,8 @@ def _worker_main(conn: Connection, warm: tuple[str, ...]) -> None:
 class _Worker:
     process: Any
     conn: Connection
-    job: int | None = None
-    deadline: float = float("inf")
+    jobs: deque = field(default_factory=deque)  # sent, not answered; the head is running
+    deadline: float = float("inf")  # of the head job
 
 
 @dataclass
@@ -76,17 +100,22 @@ class LocalBackend:
     """`workers` persistent worker processes (spawned, so no state leaks from the parent).
 
     Each job runs alone in one worker; a worker that dies or overruns its
-    job's `deadline_s` is replaced, and only that job is marked failed.
+    job's `deadline_s` is replaced, and only that job is marked failed (jobs
+    queued behind it go back to the pending list). Each worker holds up to
+    `depth` jobs, so it starts the next one without waiting for the driver.
     """
 
     workers: int = 1
     warm: tuple[str, ...] = ("olistvrp.evaluate.grid",)
+    depth: int = 2
     name: str = "local"
     _pool: list[_Worker] = field(default_factory=list, repr=False)
 
     def __post_init__(self) -> None:
         if self.workers < 1:
             raise ValueError(f"--workers must be at least 1, got {self.workers}")
+        if self.depth < 1:
+            raise ValueError(f"depth must be at least 1, got {self.depth}")
 
     def _start(self) -> _Worker:
         ctx = mp.get_context("spawn")
@@ -132,53 +161,62 @@ class LocalBackend:
                     "a script that starts the grid needs `if __name__ == '__main__':` (spawned workers import it)"
                 )
             self._dispatch(path, jobs, pending)
-            busy = [w for w in self._pool if w.job is not None]
+            busy = [w for w in self._pool if w.jobs]
             timeout = max(0.0, min(w.deadline for w in busy) - time.monotonic())
             ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=min(timeout, 3600))
             finished: list[tuple[int, dict]] = []
             for i, worker in enumerate(self._pool):
-                if worker.job is None:
+                if not worker.jobs:
                     continue
-                index = worker.job
-                result: dict | None = None
+                failure = None
                 if worker.conn in ready or worker.process.sentinel in ready:
                     try:
-                        if worker.conn.poll():
+                        while worker.jobs and worker.conn.poll():
                             got, result = worker.conn.recv()
-                            assert got == index
+                            head = worker.jobs.popleft()
+                            assert got == head, (got, head)
+                            finished.append((head, result))
+                            outstanding -= 1
+                            deaths_in_a_row = 0
+                            if worker.jobs:
+                                worker.deadline = time.monotonic() + _deadline(jobs[worker.jobs[0]])
                     except (EOFError, OSError):
-                        result = None
-                    if result is None:
+                        pass
+                    if worker.jobs and not worker.process.is_alive():
                         deaths_in_a_row += 1
                         worker.process.join(timeout=5)
-                        result = {"failed": f"worker process died (exit code {worker.process.exitcode})"}
-                        self._stop(worker, kill=True)
-                        self._pool[i] = worker = self._start()
+                        failure = f"worker process died (exit code {worker.process.exitcode})"
                 elif time.monotonic() > worker.deadline:
-                    result = {"failed": f"job ran past its deadline of {jobs[index].get('deadline_s')} s and was killed"}
-                    self._stop(worker, kill=True)
-                    self._pool[i] = worker = self._start()
-                if result is not None:
-                    if "failed" not in result:
-                        deaths_in_a_row = 0
-                    worker.job = None
+                    failure = f"job ran past its deadline of {jobs[worker.jobs[0]].get('deadline_s')} s and was killed"
+                if failure is not None:
+                    head = worker.jobs.popleft()
+                    finished.append((head, {"failed": failure}))
                     outstanding -= 1
-                    finished.append((index, result))
+                    pending.extendleft(reversed(worker.jobs))  # queued behind it: run them elsewhere
+                    self._stop(worker, kill=True)
+                    self._pool[i] = self._start()
             # Hand out the next jobs before the caller stores these results:
             # workers should not wait on the driver's disk writes.
             self._dispatch(path, jobs, pending)
             yield from finished
 
     def _dispatch(self, path: str, jobs: list[dict], pending: deque) -> None:
-        for worker in self._pool:
-            if worker.job is None and pending:
+        # Idle workers first; queue behind running jobs only while there is
+        # enough left for everyone, so the last jobs go to whoever is free.
+        for depth in range(1, self.depth + 1):
+            for worker in self._pool:
+                if len(worker.jobs) >= depth or not pending:
+                    continue
+                if depth > 1 and len(pending) < len(self._pool):
+                    return
                 index = pending.popleft()
-                worker.job = index
-                worker.deadline = time.monotonic() + float(jobs[index].get("deadline_s", float("inf")))
+                if not worker.jobs:
+                    worker.deadline = time.monotonic() + _deadline(jobs[index])
+                worker.jobs.append(index)
                 try:
                     worker.conn.send((index, path, jobs[index]))
                 except (BrokenPipeError, OSError):
-                    pass  # its sentinel fires on the next wait and the job is marked failed
+                    pass  # its sentinel fires on the next wait and the head job is marked failed
 
     def close(self) -> None:
         for worker in self._pool:

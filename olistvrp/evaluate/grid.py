@@ -15,6 +15,7 @@ Policies (docs/evaluation.md):
 from __future__ import annotations
 
 import json
+import os
 import platform
 import sys
 import time
@@ -115,7 +116,14 @@ def run_init_job(job: Mapping[str, Any]) -> dict[str, Any]:
     outcome["call_cpu_s"] = time.process_time() - c0
     outcome["job_s"] = time.perf_counter() - start
     outcome["job_cpu_s"] = time.process_time() - cpu_start
+    outcome["span"] = _span(start)
     return outcome
+
+
+def _span(start_perf: float) -> tuple[int, float, float]:
+    """(worker pid, job start, job end) in epoch seconds: the harness benchmark's timeline."""
+    end = time.time()
+    return (os.getpid(), end - (time.perf_counter() - start_perf), end)
 
 
 def trace_answer(trace: Sequence[Sequence[float]], limit_s: float) -> float | None:
@@ -168,7 +176,7 @@ def run_solve_job(job: Mapping[str, Any]) -> dict[str, Any]:
         for row in rows:
             row["errors"] = json.dumps([init["error"]])
         return {"rows": rows, "call_s": 0.0, "call_cpu_s": 0.0, "wall_s": time.perf_counter() - start,
-                "cpu_s": time.process_time() - cpu_start}
+                "cpu_s": time.process_time() - cpu_start, "span": _span(start)}
     initial = tuple(Solution(tuple(tuple(r) for r in routes)) for routes in (init["routes"] if init else []))
     result = None
     error = None
@@ -193,7 +201,7 @@ def run_solve_job(job: Mapping[str, Any]) -> dict[str, Any]:
     for row in rows:
         row["wall_s"] = wall
     return {"rows": rows, "call_s": call_s, "call_cpu_s": call_cpu_s, "wall_s": wall,
-            "cpu_s": time.process_time() - cpu_start}
+            "cpu_s": time.process_time() - cpu_start, "span": _span(start)}
 
 
 def _answer_from_result(row: dict, result: Any) -> None:
@@ -266,6 +274,7 @@ class GridConfig:
     n_init_solutions: int = 8
     tags: str = "{}"
     limit: int | None = None
+    split: str = "test"
 
     def __post_init__(self) -> None:
         if not self.budgets or any(not b > 0 for b in self.budgets):
@@ -297,6 +306,8 @@ class GridReport:
     workers: int = 1
     skipped_solvers: dict[str, str] = field(default_factory=dict)
     skipped_initializers: dict[str, str] = field(default_factory=dict)
+    spans: list[tuple[int, float, float]] = field(default_factory=list)  # (pid, start, end) per job
+    started_at: float = 0.0  # epoch seconds
 
     @property
     def overhead(self) -> float:
@@ -363,9 +374,7 @@ def plan(
     for instance in instances:
         payload = instance_payload(instance)
         for solver in solvers:
-            inits = (NO_INIT,) if solver in COMPLETE_PIPELINES else tuple(i for i in initializers if i != NO_INIT)
-            if solver not in COMPLETE_PIPELINES and NO_INIT in initializers:
-                inits = (*inits, NO_INIT)
+            inits = (NO_INIT,) if solver in COMPLETE_PIPELINES else tuple(initializers)
             for initializer in inits:
                 for seed in config.seeds:
                     missing = [
@@ -398,10 +407,17 @@ def init_job_id(config: GridConfig, instance: str, initializer: str, seed: int) 
     return json.dumps([config.dataset, instance, initializer, int(seed), config.n_init_solutions, config.tags])
 
 
-def load_instances(dataset: str | Path, limit: int | None = None) -> list[Instance]:
+def load_instances(dataset: str | Path, limit: int | None = None, split: str = "test") -> list[Instance]:
+    """The dataset's instances of `split` (a built dataset folder holds train, val and test files;
+    `all`, or a dataset without split labels, keeps every instance), then the first `limit`."""
     from olistvrp.formats import load_any
 
     instances = load_any(dataset)
+    splits = sorted({inst.split for inst in instances})
+    if split != "all" and not set(splits) <= {"unknown"}:
+        instances = [inst for inst in instances if inst.split == split]
+        if not instances:
+            raise ValueError(f"{dataset}: no instances of split {split!r} (it holds {', '.join(splits)}); use --split")
     if limit is not None:
         instances = instances[:limit]
     if not instances:
@@ -435,9 +451,9 @@ def run_grid(
     from olistvrp.evaluate.store import ResultStore, row_key
 
     started = time.perf_counter()
-    report = GridReport(workers=int(getattr(backend, "workers", 1)))
+    report = GridReport(workers=int(getattr(backend, "workers", 1)), started_at=time.time())
     if instances is None:
-        instances = load_instances(config.dataset, config.limit)
+        instances = load_instances(config.dataset, config.limit, config.split)
     solvers, report.skipped_solvers = resolve_solvers(solver_names)
     initializers, report.skipped_initializers = resolve_initializers(initializer_names)
     for name, why in report.skipped_solvers.items():
@@ -465,7 +481,7 @@ def run_grid(
         "skipped_initializers": report.skipped_initializers,
         "runs": [{"dataset": config.dataset, "solvers": list(solvers), "initializers": list(initializers),
                   "budgets": list(config.budgets), "seeds": list(config.seeds), "tags": config.tags,
-                  "n_init_solutions": config.n_init_solutions, "limit": config.limit,
+                  "n_init_solutions": config.n_init_solutions, "limit": config.limit, "split": config.split,
                   "trace_answered": sorted(s for s in solvers if answers_budgets(s))}],
     })
     say(f"grid: {len(instances)} instances x {len(solvers)} solvers x {len(initializers)} initializers x "
@@ -487,6 +503,8 @@ def run_grid(
             report.job_s += float(outcome.get("job_s", 0.0))
             report.busy_cpu_s += float(outcome.get("call_cpu_s", 0.0))
             report.job_cpu_s += float(outcome.get("job_cpu_s", 0.0))
+            if "span" in outcome:
+                report.spans.append(tuple(outcome["span"]))
             store.save_init(job["id"], outcome)
             inits[job["id"]] = outcome
             bar.update(1)
@@ -512,12 +530,20 @@ def run_grid(
             report.job_s += float(result.get("wall_s", 0.0))
             report.busy_cpu_s += float(result.get("call_cpu_s", 0.0))
             report.job_cpu_s += float(result.get("cpu_s", 0.0))
+            report.spans.append(tuple(result["span"]))
         assert all(row_key(r) not in done for r in rows)
         store.append(rows, job["id"])
         report.rows_written += len(rows)
         report.fallbacks += sum(1 for r in rows if r["fallback"])
         bar.update(weights[index])
     bar.close()
+    fallbacks: dict[str, int] = {}
+    for job in solve_jobs:
+        message = (job.get("init") or {}).get("fallback")
+        if message:
+            fallbacks[message] = fallbacks.get(message, 0) + 1
+    for message, count in sorted(fallbacks.items()):
+        say(f"initializer fallback in {count} solver run(s): {message}")
     store.compact()
     report.wall_s = time.perf_counter() - started
     return report

@@ -12,7 +12,10 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from dataclasses import dataclass
+import shutil
+import threading
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -123,6 +126,9 @@ class ResultStore:
     """The final parquet `path` and its journal folder `path.parts/`."""
 
     path: Path
+    # Parts this process wrote, kept in memory so that compaction does not
+    # read back hundreds of files it has just written.
+    _written: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def parts(self) -> Path:
@@ -135,8 +141,10 @@ class ResultStore:
         self.parts.mkdir(parents=True, exist_ok=True)
         digest = hashlib.sha1(job_id.encode()).hexdigest()[:20]
         target = self.parts / f"part-{digest}.parquet"
+        table = rows_to_table(rows)
         with atomic_path(target) as tmp:
-            pq.write_table(rows_to_table(rows), tmp)
+            pq.write_table(table, tmp)
+        self._written[target.name] = table
         return target
 
     def save_init(self, init_id: str, outcome: Mapping[str, Any]) -> None:
@@ -166,6 +174,9 @@ class ResultStore:
         tables = []
         if self.parts.is_dir():
             for part in sorted(self.parts.glob("part-*.parquet")):
+                if part.name in self._written:
+                    tables.append(self._written[part.name])
+                    continue
                 try:
                     tables.append(pq.read_table(part, schema=SCHEMA))
                 except Exception as error:  # parts are written atomically, so this is damage
@@ -204,11 +215,18 @@ class ResultStore:
         with atomic_path(self.path) as tmp:
             pq.write_table(table, tmp)
         # Only after the final file is in place: a kill here leaves parts that
-        # duplicate final rows, which the next read de-duplicates.
+        # duplicate final rows, which the next read de-duplicates. The journal
+        # is renamed away at once (one atomic step) and deleted by a thread:
+        # unlinking hundreds of parts is slow on some disks, and it need not
+        # hold up the caller (a non-daemon thread finishes before exit).
+        for stale in self.path.parent.glob(f"{self.path.name}.parts.trash-*"):
+            shutil.rmtree(stale, ignore_errors=True)  # left by a kill during an earlier clean-up
         if self.parts.is_dir():
-            for child in sorted(self.parts.iterdir()):
-                child.unlink()
-            os.rmdir(self.parts)
+            trash = self.parts.with_name(f"{self.parts.name}.trash-{os.getpid()}-{time.monotonic_ns()}")
+            os.replace(self.parts, trash)
+            threading.Thread(target=shutil.rmtree, args=(trash,), kwargs={"ignore_errors": True},
+                             name="olistvrp-journal-cleanup").start()
+        self._written.clear()
         return table.to_pandas()
 
 

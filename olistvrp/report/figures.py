@@ -102,6 +102,13 @@ def _budget_near(df: pd.DataFrame, target: float = 1.0) -> float:
     return float(budgets[np.argmin(np.abs(np.log(budgets / target)))])
 
 
+def _ordered(table: pd.DataFrame) -> pd.DataFrame:
+    """Rows in the legend order: random, nn, tnt, qbl, earli, others, pipelines last."""
+    order = _initializer_order(table["initializer"].unique())
+    rank = table["initializer"].map(lambda n: len(order) if n == "none" else order.index(n))
+    return table.assign(_rank=rank).sort_values(["_rank", "solver"], kind="mergesort").drop(columns="_rank")
+
+
 def _initializer_order(names) -> list[str]:
     order = ["random", "nn", "tnt", "qbl", "earli"]
     return sorted(set(names), key=lambda n: (order.index(n) if n in order else len(order), n))
@@ -135,7 +142,7 @@ def figure_gap_vs_budget(df: pd.DataFrame):
                 rows = here[(here["solver"] == title) & (here["initializer"] != "none")]
             table = stats.mean_gaps(rows, scope=("budget_s",), by=("solver", "initializer"))
             drawn = False
-            for (name, init), part in table.groupby(["solver", "initializer"], sort=False):
+            for (name, init), part in _ordered(table).groupby(["solver", "initializer"], sort=False):
                 part = part.sort_values("budget_s")
                 style = {"color": colours[init]} if init != "none" else {}
                 drawn |= _band(ax, part["budget_s"], part, "mean_gap", name if init == "none" else init, **style)
@@ -166,7 +173,7 @@ def figure_gap_vs_size(df: pd.DataFrame, budget: float | None = None):
         part_rows = pd.concat([rows[(rows["solver"] == solver) & (rows["initializer"] != "none")], pipelines])
         table = stats.mean_gaps(part_rows, scope=("customers",), by=("solver", "initializer"))
         drawn = False
-        for (name, init), part in table.groupby(["solver", "initializer"], sort=False):
+        for (name, init), part in _ordered(table).groupby(["solver", "initializer"], sort=False):
             part = part.sort_values("customers")
             style = PIPELINE_STYLE if init == "none" else {"color": colours[init]}
             drawn |= _band(ax, part["customers"], part, "mean_gap", name if init == "none" else init, **style)
@@ -197,7 +204,7 @@ def figure_win_ratio(df: pd.DataFrame):
     colours = _colours(_initializer_order(df["initializer"].unique()))
     for ax, solver in zip(axes.flat, solvers):
         drawn = False
-        for init, part in table[table["solver"] == solver].groupby("initializer", sort=False):
+        for init, part in _ordered(table[table["solver"] == solver]).groupby("initializer", sort=False):
             part = part.sort_values("budget_s")
             drawn |= _band(ax, part["budget_s"], part, "win_ratio", init, color=colours[init])
         ax.axhline(50, color="grey", linestyle=":", linewidth=1)
@@ -269,7 +276,7 @@ def _shift_figure(df: pd.DataFrame, column: str, label: str, title: str):
     for ax, solver in zip(axes.flat, panels):
         part_rows = pd.concat([rows[(rows["solver"] == solver) & (rows["initializer"] != "none")], pipelines])
         table = stats.mean_gaps(part_rows, scope=(column,), by=("solver", "initializer"))
-        methods = list(table.groupby(["solver", "initializer"], sort=False).groups)
+        methods = list(_ordered(table).groupby(["solver", "initializer"], sort=False).groups)
         width = 0.8 / max(1, len(methods))
         for k, (name, init) in enumerate(methods):
             part = table[(table["solver"] == name) & (table["initializer"] == init)].set_index(column).reindex(levels)

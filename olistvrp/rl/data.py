@@ -103,27 +103,6 @@ def from_instances(instances: Sequence[Instance]) -> TensorBatch:
     )
 
 
-def synthetic_capacity(size: int) -> int | None:
-    """The paper's convention: Q = 50 at N=100, uniform in {40..80} otherwise
-    (the anchors' rule for 200 and 500, which we extend to every other size)."""
-    return 50 if size == 100 else None
-
-
-def sample_synthetic_arrays(size: int, n: int, rng: np.random.Generator):
-    """Uniform unit square, Euclidean x 10^4 rounded, demand uniform {1..9}.
-
-    Used for training when `olistvrp.synthetic` is not importable; its
-    `sample_batch` is preferred (see `sample_training_batch`)."""
-    xy = rng.random((n, size, 2))
-    dist = np.sqrt(((xy[:, :, None, :] - xy[:, None, :, :]) ** 2).sum(-1))
-    cost = np.rint(dist * 10_000).astype(np.int64)
-    demand = rng.integers(1, 10, size=(n, size))
-    demand[:, 0] = 0
-    fixed = synthetic_capacity(size)
-    capacity = np.full(n, fixed) if fixed else rng.integers(40, 81, size=n)
-    return cost, demand, xy, capacity
-
-
 def select(batch: TensorBatch, rows: torch.Tensor) -> TensorBatch:
     """The sub-batch of the given rows."""
     return TensorBatch(*(getattr(batch, f)[rows] for f in ("cost", "cost_norm", "demand", "capacity", "xy", "scale")))

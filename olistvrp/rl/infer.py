@@ -19,7 +19,6 @@ import time
 from functools import lru_cache
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from olistvrp.initializers import InitResult, check_arguments, make_result

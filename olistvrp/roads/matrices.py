@@ -65,12 +65,24 @@ def _read(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
     missing = [c for c in columns if c not in frame.columns]
     if missing:
         raise ValueError(f"{path}: missing columns {missing} (see docs/contracts.md, stage pools)")
-    for column in ("lat", "lng"):
-        values = frame[column].to_numpy(dtype=np.float64)
-        bad = ~np.isfinite(values) | (np.abs(values) > (90 if column == "lat" else 180))
+    for column in ("lat", "lng", "x", "y"):
+        values = pd.to_numeric(frame[column], errors="coerce").to_numpy(dtype=np.float64)
+        bad = ~np.isfinite(values)
+        if column in ("lat", "lng"):
+            bad |= np.abs(values) > (90 if column == "lat" else 180)
         if bad.any():
             rows = np.flatnonzero(bad)[:5].tolist()
-            raise ValueError(f"{path}: column {column!r} has invalid coordinates at rows {rows}")
+            raise ValueError(f"{path}: column {column!r} has invalid values at rows {rows} (first: {frame[column].iloc[rows[0]]})")
+    if "demand" in columns:
+        demand = pd.to_numeric(frame["demand"], errors="coerce").to_numpy(dtype=np.float64)
+        bad = ~np.isfinite(demand) | (demand < 0) | (demand != np.round(demand))
+        if bad.any():
+            rows = np.flatnonzero(bad)[:5].tolist()
+            raise ValueError(f"{path}: column 'demand' must be non-negative integers (mL); bad at rows {rows}")
+    id_column = columns[0]
+    missing_ids = frame[id_column].isna().to_numpy()
+    if missing_ids.any():
+        raise ValueError(f"{path}: column {id_column!r} is empty at rows {np.flatnonzero(missing_ids)[:5].tolist()}")
     return frame
 
 

@@ -198,10 +198,12 @@ def prepare(pbf: str | os.PathLike, algorithm: str = "mld", profile: str = "car"
         bar.close()
         (work / "graph.osm.pbf").unlink()
         write_json_atomic(work / "prepared.json", {**prepared.describe(), "source": str(pbf.resolve())})
-        if folder.exists():  # a concurrent prepare finished first; its graph is the same
-            shutil.rmtree(work)
-        else:
+        try:
             os.replace(work, folder)
+        except OSError:
+            if not (folder / "prepared.json").exists():
+                raise
+            # A concurrent prepare of the same content finished first: its graph is the same.
     finally:
         if work.exists():
             shutil.rmtree(work, ignore_errors=True)

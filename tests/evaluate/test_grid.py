@@ -165,3 +165,15 @@ def test_workers_above_cores_warns(capsys):
     assert "exceeds" in capsys.readouterr().err
     check_workers(1, "local")
     assert capsys.readouterr().err == ""
+
+
+def test_load_instances_takes_the_test_split_of_a_built_folder(tmp_path):
+    test = [make_random_instance(size=8, seed=s).replace(name=f"t-{s}") for s in range(3)]
+    train = [make_random_instance(size=8, seed=s).replace(name=f"r-{s}", split="train") for s in range(2)]
+    write_native(tmp_path, test)
+    write_native(tmp_path, train)
+    assert [i.name for i in grid.load_instances(tmp_path)] == ["t-0", "t-1", "t-2"]
+    assert len(grid.load_instances(tmp_path, split="all")) == 5
+    assert [i.name for i in grid.load_instances(tmp_path, limit=1, split="train")] == ["r-0"]
+    with pytest.raises(ValueError, match="no instances of split 'val'"):
+        grid.load_instances(tmp_path, split="val")

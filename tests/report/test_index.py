@@ -129,3 +129,19 @@ def test_empty_or_missing_results_are_clear_errors(tmp_path):
     store.compact()
     with pytest.raises(ValueError, match="holds no result rows"):
         write_report(tmp_path / "empty.parquet", tmp_path / "out")
+
+
+def test_stored_and_given_best_known_lower_the_best(tmp_path):
+    rows, meta = make_rows(np.random.default_rng(2))
+    rows = [r for r in rows if r["dataset"] == "sp" and r["tags"] == "{}" and r["size"] == 21]
+    store = ResultStore(tmp_path / "r.parquet")
+    store.append(rows, "x")
+    store.save_meta({"best_known": {"sao-paulo-n21-0": 1000.0}})
+    store.compact()
+    extra = tmp_path / "bk.csv"
+    extra.write_text("name,cost\nsao-paulo-n21-1,2000\n")
+    write_report(tmp_path / "r.parquet", tmp_path / "out", best_known_file=extra, say=lambda m: None)
+    best = pd.read_csv(tmp_path / "out" / "best_known.csv").set_index("instance")["best_cost"]
+    assert best["sao-paulo-n21-0"] == 1000.0 and best["sao-paulo-n21-1"] == 2000.0
+    assert best["sao-paulo-n21-2"] > 20000
+    assert "and the external best-known file" in (tmp_path / "out" / "index.md").read_text()

@@ -1,8 +1,6 @@
-import numpy as np
 import pytest
 
 from olistvrp.initializers import get_initializer, verify_result
-from olistvrp.instance import Instance
 from olistvrp.rl import infer
 from olistvrp.rl.checkpoint import save_checkpoint
 

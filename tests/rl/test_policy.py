@@ -78,3 +78,12 @@ def test_logits_are_tanh_clipped_and_masked():
 def test_width_must_split_into_heads():
     with pytest.raises(ValueError, match="divisible"):
         AttentionPolicy(PolicyConfig(width=30, heads=4))
+
+
+def test_inverse_cdf_sampling_never_draws_forbidden_moves_and_follows_the_probabilities():
+    from olistvrp.rl.decode import _sample
+
+    probs = torch.tensor([[0.0, 0.25, 0.0, 0.75, 0.0]]).repeat(20000, 1)
+    draws = _sample(probs, torch.Generator().manual_seed(0))
+    assert set(draws.tolist()) == {1, 3}
+    assert abs(float((draws == 3).double().mean()) - 0.75) < 0.02

@@ -148,8 +148,15 @@ def test_missing_inputs_and_options(tmp_path: Path, geo_points) -> None:
         build_matrices(folder, "osrm")
     with pytest.raises(ValueError, match="--metric must be one of"):
         build_matrices(folder, "manhattan")
-    pd.read_parquet(folder / "pool-val.parquet").drop(columns=["lat"]).to_parquet(folder / "pool-val.parquet")
+    pool = pd.read_parquet(folder / "pool-val.parquet")
+    pool.drop(columns=["lat"]).to_parquet(folder / "pool-val.parquet")
     with pytest.raises(ValueError, match=r"pool-val.parquet: missing columns \['lat'\]"):
+        build_matrices(folder, "haversine")
+    pool.assign(lat=np.where(np.arange(len(pool)) == 3, 95.0, pool["lat"])).to_parquet(folder / "pool-val.parquet")
+    with pytest.raises(ValueError, match=r"pool-val.parquet: column 'lat' has invalid values at rows \[3\] \(first: 95.0\)"):
+        build_matrices(folder, "haversine")
+    pool.assign(demand=np.where(np.arange(len(pool)) == 2, 0.5, pool["demand"])).to_parquet(folder / "pool-val.parquet")
+    with pytest.raises(ValueError, match=r"column 'demand' must be non-negative integers .* rows \[2\]"):
         build_matrices(folder, "haversine")
 
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from baselines.deepaco.gnn import GNNConfig, HeatmapGNN, uniform_heatmap
+from baselines.deepaco.gnn import GNNConfig, uniform_heatmap
 from baselines.deepaco.graph import knn_graph
 from baselines.deepaco.model import graph_batch, heatmaps
 from baselines.deepaco.train import init_model

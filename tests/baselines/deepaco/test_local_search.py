@@ -1,6 +1,5 @@
 from __future__ import annotations
 
-import numpy as np
 import torch
 
 from baselines.deepaco.ants import AntParams, construct, instance_tensors, log_weights

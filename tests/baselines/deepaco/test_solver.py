@@ -64,6 +64,8 @@ def test_bad_options_are_clear_errors(instance, tmp_path):
         run_aco(instance, 0.1, heatmap="random")
     with pytest.raises(FileNotFoundError, match="not found"):
         run_aco(instance, 0.1, checkpoint=tmp_path / "none.pt")
+    with pytest.raises(ValueError, match="needs checkpoint="):
+        run_aco(instance, 0.1, heatmap="published")
     with pytest.raises(ValueError, match="either params"):
         solve_deepaco(instance, 0.1, heatmap="uniform", params=AcoParams(), n_ants=3)
 

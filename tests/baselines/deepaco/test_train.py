@@ -92,3 +92,23 @@ def test_corrupt_checkpoint_is_a_clear_error(tmp_path):
         load_checkpoint(bad)
     with pytest.raises(FileNotFoundError):
         load_checkpoint(tmp_path / "missing.pt")
+
+
+def test_cli_hook_reads_the_common_options(tmp_path):
+    import argparse
+
+    from baselines.deepaco import train as deepaco_train
+
+    parser = argparse.ArgumentParser()
+    deepaco_train.add_arguments(parser)
+    args = parser.parse_args(["--aco-ants", "4", "--aco-batch", "1", "--aco-steps-per-epoch", "1", "--aco-depth", "2",
+                              "--aco-ls", "before"])
+    args.dataset, args.sizes, args.minutes, args.epochs = "synthetic", [10, 12], 5.0, [1]
+    args.out, args.seed, args.resume, args.no_progress = tmp_path, 3, False, True
+    assert deepaco_train.run(args) == 0
+    for size in (10, 12):
+        meta = load_checkpoint(tmp_path / f"synthetic-{size}.pt").metadata
+        assert meta["epochs_done"] == 1 and meta["seed"] == 3 and not meta["stopped_by_time_limit"]
+    args.aco_ants = 0
+    with pytest.raises(ValueError, match="--aco-ants must be at least 1"):
+        deepaco_train.run(args)
