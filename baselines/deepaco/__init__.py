@@ -3,5 +3,6 @@ guiding ant colony optimisation with local search, trained with REINFORCE.
 
 Modules: graph (sparse kNN graph), gnn (heatmap network), ants (construction,
 pheromone), local_search (PyVRP's local search), model (checkpoints),
-train (REINFORCE), solver (`solve_deepaco`, the solver-registry entry).
+train (REINFORCE), solver (`solve_deepaco`, the solver-registry entry),
+published (optional fidelity check with the published weights).
 """

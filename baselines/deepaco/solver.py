@@ -79,8 +79,7 @@ def run_aco(
         raise ValueError(f"budget_s must be positive, got {budget_s}")
     if heatmap not in ("learned", "uniform", "published"):
         raise ValueError(f"heatmap must be 'learned', 'uniform' or 'published', got {heatmap!r}")
-    if instance.size < 3:
-        raise ValueError(f"{instance.name}: DeepACO needs at least 2 customers, got {instance.n_customers}")
+    info: dict = {}
     if heatmap == "published":
         # The fidelity check (baselines/deepaco/published.py): the published weights, their own inputs.
         from baselines.deepaco.published import load_published, published_heatmap
@@ -92,8 +91,11 @@ def run_aco(
     else:
         if heatmap == "learned":
             path = Path(checkpoint) if checkpoint is not None else nearest_checkpoint(instance.size)
-            model = _cached_checkpoint(str(path.resolve())).model
-            label = str(path)
+            loaded = _cached_checkpoint(str(path.resolve()))
+            # A machine-independent label for stored results.
+            model, label = loaded.model, (str(path) if checkpoint is not None else f"shipped:{path.name}")
+            info["checkpoint_size"] = loaded.metadata.get("size")
+            info["checkpoint_dataset"] = loaded.metadata.get("dataset")
         else:
             model, label = None, "uniform"
         heat = heatmaps(model, [instance], k=params.k)
@@ -154,6 +156,7 @@ def run_aco(
     return AcoRun(
         best=best, best_cost=best_cost, trace=trace, elapsed_s=time.perf_counter() - start, heatmap_s=heatmap_s,
         iterations=iterations, ants=ants, repairs=search.repairs, failed_repairs=search.failed_repairs, heatmap=label,
+        info=info,
     )
 
 
@@ -207,7 +210,7 @@ def solve_deepaco(
         torch.set_num_threads(threads)
     extra = {
         "heatmap": run.heatmap, "heatmap_s": round(run.heatmap_s, 6), "iterations": run.iterations,
-        "ants": run.ants, "fleet_repairs": run.repairs, "failed_fleet_repairs": run.failed_repairs,
+        "ants": run.ants, "fleet_repairs": run.repairs, "failed_fleet_repairs": run.failed_repairs, **run.info,
     }
     notes = ()
     if run.best is None:

@@ -181,6 +181,10 @@ def figure_gap_vs_size(df: pd.DataFrame, budget: float | None = None):
         ax.set_ylabel("mean gap to best known (%)")
         ax.set_title(f"{solver} at a {budget:g} s budget")
         _finish(ax, drawn, log_x=False)
+        sizes_here = sorted(int(c) for c in part_rows["customers"].unique())
+        ax.set_xticks(sizes_here, [str(c) for c in sizes_here])
+        if len(sizes_here) == 1:
+            ax.set_xlim(sizes_here[0] - 1, sizes_here[0] + 1)
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
     sizes = sorted(rows["customers"].unique())

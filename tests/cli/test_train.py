@@ -51,3 +51,12 @@ def test_unparseable_lists_are_refused():
 def test_deepaco_options_are_on_the_same_command():
     args = _parse("--method", "deepaco", "--aco-ants", "4")
     assert args.method == "deepaco" and args.aco_ants == 4
+
+
+def test_deepaco_import_failure_is_reported_clearly(monkeypatch):
+    import sys
+
+    args = _parse("--method", "deepaco")
+    monkeypatch.setitem(sys.modules, "baselines.deepaco.train", None)  # makes the import raise ImportError
+    with pytest.raises(CommandError, match="--method deepaco is unavailable"):
+        cli_train.run(args)

@@ -11,7 +11,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import pytest
 
@@ -177,3 +176,13 @@ def test_load_instances_takes_the_test_split_of_a_built_folder(tmp_path):
     assert [i.name for i in grid.load_instances(tmp_path, limit=1, split="train")] == ["r-0"]
     with pytest.raises(ValueError, match="no instances of split 'val'"):
         grid.load_instances(tmp_path, split="val")
+
+
+def test_failed_jobs_become_rows_with_the_reason():
+    inst = make_random_instance(size=8, seed=2)
+    job = {"dataset": "d", "instance": grid.instance_payload(inst), "solver": "pyvrp", "initializer": "random",
+           "seed": 1, "tags": "{}", "budgets": (0.5, 0.1)}
+    rows = grid.failed_rows(job, "worker process died (exit code -11)")
+    assert [r["budget_s"] for r in rows] == [0.1, 0.5]
+    assert all(not r["feasible"] and r["cost"] is None for r in rows)
+    assert all(json.loads(r["errors"]) == ["worker process died (exit code -11)"] for r in rows)

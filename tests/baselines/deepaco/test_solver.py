@@ -84,3 +84,11 @@ def test_shipped_checkpoint_loads_and_solves():
     res = solve(inst, "deepaco", 0.5)
     assert res.verified and res.feasible, res.errors
     assert res.extra["heatmap"].endswith(shipped[min(shipped, key=lambda s: abs(s - 100))].name)
+
+
+@pytest.mark.parametrize("size", [2, 3, 5])
+def test_tiny_instances(size, tiny_checkpoint):
+    inst = random_instance(size, capacity=6, seed=size, fleet_slack=1)
+    for options in ({"heatmap": "uniform"}, {"checkpoint": tiny_checkpoint}):
+        run = run_aco(inst, 5.0, max_iterations=2, params=AcoParams(n_ants=3), **options)
+        assert run.best is not None and check_solution(inst, run.best) == []
