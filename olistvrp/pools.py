@@ -38,6 +38,7 @@ from olistvrp import __version__
 from olistvrp.cities import City
 from olistvrp.io import atomic_path, sha256_file
 from olistvrp.manifest import update_manifest
+from olistvrp.plotting import save_figure
 from olistvrp.raw import read_raw
 
 SPLITS = ("train", "val", "test")
@@ -472,10 +473,9 @@ def read_depots(out_dir: str | Path) -> pd.DataFrame:
 def plot_pools(out_dir: str | Path, path: str | Path | None = None) -> Path:
     """A look at the built pools (`pools.png`): where the orders and depots are,
     the demand distribution and the orders per week of each split."""
-    import matplotlib
+    from olistvrp.plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     out_dir = Path(out_dir)
     pools = {split: read_pool(out_dir, split) for split in SPLITS}
@@ -498,8 +498,5 @@ def plot_pools(out_dir: str | Path, path: str | Path | None = None) -> Path:
     fig.autofmt_xdate()
     fig.tight_layout()
     target = Path(path) if path is not None else out_dir / "pools.png"
-    with atomic_path(target) as tmp:
-        # No software/version metadata: the same pools give the same bytes.
-        fig.savefig(tmp, format="png", dpi=100, metadata={"Software": None})
-    plt.close(fig)
+    save_figure(fig, target, dpi=100)
     return target

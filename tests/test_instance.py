@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from olistvrp.instance import Instance, Solution, check_solution, solution_cost
+from olistvrp.instance import Solution, check_solution, solution_cost
 from tests.conftest import make_random_instance
 
 

@@ -38,6 +38,7 @@ from baselines.deepaco.local_search import LocalSearch
 from baselines.deepaco.model import graph_batch, save_checkpoint
 from olistvrp.instance import Instance, Solution
 from olistvrp.io import write_bytes_atomic, write_json_atomic
+from olistvrp.plotting import save_figure
 
 STATE_FILE = "deepaco-state.pt"
 
@@ -318,12 +319,10 @@ def _write_state(path, model, optimizer, schedule, rng, generator, history, epoc
 
 
 def plot_history(history: list[dict], path: Path, *, title: str, ls: str = "after") -> None:
-    import matplotlib
+    from olistvrp.plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
-    from olistvrp.io import atomic_path
 
     fig, (left, right) = plt.subplots(1, 2, figsize=(8, 3.2))
     train_rows = [h for h in history if "train_cost" in h]
@@ -337,9 +336,7 @@ def plot_history(history: list[dict], path: Path, *, title: str, ls: str = "afte
         ax.grid(alpha=0.3)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 # --------------------------------------------------------------------------- CLI hooks

@@ -14,6 +14,7 @@ import numpy as np
 from tqdm import tqdm
 
 from olistvrp.io import atomic_path, write_json_atomic
+from olistvrp.plotting import save_figure
 
 METHODS = ("learned", "uniform")
 PUBLISHED = "published"  # optional: the published DeepACO weights (fidelity check)
@@ -123,10 +124,9 @@ def summarise(rows: list[dict], seed: int) -> dict[str, Any]:
 
 
 def _plot(rows: list[dict], summary: dict, path: Path, title: str) -> None:
-    import matplotlib
+    from olistvrp.plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     best: dict[str, float] = {}
     for r in rows:
@@ -169,9 +169,7 @@ def _plot(rows: list[dict], summary: dict, path: Path, title: str) -> None:
         ax.grid(alpha=0.3)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -15,7 +15,8 @@ from tqdm import tqdm
 
 from olistvrp.initializers import get_initializer, verify_result
 from olistvrp.instance import Instance
-from olistvrp.io import atomic_path, write_json_atomic
+from olistvrp.io import write_json_atomic
+from olistvrp.plotting import save_figure
 
 # (initializer, solutions per call, target seconds per call at N = 500; None = no target)
 DEFAULT_CASES = "random:8,nn:1,nn:8,tnt:8,qbl:8"
@@ -160,10 +161,9 @@ def _table(rows: list[dict[str, Any]]) -> str:
 
 
 def _plot(rows: list[dict[str, Any]], path: Path) -> None:
-    import matplotlib
+    from olistvrp.plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, (ax_t, ax_c) = plt.subplots(1, 2, figsize=(10, 4))
     for key in sorted({(r["name"], r["n_solutions"]) for r in rows}):
@@ -181,6 +181,4 @@ def _plot(rows: list[dict[str, Any]], path: Path) -> None:
     ax_t.legend(fontsize=8)
     ax_c.legend(fontsize=8)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)

@@ -12,7 +12,8 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from olistvrp.io import atomic_path, write_json_atomic
+from olistvrp.io import write_json_atomic
+from olistvrp.plotting import save_figure
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -142,10 +143,9 @@ def _table(rows: list[dict], solvers: list[str], budgets: list[float]) -> str:
 
 
 def _plot(rows: list[dict], solvers: list[str], budgets: list[float], path: Path) -> None:
-    import matplotlib
+    from olistvrp.plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     names = list(dict.fromkeys(r["instance"] for r in rows))
     fig, axes = plt.subplots(1, len(budgets), figsize=(5 * len(budgets), 3.8), squeeze=False, sharey=True)
@@ -160,6 +160,4 @@ def _plot(rows: list[dict], solvers: list[str], budgets: list[float], path: Path
         ax.set(title=f"budget {budget:g} s", ylabel="gap to best-known, %")
         ax.legend(fontsize=8)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)

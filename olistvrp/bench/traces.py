@@ -12,7 +12,8 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from olistvrp.io import atomic_path, write_json_atomic
+from olistvrp.io import write_json_atomic
+from olistvrp.plotting import save_figure
 
 DEFAULT_SOLVERS = "pyvrp,hgs,ortools"
 
@@ -143,10 +144,9 @@ def _table(rows: list[dict]) -> str:
 
 
 def _plot(records: list[dict], path: Path) -> None:
-    import matplotlib
+    from olistvrp.plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     solvers = sorted({r["solver"] for r in records})
     fig, axes = plt.subplots(1, len(solvers), figsize=(4 * len(solvers), 3.8), squeeze=False)
@@ -163,6 +163,4 @@ def _plot(records: list[dict], path: Path) -> None:
         ax.set(title=solver, xlabel="cost of a run at budget t (x1e3)", ylabel="long run's trace at t (x1e3)")
         ax.legend(fontsize=8)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)

@@ -10,6 +10,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from olistvrp.instance import Instance
+from olistvrp.plotting import save_figure
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -91,13 +92,11 @@ def _print(stats: dict[str, dict[str, Any]]) -> None:
 
 
 def plot(instances: Sequence[Instance], path: Path) -> Path:
-    import matplotlib
+    from olistvrp.plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     from olistvrp.formats.native import group_by_split_size
-    from olistvrp.io import atomic_path
 
     groups = sorted(group_by_split_size(instances).items())
     fig, axes = plt.subplots(len(groups), 2, figsize=(9, 3.6 * len(groups)), squeeze=False)
@@ -111,9 +110,7 @@ def plot(instances: Sequence[Instance], path: Path) -> Path:
         axes[row, 1].set(title=first.name, aspect="equal")
         axes[row, 1].legend(loc="upper right", fontsize=7)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=path.suffix.lstrip(".") or "png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
     return path
 
 

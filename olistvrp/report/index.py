@@ -8,12 +8,12 @@ import sys
 from pathlib import Path
 from typing import Callable, Mapping
 
-import matplotlib.pyplot as plt
 import pandas as pd
 
 from olistvrp.evaluate import stats
 from olistvrp.evaluate.store import read_results
-from olistvrp.io import atomic_path, write_bytes_atomic
+from olistvrp.io import write_bytes_atomic
+from olistvrp.plotting import save_figure
 from olistvrp.report import figures
 
 
@@ -37,10 +37,7 @@ def _write_csv(table: pd.DataFrame, path: Path) -> None:
 
 
 def _save(fig, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        # No timestamp in the PNG: the same results give the same file.
-        fig.savefig(tmp, format="png", dpi=120, metadata={"Software": None})
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
 
 
 def tables(df: pd.DataFrame) -> dict[str, pd.DataFrame]:

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from olistvrp.io import atomic_path
+from olistvrp.plotting import save_figure
 
 SPLITS = ("train", "val", "test")
 COLOURS = {"train": "tab:blue", "val": "tab:orange", "test": "tab:green"}
@@ -15,10 +15,9 @@ COLOURS = {"train": "tab:blue", "val": "tab:orange", "test": "tab:green"}
 
 def plot_matrices(out_dir: str | Path, max_snap_m: float | None, cost_unit: str, path: str | Path | None = None) -> Path:
     """Three panels: map of kept / dropped points, snap distances (osrm only), cost histogram per split."""
-    import matplotlib
+    from olistvrp.plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     out_dir = Path(out_dir)
     nodes = {s: pd.read_parquet(out_dir / f"nodes-{s}.parquet") for s in SPLITS}
@@ -61,8 +60,5 @@ def plot_matrices(out_dir: str | Path, max_snap_m: float | None, cost_unit: str,
     ax_cost.legend(fontsize=8)
     fig.tight_layout()
     target = Path(path) if path is not None else out_dir / "matrices.png"
-    with atomic_path(target) as tmp:
-        # No software metadata: the same matrices give the same bytes.
-        fig.savefig(tmp, format="png", dpi=100, metadata={"Software": None})
-    plt.close(fig)
+    save_figure(fig, target, dpi=100)
     return target
