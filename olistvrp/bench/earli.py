@@ -96,13 +96,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _plot(summary: list[dict], path: Path, threads: int) -> None:
-    import matplotlib
+    from olistvrp.plotting import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from olistvrp.io import atomic_path
-
+    plt = pyplot()
     x = np.arange(len(summary))
     net = [s["network_s"] for s in summary]
     ls = [s["local_search_s"] for s in summary]
@@ -117,6 +113,4 @@ def _plot(summary: list[dict], path: Path, threads: int) -> None:
     ax.set_ylabel(f"wall time per instance (s, {threads} thread(s))")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    save_figure(fig, path)

@@ -26,7 +26,7 @@ import numpy as np
 import torch
 
 from olistvrp.instance import Instance
-from olistvrp.io import atomic_path, write_json_atomic
+from olistvrp.io import write_json_atomic
 from olistvrp.rl.checkpoint import read_checkpoint, save_checkpoint
 from olistvrp.rl.data import TensorBatch, from_arrays
 from olistvrp.rl.decode import rollout
@@ -182,13 +182,11 @@ def validate(policy: AttentionPolicy, val: ValSet) -> dict[str, float]:
 
 
 def _plot_curve(curve: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from olistvrp.plotting import pyplot, save_figure
 
     if not curve:
         return
+    plt = pyplot()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
     sizes = sorted({v["size"] for e in curve for v in e["val"]})
     for size in sizes:
@@ -206,9 +204,7 @@ def _plot_curve(curve: list[dict], path: Path) -> None:
     a2.grid(alpha=0.3)
     a1.legend()
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _init_from(policy: AttentionPolicy, state: dict, cfg: TrainConfig, log: Callable) -> None:

@@ -38,3 +38,17 @@ def test_bench_writes_split_timings_json_and_plot(tmp_path, capsys):
 def test_bad_options_are_refused(tmp_path, extra, message):
     with pytest.raises(ValueError, match=message):
         bench_earli.run(_args(tmp_path, *extra))
+
+
+def test_training_throughput_bench_runs_on_tiny_cases(tmp_path, capsys):
+    from olistvrp.bench import earli_train
+
+    parser = argparse.ArgumentParser()
+    earli_train.add_arguments(parser)
+    args = parser.parse_args(["--sizes", "10", "--models", "16x1", "--threads", "1", "--iters", "1", "--out", str(tmp_path)])
+    assert earli_train.run(args) == 0
+    rows = json.loads((tmp_path / "bench-earli-train.json").read_text())["rows"]
+    assert len(rows) == 1 and rows[0]["instances_per_s"] > 0
+    bad = parser.parse_args(["--models", "wide", "--out", str(tmp_path)])
+    with pytest.raises(ValueError, match="WIDTHxLAYERS"):
+        earli_train.run(bad)

@@ -89,3 +89,24 @@ def test_checkpoint_from_the_environment_is_used_and_recorded(checkpoint, monkey
     monkeypatch.setenv(infer.CHECKPOINT_ENV, str(tmp_path / "gone.pt"))
     with pytest.raises(FileNotFoundError, match="OLISTVRP_EARLI_CHECKPOINT"):
         infer.earli_initializer(inst, 2, seed=0)
+
+
+def test_shipped_checkpoints_load_and_serve_their_kind():
+    from olistvrp import synthetic
+    from olistvrp.rl.checkpoint import load_checkpoint
+
+    shipped = sorted(infer.SHIPPED_DIR.glob("*.pt"))
+    if not shipped:
+        pytest.skip("no checkpoint shipped in olistvrp/checkpoints/")
+    kinds = set()
+    for path in shipped:
+        _, meta = load_checkpoint(path)
+        assert meta["seconds_trained"] > 0 and meta["curve"], path
+        kinds.add(meta["kind"])
+    infer._shipped.cache_clear()
+    inst = synthetic.generate(60, 1, seed=3, exact_fleet=False)[0]
+    res = infer.earli_initializer(inst, 4, seed=0)
+    verify_result(inst, res)
+    assert res.extra["checkpoint_source"] == "shipped"
+    if "synthetic" in kinds:
+        assert res.extra["checkpoint_kind"] == "synthetic" and "checkpoint_note" not in res.extra
