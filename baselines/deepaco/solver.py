@@ -22,7 +22,13 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from baselines.deepaco.ants import AntParams, construct, instance_tensors, log_weights, update_pheromone
+from baselines.deepaco.ants import (
+    AntParams,
+    construct,
+    instance_tensors,
+    log_weights,
+    update_pheromone,
+)
 from baselines.deepaco.local_search import LocalSearch
 from baselines.deepaco.model import heatmaps, load_checkpoint, nearest_checkpoint
 from olistvrp.instance import Instance, Solution, check_solution

@@ -45,7 +45,12 @@ def run(args: argparse.Namespace) -> int:
     from olistvrp import synthetic
     from olistvrp.io import write_json_atomic
     from olistvrp.rl.data import from_arrays
-    from olistvrp.rl.policy import AttentionPolicy, PolicyConfig, count_parameters, init_weights
+    from olistvrp.rl.policy import (
+        AttentionPolicy,
+        PolicyConfig,
+        count_parameters,
+        init_weights,
+    )
     from olistvrp.rl.ppo import PPOConfig, ppo_update
 
     sizes, threads, models = _ints(args.sizes, "sizes"), _ints(args.threads, "threads"), _models(args.models)

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from olistvrp.bench._format import cell
 from olistvrp.initializers import get_initializer, verify_result
 from olistvrp.instance import Instance
 from olistvrp.io import write_json_atomic
@@ -138,9 +139,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fmt(value: Any, spec: str) -> str:
-    width = int(spec.split(".")[0])
-    return f"{'-':>{width}}" if value is None else format(value, spec)
 
 
 def _table(rows: list[dict[str, Any]]) -> str:
@@ -153,9 +151,9 @@ def _table(rows: list[dict[str, Any]]) -> str:
         share = None if r["meets_fleet_share"] is None else 100 * r["meets_fleet_share"]
         lines.append(
             f"{r['size']:>4} {r['name']:<7} {r['n_solutions']:>4} {r['call_s'] * 1e3:>8.3f} "
-            f"{r['per_solution_s'] * 1e3:>7.3f} {_fmt(r.get('time_per_solution_vs_nn'), '6.2f')} {target:>8} {ok:>3} {_fmt(r['mean_cost'], '10.0f')} "
-            f"{_fmt(r['mean_best_cost'], '10.0f')} {_fmt(r.get('cost_vs_nn'), '7.3f')} "
-            f"{_fmt(r['mean_routes_over_budget'], '8.2f')} {_fmt(share, '6.1f')}"
+            f"{r['per_solution_s'] * 1e3:>7.3f} {cell(r.get('time_per_solution_vs_nn'), '6.2f')} {target:>8} {ok:>3} {cell(r['mean_cost'], '10.0f')} "
+            f"{cell(r['mean_best_cost'], '10.0f')} {cell(r.get('cost_vs_nn'), '7.3f')} "
+            f"{cell(r['mean_routes_over_budget'], '8.2f')} {cell(share, '6.1f')}"
         )
     return "\n".join(lines)
 

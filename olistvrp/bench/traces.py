@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from olistvrp.bench._format import cell
 from olistvrp.io import write_json_atomic
 from olistvrp.plotting import save_figure
 
@@ -125,9 +126,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fmt(value: Any, spec: str) -> str:
-    width = int(spec.split(".")[0])
-    return f"{'-':>{width}}" if value is None else format(value, spec)
 
 
 def _table(rows: list[dict]) -> str:
@@ -136,9 +134,9 @@ def _table(rows: list[dict]) -> str:
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(
-            f"{r['solver']:<8} {r['budget_s']:>5g} {r['answered']:>5} {_fmt(r['mean_trace_minus_run_pct'], '11.3f')} "
-            f"{_fmt(r['mean_abs_pct'], '7.3f')} {_fmt(r['max_abs_pct'], '8.3f')} {_fmt(r['equal_share'], '5.2f')} "
-            f"{_fmt(r['seed_spread_pct'], '13.3f')} {r['max_run_total_s']:>10.3f}"
+            f"{r['solver']:<8} {r['budget_s']:>5g} {r['answered']:>5} {cell(r['mean_trace_minus_run_pct'], '11.3f')} "
+            f"{cell(r['mean_abs_pct'], '7.3f')} {cell(r['max_abs_pct'], '8.3f')} {cell(r['equal_share'], '5.2f')} "
+            f"{cell(r['seed_spread_pct'], '13.3f')} {r['max_run_total_s']:>10.3f}"
         )
     return "\n".join(lines)
 

@@ -3,7 +3,11 @@
 The build is the real one (the same `olistvrp build` command): Sao Paulo
 orders from $OLISTVRP_DATA/olist, the central Sao Paulo OSM extract, OSRM
 driving seconds, instances of 20 nodes. Then every available solver and
-initializer on the test instances at short budgets, then the report.
+initializer on the test instances at short budgets. Because 20-node
+instances are solved to the best-known cost almost at once, a second grid
+runs on the paper's synthetic N=100 set (where the shipped EARLI model was
+trained) so that the initializers' effect is visible. Then the report, over
+both grids (figure 4 shows the two sizes side by side).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from olistvrp.cli import CommandError
 from olistvrp.cli.evaluate import parse_budgets, parse_names
 
 SIZE = 20
+SYNTH_SIZE = 100
 # The centro extract holds only ~50 km2 of dense roads: a 60/20/20 date split
 # leaves fewer than 19 routable test customers, so the demo splits 40/30/30.
 SPLIT_FRACTIONS = "0.4,0.3,0.3"
@@ -36,6 +41,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--instances", type=int, default=8, help="test instances to evaluate (default 8)")
     p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--seed", type=int, default=0, help="build seed (default 0); the grid uses seed 1")
+    p.add_argument("--synth-solvers", type=parse_names, default="pyvrp,hgs",
+                   help="solvers of the synthetic N=100 grid (default pyvrp,hgs; `none` skips that grid)")
+    p.add_argument("--synth-budgets", type=parse_budgets, default=(0.25, 0.5, 1.0, 2.0),
+                   help="seconds for the synthetic N=100 grid (default 0.25,0.5,1,2)")
     p.add_argument("--synthetic", action="store_true",
                    help="use synthetic instances (olistvrp synth) instead of building the city, e.g. without the data")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -43,7 +52,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _step(number: int, text: str) -> float:
-    print(f"[demo {number}/3] {text}", flush=True)
+    print(f"[demo {number}/4] {text}", flush=True)
     return time.perf_counter()
 
 
@@ -76,17 +85,28 @@ def build_city(folder: Path, n_test: int, seed: int) -> Path:
     return target
 
 
-def build_synthetic(folder: Path, n_test: int, seed: int) -> Path:
-    target = folder / f"instances-test-n{SIZE}.npz"
+def build_synthetic(folder: Path, n_test: int, seed: int, size: int = SIZE) -> Path:
+    target = folder / f"instances-test-n{size}.npz"
     if target.exists():
         print(f"  {target} exists: reusing it")
         return target
-    _call(["synth", "--size", str(SIZE), "--n", str(n_test), "--seed", str(seed), "--out", str(folder)])
+    _call(["synth", "--size", str(size), "--n", str(n_test), "--seed", str(seed), "--out", str(folder)])
     return target
 
 
-def run(args: argparse.Namespace) -> int:
+def _grid(args: argparse.Namespace, results: Path, dataset: Path, solvers, budgets, synthetic: bool):
     from olistvrp.cli.evaluate import evaluate, summary
+
+    grid_args = argparse.Namespace(
+        solvers=solvers, initializers=args.initializers, budgets=budgets, seeds=(1,),
+        workers=args.workers, backend="local", scheduler=None, n_init=8, no_progress=args.no_progress,
+        out=results, limit=args.instances, tag=[],
+    )
+    report = evaluate(grid_args, str(dataset), extra_meta={"demo": {"synthetic": synthetic}})
+    print(summary(report, results))
+
+
+def run(args: argparse.Namespace) -> int:
     from olistvrp.report.index import write_report
 
     started = time.perf_counter()
@@ -102,16 +122,20 @@ def run(args: argparse.Namespace) -> int:
 
     t = _step(2, f"evaluate solvers={args.solvers} initializers={args.initializers} budgets={list(args.budgets)} "
                  f"on {args.instances} test instances -> {results}")
-    grid_args = argparse.Namespace(
-        solvers=args.solvers, initializers=args.initializers, budgets=args.budgets, seeds=(1,),
-        workers=args.workers, backend="local", scheduler=None, n_init=8, no_progress=args.no_progress,
-        out=results, limit=args.instances, tag=[],
-    )
-    report = evaluate(grid_args, str(dataset), extra_meta={"demo": {"synthetic": bool(args.synthetic)}})
-    print(summary(report, results))
+    _grid(args, results, dataset, args.solvers, args.budgets, bool(args.synthetic))
     print(f"  done in {time.perf_counter() - t:.1f} s")
 
-    t = _step(3, f"report into {args.out}")
+    if args.synth_solvers == ["none"]:
+        _step(3, "synthetic N=100 grid skipped (--synth-solvers none)")
+    else:
+        folder = args.dataset_dir.with_name(f"demo-synthetic-n{SYNTH_SIZE}")
+        t = _step(3, f"synthetic N={SYNTH_SIZE} (the paper's set; the shipped EARLI model's size): "
+                     f"solvers={args.synth_solvers} budgets={list(args.synth_budgets)} -> {results}")
+        synth = build_synthetic(folder, args.instances, args.seed + 1, size=SYNTH_SIZE)
+        _grid(args, results, synth, args.synth_solvers, args.synth_budgets, True)
+        print(f"  done in {time.perf_counter() - t:.1f} s")
+
+    t = _step(4, f"report into {args.out}")
     made = write_report(results, args.out, say=lambda m: print("  " + m, file=sys.stderr))
     drawn = [name for name, got in made.items() if isinstance(got, Path)]
     print(f"  {len(drawn)} figures ({', '.join(drawn)}); {len(made) - len(drawn)} skipped for lack of data")

@@ -39,7 +39,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--stage-minutes", type=_floats, default=None, help="per-stage minutes (overrides --minutes' even split)")
     p.add_argument("--epochs", type=_ints, default=None,
                    help="per-stage epoch counts instead of a time budget (deterministic runs)")
-    p.add_argument("--out", type=Path, default=Path("runs/earli"), help="run folder (checkpoints, log, curve)")
+    p.add_argument("--out", type=Path, default=None, help="run folder (checkpoints, log, curve; default runs/<method>)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its state.pt")
     p.add_argument("--init", type=Path, default=None,
@@ -69,7 +69,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def _deepaco_arguments(p: argparse.ArgumentParser) -> None:
     try:
-        from baselines.deepaco.train import add_arguments
+        from baselines.deepaco.options import add_arguments
     except ImportError:
         return  # reported when --method deepaco is run
     add_arguments(p)
@@ -118,6 +118,8 @@ def earli_config(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.out is None:
+        args.out = Path("runs") / args.method
     if args.method == "deepaco":
         try:
             from baselines.deepaco.train import run as deepaco_run

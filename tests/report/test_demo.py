@@ -18,18 +18,22 @@ def test_demo_builds_the_city_evaluates_and_reports(data_root, tmp_path, monkeyp
     out = tmp_path / "reports"
     code = main(["demo", "--out", str(out), "--dataset-dir", str(tmp_path / "ds"), "--solvers", "pyvrp",
                  "--initializers", "random,nn", "--budgets", "0.05,0.1", "--instances", "2", "--workers", "1",
-                 "--no-progress"])
+                 "--synth-solvers", "pyvrp", "--synth-budgets", "0.05", "--no-progress"])
     printed = capsys.readouterr().out
     assert code == 0
-    for step in ("[demo 1/3] build Sao Paulo", "[demo 2/3] evaluate", "[demo 3/3] report", "demo finished"):
+    for step in ("[demo 1/4] build Sao Paulo", "[demo 2/4] evaluate", "[demo 3/4] synthetic N=100",
+                 "[demo 4/4] report", "demo finished"):
         assert step in printed
     df, meta = read_results(out / "results.parquet")
-    assert len(df) == 2 * 2 * 2 and set(df["city"]) == {"sao-paulo"} and set(df["cost_unit"]) == {"s"}
-    assert df["feasible"].all() and meta["demo"] == {"synthetic": False}
+    city = df[df["city"] == "sao-paulo"]
+    synth = df[df["city"] == "synthetic"]
+    assert len(city) == 2 * 2 * 2 and set(city["cost_unit"]) == {"s"}
+    assert len(synth) == 2 * 2 * 1 and len(df) == len(city) + len(synth)
+    assert df["feasible"].all() and "demo" in meta
     assert (out / "index.md").exists() and (out / "fig3_gap_vs_budget.png").exists()
     # A second demo reuses the dataset and the stored rows.
     assert main(["demo", "--out", str(out), "--dataset-dir", str(tmp_path / "ds"), "--solvers", "pyvrp",
                  "--initializers", "random,nn", "--budgets", "0.05,0.1", "--instances", "2", "--workers", "1",
-                 "--no-progress"]) == 0
+                 "--synth-solvers", "none", "--no-progress"]) == 0
     again = capsys.readouterr().out
     assert "reusing the built dataset" in again and "wrote 0 rows" in again and "(8 were already stored)" in again
