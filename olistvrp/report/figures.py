@@ -276,7 +276,8 @@ def _shift_figure(df: pd.DataFrame, column: str, label: str, title: str):
     panels = solvers or sorted(pipelines["solver"].unique())
     fig, axes = _panels(len(panels))
     colours = _colours(_initializer_order(df["initializer"].unique()))
-    levels = sorted(rows[column].unique(), key=lambda v: (str(type(v)), v))
+    # The undistorted / reference level first, then the others in order.
+    levels = sorted(rows[column].unique(), key=lambda v: (v != "none", str(type(v)), _natural(v)))
     for ax, solver in zip(axes.flat, panels):
         part_rows = pd.concat([rows[(rows["solver"] == solver) & (rows["initializer"] != "none")], pipelines])
         table = stats.mean_gaps(part_rows, scope=(column,), by=("solver", "initializer"))
@@ -297,9 +298,16 @@ def _shift_figure(df: pd.DataFrame, column: str, label: str, title: str):
         ax.legend(title="initializer", fontsize=8)
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
-    fig.suptitle(title)
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def _natural(value):
+    """Sort key that puts 'barrel 0.5' before 'barrel 0.25' only where the numbers say so."""
+    if isinstance(value, str):
+        return tuple((0, float(t)) if t.replace(".", "", 1).isdigit() else (1, t) for t in value.split())
+    return ((0, value),)
 
 
 def figure_distortion(df: pd.DataFrame):
@@ -310,7 +318,7 @@ def figure_distortion(df: pd.DataFrame):
     ]
     if df["distortion_level"].nunique() < 2:
         return None, "needs instances at two or more distortion strengths (olistvrp synth --distortion)"
-    fig = _shift_figure(df, "distortion_level", "distortion (kind, alpha)", "Barrel / pincushion distortion of the test instances (paper Fig. 6)")
+    fig = _shift_figure(df, "distortion_level", "distortion (kind, alpha)", "Distorted test instances (paper Fig. 6)")
     return fig, "Mean gap per initializer at each distortion strength; error bars: 95% bootstrap CI."
 
 
