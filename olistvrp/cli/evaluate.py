@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from olistvrp.cli import CommandError
+from olistvrp.cli._lists import comma_list
 
 
 def parse_names(text: str) -> list[str] | str:
@@ -22,14 +23,7 @@ def parse_names(text: str) -> list[str] | str:
     return names
 
 
-def parse_budgets(text: str) -> tuple[float, ...]:
-    try:
-        values = tuple(float(t) for t in text.split(",") if t.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"budgets must be comma-separated seconds, got {text!r}") from None
-    if not values or any(not v > 0 for v in values):
-        raise argparse.ArgumentTypeError(f"budgets must be positive seconds, got {text!r}")
-    return values
+parse_budgets = comma_list(float, "budgets in seconds", positive=True)
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:

@@ -5,14 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from olistvrp.cli._lists import comma_list
 from olistvrp.distortions import KINDS
 
-
-def _sizes(text: str) -> tuple[int, ...]:
-    try:
-        return tuple(int(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected integers separated by commas, got {text!r}") from None
+_sizes = comma_list(int, "integers")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -7,26 +7,10 @@ import sys
 from pathlib import Path
 
 from olistvrp.cli import CommandError
+from olistvrp.cli._lists import comma_list
 
-
-def _ints(text: str) -> list[int]:
-    try:
-        values = [int(v) for v in text.replace(" ", "").split(",") if v]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
-    if not values:
-        raise argparse.ArgumentTypeError("expected at least one value")
-    return values
-
-
-def _floats(text: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.replace(" ", "").split(",") if v]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
-    if not values:
-        raise argparse.ArgumentTypeError("expected at least one value")
-    return values
+_ints = comma_list(int, "integers")
+_floats = comma_list(float, "numbers")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

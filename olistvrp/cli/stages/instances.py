@@ -4,18 +4,12 @@ from __future__ import annotations
 
 import argparse
 
+from olistvrp.cli._lists import comma_list
 from olistvrp.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, EXACT_METHODS
 from olistvrp.sampling import DEFAULT_CAPACITY
 
-
-def _sizes(text: str) -> tuple[int, ...]:
-    try:
-        sizes = tuple(int(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected integers separated by commas, got {text!r}") from None
-    if any(s < 2 for s in sizes):
-        raise argparse.ArgumentTypeError(f"sizes count nodes including the depot and must be >= 2, got {text!r}")
-    return sizes
+# Sizes count nodes including the depot.
+_sizes = comma_list(int, "sizes (nodes including the depot)", minimum=2)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

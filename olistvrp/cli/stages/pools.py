@@ -6,16 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
+from olistvrp.cli._lists import comma_list
 from olistvrp.manifest import format_funnel
 from olistvrp.paths import default_raw_dir
 from olistvrp.pools import DEFAULT_DAYS, DEFAULT_START, WITHOUT_ITEMS_POLICIES, build_pools, plot_pools
 
-
-def _floats(text: str) -> tuple[float, ...]:
-    try:
-        return tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected numbers separated by commas, got {text!r}") from None
+_floats = comma_list(float, "numbers")
 
 
 def _dates(text: str) -> tuple[str, ...]:
