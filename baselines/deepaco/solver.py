@@ -117,11 +117,12 @@ def run_aco(
     trace: list[tuple[float, int]] = []
     iterations = ants = 0
 
-    def offer(solution: Solution | None) -> bool:
+    def offer(solution: Solution | None, c: int | None = None) -> bool:
         nonlocal best, best_cost
         if solution is None:
             return False
-        c = solution.cost(instance)
+        if c is None:
+            c = solution.cost(instance)
         if best_cost is None or c < best_cost:
             best, best_cost = solution, c
             trace.append((time.perf_counter() - start, c))
@@ -139,25 +140,28 @@ def run_aco(
             raise ValueError(f"{instance.name}: an initial solution is not valid: {problems[0]}")
         offer(search.improve(solution, respect_fleet=True))
 
+    with torch.no_grad():
+        # Heatmap and cost terms are fixed; only the pheromone term changes per iteration.
+        base_weights = log_weights(heat, cost_t, ant_params)
     while not out_of_time() and (max_iterations is None or iterations < max_iterations):
         with torch.no_grad():
-            weights = log_weights(heat, cost_t, ant_params, torch.from_numpy(pheromone).to(heat.dtype)[None])
+            weights = base_weights + torch.log(torch.from_numpy(pheromone).to(heat.dtype)[None])
             tours = construct(weights, demand_t, capacity_t, params.n_ants, generator)
-        found: list[Solution] = []
+        found: list[tuple[int, Solution]] = []
         for solution in tours.solutions(0):
             improved = search.improve(solution, respect_fleet=True)
             ants += 1
             if improved is not None:
-                found.append(improved)
-                offer(improved)
+                c = improved.cost(instance)
+                found.append((c, improved))
+                offer(improved, c)
             if out_of_time():
                 break
         iterations += 1
         if found and best is not None:
-            costs = [s.cost(instance) for s in found]
-            winner = found[int(np.argmin(costs))]
+            winner_cost, winner = min(found, key=lambda cs: cs[0])
             pheromone = update_pheromone(
-                pheromone, [winner, best], [min(costs), best_cost], rho=params.rho, reference_cost=float(best_cost)
+                pheromone, [winner, best], [winner_cost, best_cost], rho=params.rho, reference_cost=float(best_cost)
             )
     return AcoRun(
         best=best, best_cost=best_cost, trace=trace, elapsed_s=time.perf_counter() - start, heatmap_s=heatmap_s,

@@ -135,29 +135,40 @@ def trace_answer(trace: Sequence[Sequence[float]], limit_s: float) -> float | No
     return best
 
 
-def _init_columns(init: Mapping[str, Any] | None, instance: Instance) -> dict[str, Any]:
+def _starts(init: Mapping[str, Any] | None) -> tuple[Solution, ...]:
+    return tuple(Solution(routes) for routes in (init["routes"] if init else []))
+
+
+def _init_columns(init: Mapping[str, Any] | None, instance: Instance, starts: Sequence[Solution]) -> dict[str, Any]:
     if init is None:
         return {"init_s": 0.0, "init_n_solutions": 0, "init_meets_fleet": 0, "init_best_cost": None,
                 "init_best_routes": None, "fallback": None}
-    solutions = [Solution(tuple(tuple(r) for r in routes)) for routes in init["routes"]]
-    best = min(solutions, key=lambda s: s.cost(instance)) if solutions else None
+    best_cost, best = min(((s.cost(instance), s) for s in starts), key=lambda cs: cs[0], default=(None, None))
     return {
         "init_s": float(init["wall_s"]),
-        "init_n_solutions": len(solutions),
+        "init_n_solutions": len(starts),
         "init_meets_fleet": int(init["candidates_meet_fleet"]),
-        "init_best_cost": best.cost(instance) if best else None,
+        "init_best_cost": best_cost,
         "init_best_routes": best.n_routes if best else None,
         "fallback": init.get("fallback"),
     }
 
 
-def _blank_row(job: Mapping[str, Any], instance: Instance, budget: float) -> dict[str, Any]:
+def _blank_rows(job: Mapping[str, Any], instance: Instance, budgets: Sequence[float],
+                starts: Sequence[Solution]) -> list[dict[str, Any]]:
+    """One row per budget; the start's columns are computed once for all of them."""
+    init_columns = _init_columns(job.get("init"), instance, starts)
+    return [_blank_row(job, instance, budget, init_columns) for budget in budgets]
+
+
+def _blank_row(job: Mapping[str, Any], instance: Instance, budget: float,
+               init_columns: Mapping[str, Any]) -> dict[str, Any]:
     row = instance_columns(job["dataset"], instance)
     row.update(solver=job["solver"], initializer=job["initializer"], budget_s=float(budget), seed=int(job["seed"]),
                tags=job["tags"], cost=None, feasible=False, n_routes=None, verified=False, trace_derived=False,
                run_budget_s=float(max(job["budgets"])), errors="[]", notes="[]", routes=None, trace="[]", solver_s=0.0,
                wall_s=0.0, solver_version=None, versions=versions())
-    row.update(_init_columns(job.get("init"), instance))
+    row.update(init_columns)
     return row
 
 
@@ -171,13 +182,13 @@ def run_solve_job(job: Mapping[str, Any]) -> dict[str, Any]:
     run_budget = budgets[-1]
     init = job.get("init")
     init_s = float(init["wall_s"]) if init else 0.0
-    rows = [_blank_row(job, instance, b) for b in budgets]
+    initial = _starts(init)
+    rows = _blank_rows(job, instance, budgets, initial)
     if init and init.get("error"):
         for row in rows:
             row["errors"] = json.dumps([init["error"]])
         return {"rows": rows, "call_s": 0.0, "call_cpu_s": 0.0, "wall_s": time.perf_counter() - start,
                 "cpu_s": time.process_time() - cpu_start, "span": _span(start)}
-    initial = tuple(Solution(tuple(tuple(r) for r in routes)) for routes in (init["routes"] if init else []))
     result = None
     error = None
     t0, c0 = time.perf_counter(), time.process_time()
@@ -255,7 +266,7 @@ def _answer_from_start(row: dict, instance: Instance, initial: Sequence[Solution
 def failed_rows(job: Mapping[str, Any], message: str) -> list[dict[str, Any]]:
     """Rows for a job whose worker never answered (died, or ran past its deadline)."""
     instance = instance_from_payload(job["instance"])
-    rows = [_blank_row(job, instance, b) for b in sorted(job["budgets"])]
+    rows = _blank_rows(job, instance, sorted(job["budgets"]), _starts(job.get("init")))
     for row in rows:
         row["errors"] = json.dumps([message])
     return rows

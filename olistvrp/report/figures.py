@@ -11,15 +11,14 @@ import json
 from pathlib import Path
 from typing import Any, Mapping
 
-import matplotlib
+import matplotlib.ticker
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import matplotlib.ticker  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+from olistvrp.evaluate import stats
+from olistvrp.plotting import pyplot
 
-from olistvrp.evaluate import stats  # noqa: E402
+plt = pyplot()
 
 MAIN_TAGS = "{}"
 MAX_GROUPS = 3  # (dataset, size) rows drawn in Figure 3

@@ -36,10 +36,6 @@ def _write_csv(table: pd.DataFrame, path: Path) -> None:
     write_bytes_atomic(path, table.to_csv(index=False, float_format="%.6g").encode())
 
 
-def _save(fig, path: Path) -> None:
-    save_figure(fig, path, dpi=120)
-
-
 def tables(df: pd.DataFrame) -> dict[str, pd.DataFrame]:
     main = figures.main_rows(df)
     # Each solver's initializers are compared on their own common set (as the
@@ -88,7 +84,7 @@ def write_report(
             say(f"report: {title}: skipped ({caption})")
             continue
         path = out / f"{name}.png"
-        _save(fig, path)
+        save_figure(fig, path, dpi=120)
         made[name], captions[name] = path, caption
         say(f"report: {title}: {path}")
 

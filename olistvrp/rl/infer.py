@@ -26,7 +26,6 @@ from olistvrp.instance import Instance, Solution
 from olistvrp.rl.checkpoint import load_checkpoint, read_checkpoint
 from olistvrp.rl.data import from_instances
 from olistvrp.rl.decode import rollout
-from olistvrp.rl.env import tours_from_actions
 from olistvrp.rl.policy import AttentionPolicy
 
 SHIPPED_DIR = Path(__file__).resolve().parents[1] / "checkpoints"
@@ -78,7 +77,7 @@ def sample_solutions(
     greedy[0] = True
     gen = torch.Generator().manual_seed(int(seed))
     ro = rollout(policy, batch, n_per_instance=n_solutions, greedy=greedy, temperature=temperature, generator=gen)
-    return [Solution.from_giant_tour(t) for t in tours_from_actions(ro.actions)]
+    return [Solution.from_giant_tour(row) for row in ro.actions.tolist()]
 
 
 def earli_initializer(
