@@ -35,6 +35,14 @@ def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
         tmp.write_bytes(data)
 
 
+def write_npy_atomic(path: str | os.PathLike, array: Any) -> None:
+    import numpy as np
+
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as handle:
+            np.save(handle, array)
+
+
 def write_json_atomic(path: str | os.PathLike, payload: Any) -> None:
     text = json.dumps(payload, indent=2, sort_keys=True, default=str) + "\n"
     write_bytes_atomic(path, text.encode())

@@ -47,7 +47,7 @@ def load_any(path: str | Path) -> list[Instance]:
 
 def _read_vrp(path: Path) -> Instance:
     """An olistvrp VRPLIB export (EXPLICIT weights with our metadata) or a CVRPLIB file."""
-    from olistvrp.formats.vrplib import is_olistvrp_export, read_vrplib
     from olistvrp.formats.cvrplib import read_cvrplib
+    from olistvrp.formats.vrplib import is_olistvrp_export, read_vrplib
 
     return read_vrplib(path) if is_olistvrp_export(path) else read_cvrplib(path)

@@ -17,14 +17,23 @@ import vrplib
 from olistvrp.instance import Instance, Solution
 
 
-def read_cvrplib(path: str | Path) -> Instance:
+def read_vrplib_file(path: str | Path, what: str, *, solution: bool = False,
+                     compute_edge_weights: bool = True) -> dict:
+    """vrplib's dict for a .vrp (or, with `solution`, a .sol) file; errors name the file."""
     path = Path(path)
     if not path.exists():
-        raise FileNotFoundError(f"{path}: no such CVRPLIB file")
+        raise FileNotFoundError(f"{path}: no such {what} file")
     try:
-        data = vrplib.read_instance(path, compute_edge_weights=True)
+        if solution:
+            return vrplib.read_solution(path)
+        return vrplib.read_instance(path, compute_edge_weights=compute_edge_weights)
     except Exception as error:  # vrplib raises bare exceptions on malformed files
-        raise ValueError(f"{path}: not a readable VRPLIB/CVRPLIB file ({error})") from None
+        raise ValueError(f"{path}: not a readable {what} file ({type(error).__name__}: {error})") from None
+
+
+def read_cvrplib(path: str | Path) -> Instance:
+    path = Path(path)
+    data = read_vrplib_file(path, "VRPLIB/CVRPLIB")
     for key in ("edge_weight", "demand", "capacity"):
         if key not in data:
             raise ValueError(f"{path}: missing {key.upper()} section")
@@ -61,6 +70,13 @@ def read_cvrplib(path: str | Path) -> Instance:
 def read_cvrplib_solution(path: str | Path) -> tuple[Solution, int]:
     """The routes and the stated cost of a `.sol` file (node indices match read_cvrplib)."""
     path = Path(path)
-    data = vrplib.read_solution(path)
-    routes = tuple(tuple(int(c) for c in r) for r in data["routes"])
-    return Solution(routes), int(data["cost"])
+    data = read_vrplib_file(path, "CVRPLIB solution", solution=True)
+    missing = [key for key in ("routes", "cost") if key not in data]
+    if missing:
+        raise ValueError(f"{path}: no {' or '.join(k.upper() for k in missing)} in this CVRPLIB solution file")
+    try:
+        routes = tuple(tuple(int(c) for c in r) for r in data["routes"])
+        cost = int(data["cost"])
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{path}: routes and cost must be integers ({error})") from None
+    return Solution(routes), cost

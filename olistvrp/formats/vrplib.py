@@ -23,6 +23,7 @@ from typing import Any, Sequence
 import numpy as np
 import vrplib
 
+from olistvrp.formats.cvrplib import read_vrplib_file
 from olistvrp.instance import Instance
 from olistvrp.io import atomic_path
 
@@ -105,12 +106,7 @@ def _spec_json(data: dict, key: str, path: Path) -> Any:
 
 def read_vrplib(path: str | Path) -> Instance:
     path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: no such VRPLIB file")
-    try:
-        data = vrplib.read_instance(path, compute_edge_weights=False)
-    except Exception as error:  # vrplib raises bare exceptions on malformed files
-        raise ValueError(f"{path}: not a readable VRPLIB file ({error})") from None
+    data = read_vrplib_file(path, "VRPLIB", compute_edge_weights=False)
     if int(data.get(MARKER.lower(), 0)) > VERSION:
         raise ValueError(f"{path}: written by a newer olistvrp ({MARKER} {data[MARKER.lower()]})")
     for key in ("edge_weight", "demand", "capacity", "vehicles", "node_coord"):

@@ -153,7 +153,9 @@ def resolve(name: str, cache: Path | None = None, data: Path | None = None, prog
     if not extract.clip:
         return source
     box = "_".join(f"{v:.4f}" for v in extract.bbox)
-    clipped = cache / "osm" / f"{name}-clip-{sha256_file(source)[:12]}-{box}.osm.pbf"
+    # A pinned sha256 has been verified by now (above, or by the download): no second pass over the file.
+    digest = extract.sha256 or sha256_file(source)
+    clipped = cache / "osm" / f"{name}-clip-{digest[:12]}-{box}.osm.pbf"
     if not clipped.exists():
         print(f"clipping {source.name} to {extract.bbox} -> {clipped.name}", file=sys.stderr)
         clip_pbf(source, extract.bbox, clipped)

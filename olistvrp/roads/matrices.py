@@ -27,7 +27,7 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from olistvrp.io import atomic_path, sha256_file
+from olistvrp.io import atomic_path, sha256_file, write_npy_atomic
 from olistvrp.manifest import update_manifest
 from olistvrp.roads.figures import plot_matrices
 from olistvrp.roads.flying import METRICS as FLYING_METRICS
@@ -129,12 +129,6 @@ def unroutable_drops(durations: np.ndarray) -> np.ndarray:
 def _write_parquet(path: Path, frame: pd.DataFrame) -> None:
     with atomic_path(path) as tmp:
         frame.to_parquet(tmp, index=False)
-
-
-def _write_npy(path: Path, array: np.ndarray) -> None:
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as handle:
-            np.save(handle, array)
 
 
 def _split_osrm(nodes: pd.DataFrame, client: TableClient, max_snap_m: float, tile_size: int, tile_dir: Path,
@@ -260,9 +254,9 @@ def _write_split(out: Path, split: str, nodes: pd.DataFrame, dropped: pd.DataFra
                  metres: np.ndarray | None) -> None:
     _write_parquet(out / f"nodes-{split}.parquet", nodes[list(NODE_COLUMNS)])
     _write_parquet(out / f"dropped-{split}.parquet", dropped[[*NODE_COLUMNS, "reason"]])
-    _write_npy(out / f"cost-{split}.npy", cost)
+    write_npy_atomic(out / f"cost-{split}.npy", cost)
     if metres is not None:
-        _write_npy(out / f"metres-{split}.npy", metres)
+        write_npy_atomic(out / f"metres-{split}.npy", metres)
     else:
         # A flying build has no driving metres: a file left by an earlier osrm build would lie.
         (out / f"metres-{split}.npy").unlink(missing_ok=True)

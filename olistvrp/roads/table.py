@@ -23,7 +23,7 @@ import numpy as np
 import requests
 from tqdm import tqdm
 
-from olistvrp.io import atomic_path
+from olistvrp.io import write_npy_atomic
 from olistvrp.roads import RoadsError
 
 ROUNDING = "round half up of OSRM's 0.1 s durations and 0.1 m distances: floor(v + 0.5)"
@@ -201,8 +201,8 @@ def full_matrix(client: TableClient, points: np.ndarray, tile: int = 500, tile_d
                     durations[rows, cols], distances[rows, cols] = block.durations, block.distances
                     snap[rows] = block.source_snap_m
                     if folder is not None:
-                        _save_npy(snap_path, block.source_snap_m)
-                        _save_npy(tile_path, np.stack([block.durations, block.distances]))
+                        write_npy_atomic(snap_path, block.source_snap_m)
+                        write_npy_atomic(tile_path, np.stack([block.durations, block.distances]))
                     computed += 1
                 bar.update(1)
                 if on_tile is not None:
@@ -210,12 +210,6 @@ def full_matrix(client: TableClient, points: np.ndarray, tile: int = 500, tile_d
     finally:
         bar.close()
     return Matrix(durations, distances, snap, total, computed, reused)
-
-
-def _save_npy(path: Path, array: np.ndarray) -> None:
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as handle:
-            np.save(handle, array)
 
 
 def to_int32(values: np.ndarray, what: str) -> np.ndarray:

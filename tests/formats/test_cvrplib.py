@@ -26,3 +26,12 @@ def test_x_instances_load_and_best_known_costs_match(cvrplib_dir, name):
 def test_folder_of_x_instances_loads_sorted(cvrplib_dir):
     names = [inst.name for inst in olistvrp.load(cvrplib_dir)]
     assert names == sorted(names) and set(X_NAMES) <= set(names)
+
+
+def test_bad_solution_files_name_the_file_and_the_cause(tmp_path):
+    no_cost = tmp_path / "no-cost.sol"
+    no_cost.write_text("Route #1: 1 2\n")
+    with pytest.raises(ValueError, match=r"no-cost\.sol: no COST"):
+        read_cvrplib_solution(no_cost)
+    with pytest.raises(FileNotFoundError, match=r"missing\.sol: no such CVRPLIB solution file"):
+        read_cvrplib_solution(tmp_path / "missing.sol")
