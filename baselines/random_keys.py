@@ -123,15 +123,16 @@ def random_keys_solutions(
     mapped = tent_map(keys) if method == "tnt" else quasi_opposite(keys, rng)
     joint = np.concatenate([keys, mapped])
     orders = decode(joint)
-    before = cut_routes(orders, instance.demand, instance.capacity)[:, -1] + 1
     bins = first_fit(orders, instance.demand, instance.capacity)
     seq, route = route_sequences(orders, bins)
     costs = sequence_costs(instance.cost, seq, route)
     best = np.argsort(costs, kind="stable")[:n_solutions]
     solutions = [to_solution(seq[i], route[i]) for i in best]
+    # Diagnostics only for the kept vectors: this call's time is charged to the solver's budget.
+    before = cut_routes(orders[best], instance.demand, instance.capacity)[:, -1] + 1
     info.update(
         from_mapped=int(np.count_nonzero(best >= n_solutions)),
-        routes_before_fill=[int(before[i]) for i in best],
+        routes_before_fill=[int(b) for b in before],
         routes_after_fill=[s.n_routes for s in solutions],
         joint_costs=[int(c) for c in costs],
     )
