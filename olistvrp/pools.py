@@ -40,13 +40,9 @@ from olistvrp.io import atomic_path, sha256_file
 from olistvrp.manifest import update_manifest
 from olistvrp.plotting import save_figure
 from olistvrp.raw import read_raw
+from olistvrp.splits import DEFAULT_DAYS, DEFAULT_FRACTIONS, DEFAULT_START, SPLITS, WITHOUT_ITEMS_POLICIES
 
-SPLITS = ("train", "val", "test")
-DEFAULT_START = "2017-02-15"
-DEFAULT_DAYS = 540
-DEFAULT_FRACTIONS = (0.6, 0.2, 0.2)
 CLIP_ML = 100_000
-WITHOUT_ITEMS_POLICIES = ("median", "drop")
 
 POOL_SCHEMA = pa.schema(
     [

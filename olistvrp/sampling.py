@@ -17,6 +17,7 @@ import numpy as np
 
 from olistvrp.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, fleet_budgets
 from olistvrp.instance import Instance
+from olistvrp.splits import SPLITS
 
 DEFAULT_CAPACITY = 160_000  # millilitres (160 L, the paper's vehicle)
 
@@ -248,7 +249,6 @@ class PoolSampler:
 
 # --- the `instances` stage of `olistvrp build` -------------------------------
 
-SPLITS = ("train", "val", "test")
 CHUNK = 64  # instances sampled, budgeted and written at a time by the instances stage
 
 

@@ -23,14 +23,17 @@ def _command_modules() -> list[str]:
     return sorted(names)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command, or of the one named `only` (a command's module
+    is named like the command), so that a command imports just what it needs."""
     parser = argparse.ArgumentParser(
         prog="olistvrp",
         description="Benchmark datasets and evaluation for repeated VRP on real delivery data.",
     )
     parser.add_argument("--version", action="version", version=f"olistvrp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in _command_modules():
+    names = _command_modules()
+    for name in [only] if only in names else names:
         try:
             module = importlib.import_module(f"{__name__}.{name}")
             module.add_parser(sub)
@@ -51,7 +54,9 @@ def _add_broken(sub: argparse._SubParsersAction, name: str, error: ImportError) 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(only=command)
     args, extra = parser.parse_known_args(argv)
     if extra and not getattr(args, "_broken", False):
         parser.error(f"unrecognized arguments: {' '.join(extra)}")

@@ -10,10 +10,8 @@ import zipfile
 from pathlib import Path
 
 from olistvrp.cli import CommandError
-from olistvrp.download import DownloadError, download
 from olistvrp.io import atomic_path
 from olistvrp.paths import cache_dir
-from olistvrp.raw import TABLE_FILES, find_sources
 
 KAGGLE_HANDLE = "olistbr/brazilian-ecommerce"
 KAGGLE_URL = "https://www.kaggle.com/api/v1/datasets/download/olistbr/brazilian-ecommerce"
@@ -72,6 +70,10 @@ def _copy_tables(source_dir: Path, dest: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here: they pull in requests and pandas, which `olistvrp --help` need not pay for.
+    from olistvrp.download import DownloadError, download
+    from olistvrp.raw import TABLE_FILES, find_sources
+
     dest = args.dest if args.dest is not None else cache_dir() / "olist"
     if not args.force:
         try:

@@ -4,9 +4,14 @@ build stage (matrices.py)."""
 
 from __future__ import annotations
 
+from olistvrp.roads.flying import METRICS as FLYING_METRICS
+
+# Cost metrics of the matrices stage: driving seconds, or a chosen flying distance.
+METRICS = ("osrm", *FLYING_METRICS)
+
 
 class RoadsError(RuntimeError):
     """A failure of the road tooling a user can act on (the CLI prints it without a traceback)."""
 
 
-__all__ = ["RoadsError"]
+__all__ = ["METRICS", "RoadsError"]

@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 
 from olistvrp.plotting import save_figure
+from olistvrp.splits import SPLITS
 
-SPLITS = ("train", "val", "test")
 COLOURS = {"train": "tab:blue", "val": "tab:orange", "test": "tab:green"}
 
 

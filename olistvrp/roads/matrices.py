@@ -29,13 +29,12 @@ import pandas as pd
 
 from olistvrp.io import atomic_path, sha256_file, write_npy_atomic
 from olistvrp.manifest import update_manifest
+from olistvrp.roads import METRICS
 from olistvrp.roads.figures import plot_matrices
-from olistvrp.roads.flying import METRICS as FLYING_METRICS
 from olistvrp.roads.flying import flying_matrix
 from olistvrp.roads.table import ROUNDING, OsrmUnavailable, TableClient, full_matrix, to_int32
+from olistvrp.splits import SPLITS
 
-SPLITS = ("train", "val", "test")
-METRICS = ("osrm", *FLYING_METRICS)
 POOL_COLUMNS = ("order_id", "lat", "lng", "x", "y", "demand")
 DEPOT_COLUMNS = ("seller_id", "lat", "lng", "x", "y")
 NODE_COLUMNS = ("kind", "id", "lat", "lng", "x", "y", "demand", "snap_m")

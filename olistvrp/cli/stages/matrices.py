@@ -6,8 +6,7 @@ import argparse
 from pathlib import Path
 
 from olistvrp.manifest import format_funnel
-from olistvrp.roads import RoadsError
-from olistvrp.roads.matrices import METRICS
+from olistvrp.roads import METRICS, RoadsError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 from olistvrp.cli._lists import comma_list
 from olistvrp.manifest import format_funnel
 from olistvrp.paths import default_raw_dir
-from olistvrp.pools import DEFAULT_DAYS, DEFAULT_START, WITHOUT_ITEMS_POLICIES, build_pools, plot_pools
+from olistvrp.splits import DEFAULT_DAYS, DEFAULT_START, WITHOUT_ITEMS_POLICIES
 
 _floats = comma_list(float, "numbers")
 
@@ -35,6 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     raw_dir = args.raw_dir if args.raw_dir is not None else default_raw_dir()
+    from olistvrp.pools import build_pools, plot_pools
+
     result = build_pools(
         raw_dir,
         args.out,
