@@ -326,7 +326,9 @@ def solve(
             f"no time left for the solver: the initializer took {init_s:.3f} s of the {budget_s:g} s budget; "
             + ("the answer is the best initial solution" if starts else "and left no feasible solution")
         )
-        run = SolverRun(starts[0] if starts else None, None, (), _version_of(solver), {"solver_called": False})
+        # The answer is the start, reached at time 0 of the solver (the end of the initializer's time).
+        start_trace = ((0.0, float(starts[0].cost(instance))),) if starts else ()
+        run = SolverRun(starts[0] if starts else None, None, start_trace, _version_of(solver), {"solver_called": False})
         solver_s = 0.0
     else:
         t0 = time.perf_counter()
@@ -335,8 +337,6 @@ def solve(
         notes.extend(run.notes)
     verdict = verify(instance, run.solution, run.reported_cost)
     trace = _normalise_trace(run.trace, init_s)
-    if remaining <= 0 and starts:
-        trace = ((round(init_s, 6), int(verdict.cost)),)
     errors = list(verdict.errors)
     errors.extend(_check_trace(trace, verdict.cost, verdict.feasible))
     if run.solution is None and starts:
