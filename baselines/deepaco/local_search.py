@@ -17,22 +17,13 @@ solution found from that start); the caller counts those.
 
 from __future__ import annotations
 
-import numpy as np
 import pyvrp
 from pyvrp import search
 
 from olistvrp.instance import Instance, Solution
+from olistvrp.pyvrp_data import from_pyvrp, problem_data, to_pyvrp
 
 _OPERATORS = (search.Relocate1, search.Relocate2, search.Swap11, search.Swap21, search.Swap22, search.SwapTails)
-
-
-def _problem_data(instance: Instance, vehicles: int) -> pyvrp.ProblemData:
-    n = instance.size
-    locations = [pyvrp.Location(float(instance.x[i]), float(instance.y[i])) for i in range(n)]
-    clients = [pyvrp.Client(location=i, delivery=[int(instance.demand[i])]) for i in range(1, n)]
-    vehicle = pyvrp.VehicleType(num_available=vehicles, capacity=[int(instance.capacity)])
-    cost = np.ascontiguousarray(instance.cost, dtype=np.int64)
-    return pyvrp.ProblemData(locations, clients, [pyvrp.Depot(location=0)], [vehicle], [cost], [np.zeros_like(cost)])
 
 
 class LocalSearch:
@@ -43,7 +34,7 @@ class LocalSearch:
         self.instance = instance
         self._seed = seed
         self._n_neighbours = max(1, min(n_neighbours, n - 2))
-        self.data = _problem_data(instance, max(n - 1, 1))
+        self.data = problem_data(instance, max(n - 1, 1), durations=False)
         self._ls = self._search(self.data)
         self._fleet_ls = None  # built on the first repair
         # A unit of overload costs more than any route can save, so the
@@ -61,13 +52,10 @@ class LocalSearch:
         return ls
 
     def to_pyvrp(self, solution: Solution, data: pyvrp.ProblemData | None = None) -> pyvrp.Solution:
-        # PyVRP numbers clients from 0 (our node i is its client i - 1).
-        return pyvrp.Solution(data or self.data, [[c - 1 for c in route] for route in solution.routes])
+        return to_pyvrp(data or self.data, solution)
 
     def from_pyvrp(self, solution: pyvrp.Solution) -> Solution:
-        return Solution(
-            tuple(tuple(int(a.idx) + 1 for a in route if a.is_client()) for route in solution.routes())
-        )
+        return from_pyvrp(solution)
 
     def improve(self, solution: Solution, *, respect_fleet: bool = False) -> Solution | None:
         """A local optimum reached from `solution`, within capacity.
@@ -87,7 +75,7 @@ class LocalSearch:
         self.repairs += 1
         inst = self.instance
         if self._fleet_ls is None:
-            self._fleet_data = _problem_data(inst, inst.fleet)
+            self._fleet_data = problem_data(inst, inst.fleet, durations=False)
             self._fleet_ls = self._search(self._fleet_data)
         routes = sorted((list(r) for r in solution.routes), key=lambda r: int(inst.demand[r].sum()))
         while len(routes) > inst.fleet:

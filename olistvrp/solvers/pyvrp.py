@@ -18,6 +18,7 @@ import numpy as np
 import pyvrp as _pyvrp
 
 from olistvrp.instance import Instance, Solution
+from olistvrp.pyvrp_data import from_pyvrp, problem_data, to_pyvrp
 from olistvrp.solvers.base import SolverRun
 
 
@@ -33,28 +34,6 @@ class _Deadline:
 
     def __call__(self, best_cost: float) -> bool:
         return time.perf_counter() >= self.deadline
-
-
-def problem_data(instance: Instance) -> _pyvrp.ProblemData:
-    cost = np.ascontiguousarray(instance.cost, dtype=np.int64)
-    locations = [_pyvrp.Location(float(x), float(y)) for x, y in zip(instance.x, instance.y)]
-    clients = [
-        _pyvrp.Client(location=i, delivery=[int(instance.demand[i])]) for i in range(1, instance.size)
-    ]
-    vehicle = _pyvrp.VehicleType(num_available=instance.fleet, capacity=[instance.capacity])
-    return _pyvrp.ProblemData(locations, clients, [_pyvrp.Depot(location=0)], [vehicle], [cost], [cost])
-
-
-def to_pyvrp(data: _pyvrp.ProblemData, solution: Solution) -> _pyvrp.Solution:
-    # PyVRP's route integers are client indices: node - 1 with the single depot at 0.
-    return _pyvrp.Solution(data, [[c - 1 for c in route] for route in solution.routes])
-
-
-def from_pyvrp(solution: _pyvrp.Solution) -> Solution:
-    routes = []
-    for route in solution.routes():
-        routes.append(tuple(int(a.idx) + 1 for a in route if a.is_client()))
-    return Solution(tuple(routes))
 
 
 def run(
