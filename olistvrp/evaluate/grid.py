@@ -110,14 +110,24 @@ def run_init_job(job: Mapping[str, Any]) -> dict[str, Any]:
             "error": None,
         }
     except Exception as error:  # recorded on every row of this start; the solver is not run
-        outcome = {"routes": [], "wall_s": 0.0, "fallback": None, "n_candidates": 0, "candidates_meet_fleet": 0,
-                   "error": f"initializer {name!r} failed: {type(error).__name__}: {error}"}
+        outcome = _failed_init(f"initializer {name!r} failed: {type(error).__name__}: {error}")
     outcome["call_s"] = time.perf_counter() - t0
     outcome["call_cpu_s"] = time.process_time() - c0
     outcome["job_s"] = time.perf_counter() - start
     outcome["job_cpu_s"] = time.process_time() - cpu_start
     outcome["span"] = _span(start)
     return outcome
+
+
+def _failed_init(message: str) -> dict[str, Any]:
+    """The outcome of an initializer that gave nothing: every row of its start carries `message`."""
+    return {"routes": [], "wall_s": 0.0, "fallback": None, "n_candidates": 0, "candidates_meet_fleet": 0,
+            "error": message}
+
+
+def _deadline_s(budgets: Sequence[float]) -> float:
+    """How long a worker may take for a job before it is presumed hung (generous: timing is the solver's job)."""
+    return 3 * max(budgets) + 120
 
 
 def _span(start_perf: float) -> tuple[int, float, float]:
@@ -398,7 +408,7 @@ def plan(
                     for budgets in groups:
                         job = {"dataset": config.dataset, "instance": payload, "solver": solver,
                                "initializer": initializer, "seed": int(seed), "tags": config.tags,
-                               "budgets": budgets, "deadline_s": 3 * max(budgets) + 120}
+                               "budgets": budgets, "deadline_s": _deadline_s(budgets)}
                         job["id"] = json.dumps([config.dataset, instance.name, solver, initializer, int(seed), config.tags,
                                                 list(budgets)])
                         solve_jobs.append(job)
@@ -408,7 +418,7 @@ def plan(
                                                   "initializer": initializer, "seed": int(seed),
                                                   "n_solutions": config.n_init_solutions,
                                                   "time_cap_s": float(max(config.budgets)),
-                                                  "deadline_s": 3 * max(config.budgets) + 120}
+                                                  "deadline_s": _deadline_s(config.budgets)}
     # Longest first: the pool ends together instead of waiting on one long run.
     solve_jobs.sort(key=lambda j: -max(j["budgets"]))
     return solve_jobs, list(init_keys.values())
@@ -508,8 +518,7 @@ def run_grid(
         for index, outcome in backend.imap_unordered(INIT_JOB, todo):
             job = todo[index]
             if "failed" in outcome:
-                outcome = {"routes": [], "wall_s": 0.0, "fallback": None, "n_candidates": 0, "candidates_meet_fleet": 0,
-                           "error": f"initializer {job['initializer']!r}: {outcome['failed']}", "call_s": 0.0}
+                outcome = {**_failed_init(f"initializer {job['initializer']!r}: {outcome['failed']}"), "call_s": 0.0}
             report.busy_s += float(outcome.get("call_s", 0.0))
             report.job_s += float(outcome.get("job_s", 0.0))
             report.busy_cpu_s += float(outcome.get("call_cpu_s", 0.0))

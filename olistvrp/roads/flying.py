@@ -29,6 +29,22 @@ def euclidean_m(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(-1))
 
 
+def round_half_up(values: np.ndarray) -> np.ndarray:
+    return np.floor(np.asarray(values, dtype=np.float64) + 0.5)
+
+
+def to_int32(values: np.ndarray, what: str) -> np.ndarray:
+    """Round half up to int32; refuses NaN (unroutable) and overflow instead of writing junk."""
+    values = np.asarray(values, dtype=np.float64)
+    if np.isnan(values).any():
+        bad = np.argwhere(np.isnan(values))[:5].tolist()
+        raise ValueError(f"{what}: unroutable pairs {bad} cannot be written as integers")
+    rounded = round_half_up(values)
+    if rounded.size and (rounded.max() > np.iinfo(np.int32).max or rounded.min() < 0):
+        raise ValueError(f"{what}: values outside 0..2^31-1 (max {rounded.max()})")
+    return rounded.astype(np.int32)
+
+
 def flying_matrix(metric: str, lat: np.ndarray, lng: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """int32 metres, rounded half up."""
     if metric == "haversine":
@@ -37,7 +53,4 @@ def flying_matrix(metric: str, lat: np.ndarray, lng: np.ndarray, x: np.ndarray, 
         metres = euclidean_m(x, y)
     else:
         raise ValueError(f"flying metric must be one of {METRICS}, got {metric!r}")
-    rounded = np.floor(metres + 0.5)
-    if rounded.size and rounded.max() > np.iinfo(np.int32).max:
-        raise ValueError(f"{metric} distances exceed int32 metres (max {rounded.max():.0f})")
-    return rounded.astype(np.int32)
+    return to_int32(metres, f"{metric} distances (m)")

@@ -31,8 +31,8 @@ from olistvrp.io import atomic_path, sha256_file, write_npy_atomic
 from olistvrp.manifest import update_manifest
 from olistvrp.roads import METRICS
 from olistvrp.roads.figures import plot_matrices
-from olistvrp.roads.flying import flying_matrix
-from olistvrp.roads.table import ROUNDING, OsrmUnavailable, TableClient, full_matrix, to_int32
+from olistvrp.roads.flying import flying_matrix, to_int32
+from olistvrp.roads.table import ROUNDING, OsrmUnavailable, TableClient, full_matrix
 from olistvrp.splits import SPLITS
 
 POOL_COLUMNS = ("order_id", "lat", "lng", "x", "y", "demand")

@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 from olistvrp.io import write_npy_atomic
 from olistvrp.roads import RoadsError
+from olistvrp.roads.flying import round_half_up, to_int32  # noqa: F401 (re-exported: the rounding rule of road costs)
 
 ROUNDING = "round half up of OSRM's 0.1 s durations and 0.1 m distances: floor(v + 0.5)"
 
@@ -35,10 +36,6 @@ class OsrmUnavailable(RoadsError):
 
 class OsrmRequestError(RoadsError):
     """The server answered with an error code (e.g. TooBig, InvalidQuery)."""
-
-
-def round_half_up(values: np.ndarray) -> np.ndarray:
-    return np.floor(np.asarray(values, dtype=np.float64) + 0.5)
 
 
 @dataclass(frozen=True)
@@ -201,7 +198,8 @@ def full_matrix(client: TableClient, points: np.ndarray, tile: int = 500, tile_d
                     durations[rows, cols], distances[rows, cols] = block.durations, block.distances
                     snap[rows] = block.source_snap_m
                     if folder is not None:
-                        write_npy_atomic(snap_path, block.source_snap_m)
+                        if not snap_path.exists():  # a row's source snaps are the same in every tile
+                            write_npy_atomic(snap_path, block.source_snap_m)
                         write_npy_atomic(tile_path, np.stack([block.durations, block.distances]))
                     computed += 1
                 bar.update(1)
@@ -212,13 +210,3 @@ def full_matrix(client: TableClient, points: np.ndarray, tile: int = 500, tile_d
     return Matrix(durations, distances, snap, total, computed, reused)
 
 
-def to_int32(values: np.ndarray, what: str) -> np.ndarray:
-    """Round half up to int32; refuses NaN (unroutable) and overflow instead of writing junk."""
-    values = np.asarray(values, dtype=np.float64)
-    if np.isnan(values).any():
-        bad = np.argwhere(np.isnan(values))[:5].tolist()
-        raise ValueError(f"{what}: unroutable pairs {bad} cannot be written as integers")
-    rounded = round_half_up(values)
-    if rounded.size and (rounded.max() > np.iinfo(np.int32).max or rounded.min() < 0):
-        raise ValueError(f"{what}: values outside 0..2^31-1 (max {rounded.max()})")
-    return rounded.astype(np.int32)
