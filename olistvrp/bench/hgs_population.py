@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from olistvrp.bench._format import load_average
 from olistvrp.io import write_json_atomic
 
 
@@ -79,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{r['size']:>4} {r['budget_s']:>4g} {r['mu']:>3} {r['mean_cost']:>10.0f} {r[f'cost_vs_mu{ref}']:>10.4f} "
               f"{first:>13} {r['mean_cpu_s']:>6.2f}")
     print(f"first impr.: wall seconds until HGS beats the best seed ({args.init}, 8 solutions); load average "
-          f"{list(os.getloadavg())} on {os.cpu_count()} CPUs (shared machine: wall times are noisy)")
+          f"{load_average()} on {os.cpu_count()} CPUs (shared machine: wall times are noisy)")
     if args.out is not None:
         write_json_atomic(Path(args.out) / "bench-hgs-population.json", {"rows": rows, "records": records})
     return 0

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from olistvrp.bench._format import cell
+from olistvrp.bench._format import cell, load_average
 from olistvrp.initializers import get_initializer, verify_result
 from olistvrp.instance import Instance
 from olistvrp.io import write_json_atomic
@@ -123,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
         "instances": f"olistvrp.synthetic.generate(size, {args.instances}, seed + size), seed={args.seed}",
         "repeats": args.repeats,
         "cpu_count": os.cpu_count(),
-        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+        "load_average": load_average(),
         "python": platform.python_version(),
         "numpy": np.__version__,
     }

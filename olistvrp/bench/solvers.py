@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from olistvrp.bench._format import load_average
 from olistvrp.io import write_json_atomic
 from olistvrp.plotting import save_figure
 
@@ -106,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     print(_table(rows, solvers, budgets))
     for name, why in skipped.items():
         print(f"skipped {name}: {why}")
-    load = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
+    load = load_average()
     print(f"gap to best-known %, mean over {args.seeds} seed(s); solver's own start; load average {load} on "
           f"{os.cpu_count()} CPUs (shared machine: a solver gets less than a core, so gaps are pessimistic)")
     if args.out is not None:

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from olistvrp.bench._format import cell
+from olistvrp.bench._format import cell, load_average
 from olistvrp.io import write_json_atomic
 from olistvrp.plotting import save_figure
 
@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
         "instances": f"olistvrp.synthetic.generate(size, {args.instances}, {args.seed} + size), sizes {sizes}",
         "long_s": args.long, "short_s": short, "seeds": args.seeds, "start": "the solver's own",
         "cpu_count": os.cpu_count(),
-        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+        "load_average": load_average(),
         "python": platform.python_version(),
     }
     print(_table(rows))
