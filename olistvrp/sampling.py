@@ -8,7 +8,7 @@ with numpy fancy indexing, fast enough for RL training to never wait on I/O;
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -44,6 +44,14 @@ class SampledBatch:
     @property
     def size(self) -> int:
         return int(self.nodes.shape[1])
+
+    def take(self, indices: Sequence[int] | np.ndarray) -> "SampledBatch":
+        """The batch of the given rows, in that order (repeats allowed); provenance kept."""
+        idx = np.asarray(indices, dtype=np.int64).reshape(-1)
+        pick = lambda a: None if a is None else a[idx]  # noqa: E731
+        return replace(self, nodes=self.nodes[idx], cost=self.cost[idx], demand=self.demand[idx], xy=self.xy[idx],
+                       capacity=self.capacity[idx], lat=pick(self.lat), lng=pick(self.lng), ids=pick(self.ids),
+                       meta=dict(self.meta))
 
     @classmethod
     def from_instances(cls, instances: Sequence[Instance]) -> "SampledBatch":

@@ -143,3 +143,15 @@ def test_matrices_built_from_other_pools_are_not_trusted(tmp_path):
     pd.DataFrame({"order_id": ["a", "c"]}).to_parquet(tmp_path / "pool-test.parquet")  # rebuilt pools
     with pytest.raises(ValueError, match=r"pool-test.parquet: changed since the matrices were built"):
         PoolSampler.from_dataset(tmp_path, "test")
+
+
+def test_take_selects_rows_in_order_with_repeats_and_keeps_provenance():
+    cost, demand, xy, is_depot, ids = make_pool(n_customers=40, n_depots=2)
+    sampler = PoolSampler(cost, demand, xy, is_depot, 160_000, lat=xy[:, 1], lng=xy[:, 0], ids=ids, city="c")
+    batch = sampler.sample(4, 6, np.random.default_rng(0))
+    sub = batch.take([2, 0, 2])
+    assert len(sub) == 3 and sub.city == "c"
+    for field in ("nodes", "cost", "demand", "xy", "capacity", "lat", "lng", "ids"):
+        np.testing.assert_array_equal(getattr(sub, field), getattr(batch, field)[[2, 0, 2]])
+    sub.meta["x"] = 1
+    assert "x" not in batch.meta

@@ -1,4 +1,4 @@
-"""`olistvrp train`: train an initializer's model (EARLI's PPO curriculum, or DeepACO's GNN)."""
+"""`olistvrp train`: train an initializer's model (EARLI's PPO or POMO curriculum, or DeepACO's GNN)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ _floats = comma_list(float, "numbers")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("train", help="train the EARLI agent (PPO curriculum) or the DeepACO heatmap model")
+    p = sub.add_parser("train", help="train the EARLI agent (PPO or POMO curriculum) or the DeepACO heatmap model")
     p.add_argument("--method", choices=("earli", "deepaco"), default="earli")
     p.add_argument("--dataset", default="synthetic",
                    help="`synthetic`, or a dataset folder from `olistvrp build` (its train pool; validation on its val pool)")
@@ -34,11 +34,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--lambda", dest="lam", type=_floats, default=[0.0],
                    help="regularisation coefficient, one value or one per stage (in mean-arc-cost units)")
     g.add_argument("--lr", type=_floats, default=None, help="learning rate per stage (default 3e-4, 2.5e-4, 1.5e-4, 0.5e-4)")
-    g.add_argument("--batch", type=_ints, default=None, help="instances per PPO iteration, per stage (default 64 / 32 above N=150)")
-    g.add_argument("--iters-per-epoch", type=int, default=10, help="PPO iterations between validations")
+    g.add_argument("--batch", type=_ints, default=None,
+                   help="rollout rows per iteration, per stage: PPO instances, or POMO instances x --pomo-k "
+                        "(default 64 / 32 above N=150)")
+    g.add_argument("--iters-per-epoch", type=int, default=10, help="training iterations between validations")
     g.add_argument("--ppo-epochs", type=int, default=2, help="passes over each rollout batch")
     g.add_argument("--minibatches", type=int, default=2)
     g.add_argument("--entropy", type=float, default=0.01, help="entropy bonus coefficient")
+    g.add_argument("--algo", choices=("ppo", "pomo"), default="ppo",
+                   help="ppo: clipped PPO with a value head (default); pomo: REINFORCE with a shared baseline, "
+                        "--pomo-k sampled rollouts per instance, advantage = return - mean of the instance's rollouts "
+                        "(batch // pomo-k instances per iteration, so both decode --batch rollouts per iteration)")
+    g.add_argument("--pomo-k", type=int, default=8, help="with --algo pomo: rollouts per instance (>= 2, default 8)")
+    g.add_argument("--train-instances", type=int, default=None, metavar="K",
+                   help="train on a finite set of K instances per size, drawn once from --seed; every batch is drawn "
+                        "from them with replacement (default: fresh instances every iteration)")
     g.add_argument("--width", type=int, default=128)
     g.add_argument("--heads", type=int, default=8)
     g.add_argument("--layers", type=int, default=3)
@@ -90,6 +100,11 @@ def earli_config(args: argparse.Namespace):
         epochs = [None] * n
     lrs = _per_stage(args.lr, n, "lr") if args.lr else [DEFAULT_LR[min(i, len(DEFAULT_LR) - 1)] for i in range(n)]
     lams = _per_stage(args.lam, n, "lambda")
+    if args.pomo_k < 2:
+        raise CommandError(f"--pomo-k must be at least 2 (the baseline is the mean of an instance's rollouts), "
+                           f"got {args.pomo_k}")
+    if args.train_instances is not None and args.train_instances < 1:
+        raise CommandError(f"--train-instances must be at least 1, got {args.train_instances}")
     batches = _per_stage(args.batch, n, "batch") if args.batch else [64 if s <= 150 else 32 for s in sizes]
     stages = tuple(Stage(size=s, minutes=m, epochs=e, lr=lr, lam=lam, batch=b)
                    for s, m, e, lr, lam, b in zip(sizes, minutes, epochs, lrs, lams, batches))
@@ -98,7 +113,8 @@ def earli_config(args: argparse.Namespace):
         policy=PolicyConfig(width=args.width, heads=args.heads, layers=args.layers, ff=args.ff),
         ppo=PPOConfig(epochs=args.ppo_epochs, minibatches=args.minibatches, entropy_coef=args.entropy, reg=args.reg),
         val_n=args.val_n, val_seconds=args.val_seconds, threads=args.threads, device=args.device,
-        init_from=str(args.init) if args.init else None,
+        init_from=str(args.init) if args.init else None, algo=args.algo, pomo_k=args.pomo_k,
+        train_instances=args.train_instances,
     )
 
 

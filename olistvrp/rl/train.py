@@ -1,4 +1,5 @@
-"""Curriculum PPO training of the EARLI policy, resumable, validated every epoch.
+"""Curriculum training of the EARLI policy (PPO, or POMO-style REINFORCE), resumable,
+validated every epoch.
 
 A run is a sequence of stages over instance sizes (e.g. 50 -> 100); each
 stage fine-tunes the previous stage's weights with its own learning rate and
@@ -12,6 +13,18 @@ Validation: a fixed set per size (same seed for every run, disjoint from
 training draws), its best-known costs from a short PyVRP run cached in
 `val/`, and per epoch the greedy gap to them and the share of instances at the
 fleet lower bound ceil(sum d / Q).
+
+Algorithms (`algo`): "ppo" (`rl.ppo.ppo_update`, one rollout per instance,
+`stage.batch` instances per iteration) or "pomo" (`rl.pomo.pomo_update`,
+`pomo_k` rollouts per instance and their mean return as the baseline). POMO
+draws B = max(1, stage.batch // pomo_k) instances per iteration, so both
+decode the same number of rollout rows per iteration (B * pomo_k =
+stage.batch when pomo_k divides it) and are compared at equal rows.
+
+Training data: fresh draws from the source every iteration, or with
+`train_instances` = K a finite set of K instances per size, drawn once from
+its own seed (`finite_source`), from which every iteration draws its batch
+with replacement.
 """
 
 from __future__ import annotations
@@ -32,9 +45,12 @@ from olistvrp.rl.infer import resolve_device
 from olistvrp.rl.data import TensorBatch
 from olistvrp.rl.decode import rollout
 from olistvrp.rl.policy import AttentionPolicy, PolicyConfig, init_weights
+from olistvrp.rl.pomo import pomo_update
 from olistvrp.rl.ppo import PPOConfig, ppo_update
 
 VAL_SEED = 20_240_000  # validation draws: fixed across runs, far from training seeds
+ALGOS = ("ppo", "pomo")
+FINITE_SET_STREAM = 7  # instance i of the finite training set of size N: default_rng([seed, N, 7, i])
 
 
 @dataclass(frozen=True)
@@ -61,6 +77,25 @@ class TrainConfig:
     threads: int = 1
     init_from: str | None = None  # fine-tune from this checkpoint's weights (its history is carried over)
     device: str = "cpu"  # torch device for the model and its batches, e.g. "cuda"
+    algo: str = "ppo"  # "ppo" or "pomo" (shared-baseline REINFORCE, see rl.pomo)
+    pomo_k: int = 8  # pomo: rollouts per instance
+    train_instances: int | None = None  # a finite training set of this many instances per size (None: fresh draws)
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGOS:
+            raise ValueError(f"unknown training algorithm {self.algo!r}; choose from {', '.join(ALGOS)}")
+        if self.pomo_k < 2:
+            raise ValueError(f"pomo_k must be >= 2 (the baseline is the mean of an instance's rows), got {self.pomo_k}")
+        if self.train_instances is not None and self.train_instances < 1:
+            raise ValueError(f"train_instances must be >= 1 (or None for fresh draws), got {self.train_instances}")
+
+    def instances_per_iteration(self, stage: Stage) -> int:
+        """Instances drawn per iteration: the stage's batch for PPO, batch // pomo_k (at least 1) for POMO."""
+        return stage.batch if self.algo == "ppo" else max(1, stage.batch // self.pomo_k)
+
+    def rows_per_iteration(self, stage: Stage) -> int:
+        """Rollout rows decoded per iteration."""
+        return stage.batch if self.algo == "ppo" else self.instances_per_iteration(stage) * self.pomo_k
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -87,6 +122,35 @@ class Source:
     name: str
     sample: Callable[[int, int, np.random.Generator], Any]  # (size, n, rng) -> SampledBatch (train draws)
     sample_val: Callable[[int, int, np.random.Generator], Any]
+
+
+_BATCH_ARRAYS = ("nodes", "cost", "demand", "xy", "capacity", "lat", "lng", "ids")
+
+
+def finite_set(source: Source, size: int, k: int, seed: int) -> Any:
+    """The finite training set of `size`: K instances, instance i drawn from the source's train sampler
+    with its own `default_rng([seed, size, FINITE_SET_STREAM, i])`, so sets of different K nest
+    (the first instances are the same) and none shares the batch rng's stream."""
+    parts = [source.sample(size, 1, np.random.default_rng([seed, size, FINITE_SET_STREAM, i])) for i in range(k)]
+    stacked = {name: None if getattr(parts[0], name) is None else np.concatenate([getattr(p, name) for p in parts])
+               for name in _BATCH_ARRAYS}
+    return replace(parts[0], **stacked)
+
+
+def finite_source(source: Source, k: int, seed: int) -> Source:
+    """`source` with its training draws replaced by a finite set: K instances per size (`finite_set`,
+    drawn at the first request for that size and kept in memory), from which `sample(size, n, rng)`
+    picks n with replacement using `rng`. Validation draws are unchanged."""
+    if k < 1:
+        raise ValueError(f"a finite training set needs k >= 1 instances, got {k}")
+    sets: dict[int, Any] = {}
+
+    def sample(size: int, n: int, rng: np.random.Generator) -> Any:
+        if size not in sets:
+            sets[size] = finite_set(source, size, k, seed)
+        return sets[size].take(rng.integers(k, size=n))
+
+    return Source(source.kind, source.name, sample, source.sample_val)
 
 
 def make_source(dataset: str) -> Source:
@@ -215,6 +279,7 @@ def _init_from(policy: AttentionPolicy, state: dict, cfg: TrainConfig, log: Call
     # Time and instances already spent count towards this model's training budget.
     state["seconds"] = float(meta.get("seconds_trained", 0.0))
     state["instances"] = int(meta.get("instances_seen", 0))
+    state["rows"] = int(meta.get("rows_seen", state["instances"]))
     state["epochs_total"] = int(meta.get("epochs", 0))
     state["curve"] = list(meta.get("curve", []))
     state["init_from"] = {"path": str(cfg.init_from), "kind": meta.get("kind"), "dataset": meta.get("dataset"),
@@ -233,10 +298,14 @@ def _meta(cfg: TrainConfig, source: Source, stage_index: int, state: dict) -> di
         "reg": cfg.reg,
         "lam": stage.lam,
         "seed": cfg.seed,
+        "algo": cfg.algo,
+        "pomo_k": cfg.pomo_k if cfg.algo == "pomo" else None,
+        "train_instances": cfg.train_instances,
         "train_config": cfg.to_dict(),
         "seconds_trained": state["seconds"],
         "epochs": state["epochs_total"],
         "instances_seen": state["instances"],
+        "rows_seen": state.get("rows", state["instances"]),
         "curve": state["curve"],
         "init_from": state.get("init_from"),
         "last_val": state["curve"][-1]["val"] if state["curve"] else None,
@@ -276,6 +345,8 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
         log(f"removed {path} (half-written by a killed earlier run)")
     torch.set_num_threads(cfg.threads)
     source = make_source(cfg.dataset)
+    if cfg.train_instances is not None:
+        source = finite_source(source, cfg.train_instances, cfg.seed)
     dev = resolve_device(cfg.device)
     policy = AttentionPolicy(cfg.policy)
     rng = np.random.default_rng(cfg.seed)
@@ -283,7 +354,7 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
     init_weights(policy, torch.Generator().manual_seed(cfg.seed))  # explicit generator, not torch's global RNG
     policy.to(dev)
     state: dict[str, Any] = {"stage": 0, "stage_epochs": 0, "stage_seconds": 0.0, "seconds": 0.0,
-                             "epochs_total": 0, "instances": 0, "curve": []}
+                             "epochs_total": 0, "instances": 0, "rows": 0, "curve": []}
     optim_state = None
     if resume and state_path.exists():
         payload = read_checkpoint(state_path)
@@ -291,8 +362,14 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
         if saved.policy != cfg.policy or saved.dataset != cfg.dataset:
             raise ValueError(f"{state_path}: resuming needs the same model and dataset as the saved run "
                              f"(saved {saved.policy}, dataset {saved.dataset!r})")
+        for name in ("algo", "pomo_k", "train_instances"):
+            if getattr(saved, name) != getattr(cfg, name) and (name != "pomo_k" or cfg.algo == "pomo"):
+                raise ValueError(f"{state_path}: resuming needs the same {name} as the saved run "
+                                 f"(saved {getattr(saved, name)!r}, now {getattr(cfg, name)!r}); "
+                                 "start a new run with --init to change it")
         policy.load_state_dict(payload["state_dict"])
         state = payload["train_state"]
+        state.setdefault("rows", state["instances"])  # states written before rows were counted (PPO: one each)
         rng.bit_generator.state = payload["numpy_rng"]
         gen.set_state(payload["torch_rng"])
         optim_state = payload["optimizer"]
@@ -334,10 +411,15 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
                 break
             t0 = time.perf_counter()
             stats = []
+            n_inst = cfg.instances_per_iteration(stage)
             for _ in range(cfg.iters_per_epoch):
-                batch = TensorBatch.from_sampled(source.sample(stage.size, stage.batch, rng), dev)
-                stats.append(ppo_update(policy, optimizer, batch, ppo_cfg, gen))
-                state["instances"] += stage.batch
+                batch = TensorBatch.from_sampled(source.sample(stage.size, n_inst, rng), dev)
+                if cfg.algo == "pomo":
+                    stats.append(pomo_update(policy, optimizer, batch, ppo_cfg, gen, cfg.pomo_k))
+                else:
+                    stats.append(ppo_update(policy, optimizer, batch, ppo_cfg, gen))
+                state["instances"] += n_inst
+                state["rows"] += cfg.rows_per_iteration(stage)
             vals = [validate(policy, val_sets[size]) for size in val_sizes]
             dt = time.perf_counter() - t0
             state["stage_seconds"] += dt
@@ -346,7 +428,7 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
             state["epochs_total"] += 1
             mean = {k: float(np.mean([s[k] for s in stats])) for k in stats[0]}
             entry = {"epoch": state["epochs_total"], "stage_size": stage.size, "train_minutes": state["seconds"] / 60,
-                     "instances": state["instances"], "train": mean, "val": vals}
+                     "instances": state["instances"], "rows": state["rows"], "train": mean, "val": vals}
             state["curve"].append(entry)
             here = next(v for v in vals if v["size"] == stage.size)
             bar.set_postfix(gap=f"{here['gap_pct']:.1f}%", fleet=f"{100 * here['fleet_bound_rate']:.0f}%")

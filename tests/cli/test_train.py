@@ -60,3 +60,24 @@ def test_deepaco_import_failure_is_reported_clearly(monkeypatch):
     monkeypatch.setitem(sys.modules, "olistvrp.baselines.deepaco.train", None)  # makes the import raise ImportError
     with pytest.raises(CommandError, match="--method deepaco is unavailable"):
         cli_train.run(args)
+
+
+def test_algorithm_and_training_set_options():
+    cfg = cli_train.earli_config(_parse("--sizes", "20", "--algo", "pomo", "--pomo-k", "4", "--train-instances", "100"))
+    assert (cfg.algo, cfg.pomo_k, cfg.train_instances) == ("pomo", 4, 100)
+    default = cli_train.earli_config(_parse("--sizes", "20"))
+    assert (default.algo, default.pomo_k, default.train_instances) == ("ppo", 8, None)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (("--algo", "pomo", "--pomo-k", "1"), "--pomo-k must be at least 2"),
+    (("--train-instances", "0"), "--train-instances must be at least 1"),
+])
+def test_bad_algorithm_options_are_named(argv, message):
+    with pytest.raises(CommandError, match=message):
+        cli_train.earli_config(_parse("--sizes", "20", *argv))
+
+
+def test_unknown_algorithm_is_refused_by_the_parser():
+    with pytest.raises(SystemExit):
+        _parse("--algo", "a2c")

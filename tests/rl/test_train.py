@@ -1,10 +1,12 @@
 import json
+from dataclasses import replace
 
+import numpy as np
 import pytest
 import torch
 
 from olistvrp.rl.checkpoint import load_checkpoint, read_checkpoint
-from olistvrp.rl.train import Stage, TrainConfig, train
+from olistvrp.rl.train import Stage, TrainConfig, finite_set, finite_source, make_source, train
 
 from .conftest import TINY
 
@@ -102,3 +104,97 @@ def test_the_device_option_selects_the_device_and_cpu_matches_the_default(tmp_pa
     if not torch.cuda.is_available():
         with pytest.raises(RuntimeError, match="no CUDA device"):
             train(TrainConfig(**{**one.__dict__, "device": "cuda"}), tmp_path / "c", log=_quiet, progress=False)
+
+
+# ---------------------------------------------------------------- POMO and finite training sets
+
+def _pomo(**changes) -> TrainConfig:
+    stages = (Stage(8, epochs=1, batch=8), Stage(10, epochs=1, batch=8))
+    return _config(**{"stages": stages, "iters_per_epoch": 1, "algo": "pomo", "pomo_k": 4, **changes})
+
+
+def _weights(path):
+    return read_checkpoint(path)["state_dict"]
+
+
+def test_pomo_runs_are_deterministic_and_resume_like_an_uninterrupted_run(tmp_path):
+    a = train(_pomo(), tmp_path / "a", log=_quiet, progress=False)[1]
+    b = train(_pomo(), tmp_path / "b", log=_quiet, progress=False)[1]
+    train(_pomo(stages=_pomo().stages[:1]), tmp_path / "c", log=_quiet, progress=False)
+    c = train(_pomo(), tmp_path / "c", resume=True, log=_quiet, progress=False)[1]
+    wa, wb, wc = _weights(a), _weights(b), _weights(c)
+    assert all(torch.equal(wa[k], wb[k]) and torch.equal(wa[k], wc[k]) for k in wa)
+    meta = read_checkpoint(c)["meta"]
+    assert meta["algo"] == "pomo" and meta["pomo_k"] == 4 and meta["train_config"]["algo"] == "pomo"
+    # 8 // 4 = 2 instances x 4 rollouts per iteration: the rows PPO decodes with batch 8
+    assert meta["instances_seen"] == 2 * 2 and meta["rows_seen"] == 2 * 8
+    assert set(meta["curve"][-1]["train"]) == {"policy_loss", "value_loss", "entropy", "clip_frac", "approx_kl",
+                                               "cost", "routes"}
+    ppo = train(_pomo(algo="ppo", stages=_pomo().stages[:1]), tmp_path / "p", log=_quiet, progress=False)[0]
+    assert not torch.equal(_weights(ppo)["embed.weight"], _weights(tmp_path / "a" / ppo.name)["embed.weight"])
+
+
+def test_resume_refuses_another_algorithm_or_training_set(tmp_path):
+    one = _pomo(stages=(Stage(8, epochs=1, batch=8),))
+    train(one, tmp_path, log=_quiet, progress=False)
+    for change, name in (({"algo": "ppo"}, "algo"), ({"pomo_k": 2}, "pomo_k"),
+                         ({"train_instances": 3}, "train_instances")):
+        with pytest.raises(ValueError, match=f"same {name}"):
+            train(replace(one, stages=(Stage(8, epochs=2, batch=8),), **change), tmp_path, resume=True,
+                  log=_quiet, progress=False)
+
+
+def test_older_configs_without_the_new_fields_load_as_ppo_on_fresh_draws():
+    old = _config().to_dict()
+    for name in ("algo", "pomo_k", "train_instances"):
+        del old[name]
+    cfg = TrainConfig.from_dict(old)
+    assert (cfg.algo, cfg.pomo_k, cfg.train_instances) == ("ppo", 8, None) and cfg == _config()
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"algo": "a2c"}, "unknown training algorithm"), ({"pomo_k": 1}, "pomo_k"),
+    ({"train_instances": 0}, "train_instances"),
+])
+def test_bad_algorithm_settings_are_refused(change, message):
+    with pytest.raises(ValueError, match=message):
+        _config(**change)
+
+
+def test_a_finite_source_only_returns_its_pre_drawn_instances_and_sets_nest():
+    source = make_source("synthetic")
+    two = finite_set(source, 10, 2, seed=3)
+    five = finite_set(source, 10, 5, seed=3)
+    np.testing.assert_array_equal(two.cost, five.cost[:2])  # a larger set starts with the smaller one
+    np.testing.assert_array_equal(two.demand, five.demand[:2])
+    wrapped = finite_source(source, 2, seed=3)
+    rng = np.random.default_rng(0)
+    seen = set()
+    for _ in range(5):
+        batch = wrapped.sample(10, 8, rng)
+        assert len(batch) == 8
+        for cost in batch.cost:
+            matches = [i for i in range(2) if np.array_equal(cost, two.cost[i])]
+            assert len(matches) == 1
+            seen.add(matches[0])
+    assert seen == {0, 1}
+    assert wrapped.sample_val is source.sample_val
+
+
+def test_training_with_two_instances_only_ever_sees_those_two(tmp_path, monkeypatch):
+    import olistvrp.rl.train as train_module
+
+    seen, real = [], train_module.ppo_update
+
+    def spy(policy, optimizer, batch, *args):
+        seen.append(batch.cost.numpy())
+        return real(policy, optimizer, batch, *args)
+
+    monkeypatch.setattr(train_module, "ppo_update", spy)
+    path = train(_config(stages=(Stage(10, epochs=1, batch=8),), train_instances=2), tmp_path, log=_quiet,
+                 progress=False)[0]
+    allowed = finite_set(make_source("synthetic"), 10, 2, seed=_config().seed).cost
+    assert len(seen) == 2 and all(len(c) == 8 for c in seen)
+    assert all(any(np.array_equal(m, a) for a in allowed) for c in seen for m in c)
+    meta = read_checkpoint(path)["meta"]
+    assert meta["train_instances"] == 2 and meta["train_config"]["train_instances"] == 2
