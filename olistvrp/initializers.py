@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from olistvrp.instance import Instance, Solution, check_solution
-from olistvrp.registry import Registry, Unavailable
+from olistvrp.registry import Entry, InitializerFacts, Registry, Unavailable
 
 
 @dataclass(frozen=True)
@@ -101,12 +101,13 @@ class Initializer(Protocol):
 
 
 # name -> "module:callable"; imported lazily by get_initializer.
-_BUILT_IN: dict[str, str] = {
+_BUILT_IN: dict[str, str | Entry] = {
     "random": "olistvrp.baselines.random_start:random_initializer",
     "nn": "olistvrp.baselines.nearest:nn_initializer",
     "tnt": "olistvrp.baselines.random_keys:tnt_initializer",
     "qbl": "olistvrp.baselines.random_keys:qbl_initializer",
-    "earli": "olistvrp.rl.infer:earli_initializer",
+    # Fits its starts to the solver's use of them (olistvrp.rl.infer.START_PROFILES).
+    "earli": Entry("earli", "olistvrp.rl.infer:earli_initializer", InitializerFacts(fits_solver=True)),
     "savings": "olistvrp.baselines.savings:savings_initializer",
     "sweep": "olistvrp.baselines.sweep:sweep_initializer",
 }
@@ -114,16 +115,26 @@ _BUILT_IN: dict[str, str] = {
 
 # The same registry style as the solvers' (olistvrp/registry.py): the same
 # errors, the same availability reporting, plugins from entry points.
-REGISTRY = Registry("initializer", _BUILT_IN, group="olistvrp.initializers")
+REGISTRY = Registry("initializer", _BUILT_IN, group="olistvrp.initializers", default_facts=InitializerFacts())
 
 InitializerUnavailable = Unavailable
 
 
-def register_initializer(name: str, target: str | Initializer, *, replace: bool = False) -> None:
+def register_initializer(name: str, target: str | Initializer, *, fits_solver: bool = False,
+                         replace: bool = False) -> None:
     """Register an initializer `(instance, n_solutions, seed, time_cap_s) -> InitResult` as `name`,
     given as `"module:callable"` or as the callable itself (from a plugin module, which worker
-    processes import too). A name already taken needs `replace=True`."""
-    REGISTRY.register(name, target, replace=replace, source="register_initializer")
+    processes import too). `fits_solver`: it also takes `start_use=` ("best" or "population",
+    see `SolverFacts`) and the harness calls it once per start use. A name already taken needs
+    `replace=True`."""
+    REGISTRY.register(name, target, InitializerFacts(bool(fits_solver)), replace=replace,
+                      source="register_initializer")
+
+
+def fits_solver(name: str) -> bool:
+    """Whether initializer `name` fits its starts to the solver (then the harness passes `start_use`)."""
+    facts = REGISTRY.facts(name)
+    return bool(getattr(facts, "fits_solver", False))
 
 
 def get_initializer(name: str) -> Initializer:

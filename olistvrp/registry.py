@@ -55,10 +55,35 @@ class SolverFacts:
     separate runs would (measured by `olistvrp bench traces`; docs/solvers.md).
     `complete_pipeline`: the solver brings its own start, so it runs with
     initializer "none" only.
+    `start_use`: what the solver does with the starts it is given: "best"
+    (one warm start, the best given; PyVRP, OR-Tools) or "population" (every
+    start joins a population the solver improves itself; HGS). Initializers
+    that fit their output to the solver read it (`InitializerFacts`).
     """
 
     answers_budgets: bool = False
     complete_pipeline: bool = False
+    start_use: str = "best"
+
+    def __post_init__(self) -> None:
+        if self.start_use not in START_USES:
+            raise RegistryError(f"start_use must be one of {', '.join(START_USES)}, got {self.start_use!r}")
+
+
+START_USES = ("best", "population")
+
+
+@dataclass(frozen=True)
+class InitializerFacts:
+    """What the harness needs to know about an initializer.
+
+    `fits_solver`: the initializer takes a `start_use` keyword (the solver's
+    `SolverFacts.start_use`) and fits its output to it (e.g. how many starts,
+    and whether to polish them), so the harness runs it once per start use
+    instead of once for all solvers.
+    """
+
+    fits_solver: bool = False
 
 
 @dataclass(frozen=True)

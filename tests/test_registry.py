@@ -146,3 +146,13 @@ def test_a_module_that_registers_its_own_entry_point_target_is_no_conflict(on_pa
     module = load_plugin("olistvrp_test_self")
     registry.register("self", module.start)  # what the module's own register call does
     assert registry.load("self") is module.start
+
+
+def test_solver_facts_say_how_starts_are_used():
+    from olistvrp.registry import RegistryError, SolverFacts
+    from olistvrp.solvers import solver_facts
+
+    assert solver_facts("hgs").start_use == "population"
+    assert solver_facts("pyvrp").start_use == solver_facts("ortools").start_use == "best"
+    with pytest.raises(RegistryError, match="start_use must be one of best, population"):
+        SolverFacts(start_use="all")

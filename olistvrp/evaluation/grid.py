@@ -86,6 +86,7 @@ class InitOutcome:
     candidates_meet_fleet: int = 0
     checkpoint: str | None = None
     checkpoint_sha256: str | None = None
+    profile: str | None = None  # JSON: how the start was fitted to the solver (initializers that fit it)
     error: str | None = None
     call_s: float = 0.0
     call_cpu_s: float = 0.0
@@ -187,11 +188,16 @@ def run_init_job(job: InitJob) -> InitOutcome:
                               fallback=result.fallback, n_candidates=raw.n_solutions,
                               candidates_meet_fleet=int(sum(raw.meets_fleet)),
                               checkpoint=raw.extra.get("checkpoint_name"),
-                              checkpoint_sha256=raw.extra.get("checkpoint_sha256"))
+                              checkpoint_sha256=raw.extra.get("checkpoint_sha256"),
+                              profile=_profile(raw.extra.get("start_profile")))
     except Exception as error:  # recorded on every row of this start; the solver is not run
         outcome = InitOutcome(error=f"initializer {name!r} failed: {type(error).__name__}: {error}")
     return replace(outcome, call_s=time.perf_counter() - t0, call_cpu_s=time.process_time() - c0,
                    job_s=time.perf_counter() - start, job_cpu_s=time.process_time() - cpu_start, span=_span(start))
+
+
+def _profile(profile: Mapping[str, Any] | None) -> str | None:
+    return None if profile is None else json.dumps(dict(profile), sort_keys=True, separators=(",", ":"))
 
 
 def _deadline_s(budgets: Sequence[float]) -> float:
@@ -218,7 +224,7 @@ def _init_columns(init: InitOutcome | None, instance: Instance, starts: Sequence
     if init is None:
         return {"init_s": 0.0, "init_n_solutions": 0, "init_meets_fleet": 0, "init_best_cost": None,
                 "init_best_routes": None, "fallback": None, "init_n_candidates": 0, "init_checkpoint": None,
-                "init_checkpoint_sha256": None}
+                "init_checkpoint_sha256": None, "init_profile": None}
     best_cost, best = min(((s.cost(instance), s) for s in starts), key=lambda cs: cs[0], default=(None, None))
     return {
         "init_s": float(init.wall_s),
@@ -230,6 +236,7 @@ def _init_columns(init: InitOutcome | None, instance: Instance, starts: Sequence
         "init_n_candidates": init.n_candidates,
         "init_checkpoint": init.checkpoint,
         "init_checkpoint_sha256": init.checkpoint_sha256,
+        "init_profile": init.profile,
     }
 
 
@@ -477,21 +484,37 @@ def plan(
                         solve_jobs.append(SolveJob(job_id, config.dataset, instance, solver, initializer, int(seed),
                                                    config.tags, tuple(budgets), _deadline_s(budgets), config.plugins))
                         if initializer != NO_INIT:
-                            init_id = init_job_id(config, instance.name, initializer, seed)
+                            start_use = start_use_for(config, initializer, solver)
+                            init_id = init_job_id(config, instance.name, initializer, seed, start_use)
+                            options = config.options_for(initializer)
+                            if start_use is not None:
+                                options["start_use"] = start_use
                             init_keys[init_id] = InitJob(init_id, config.dataset, instance, initializer, int(seed),
                                                          config.n_init_solutions, float(max(config.budgets)),
-                                                         _deadline_s(config.budgets),
-                                                         config.options_for(initializer), config.plugins)
+                                                         _deadline_s(config.budgets), options, config.plugins)
     # Longest first: the pool ends together instead of waiting on one long run.
     solve_jobs.sort(key=lambda j: -max(j.budgets))
     return solve_jobs, list(init_keys.values())
 
 
-def init_job_id(config: GridConfig, instance: str, initializer: str, seed: int) -> str:
+def start_use_for(config: GridConfig, initializer: str, solver: str) -> str | None:
+    """The solver's start use when `initializer` fits its starts to the solver and the
+    run did not fix one (`--init-option NAME.start_use=...`); None otherwise."""
+    from olistvrp.initializers import fits_solver
+    from olistvrp.solvers import solver_facts
+
+    if not fits_solver(initializer) or "start_use" in config.options_for(initializer):
+        return None
+    return solver_facts(solver).start_use
+
+
+def init_job_id(config: GridConfig, instance: str, initializer: str, seed: int, start_use: str | None = None) -> str:
     key = [config.dataset, instance, initializer, int(seed), config.n_init_solutions, config.tags]
     options = config.options_for(initializer)
     if options:  # another checkpoint is another start (ids without options stay as before)
         key.append(sorted(options.items()))
+    if start_use is not None:  # a start fitted to the solver: one per start use
+        key.append(["start_use", start_use])
     return json.dumps(key)
 
 
@@ -609,7 +632,8 @@ def run_grid(
         bar.close()
 
     solve_jobs = [job if job.initializer == NO_INIT else
-                  replace(job, init=inits[init_job_id(config, job.instance.name, job.initializer, job.seed)])
+                  replace(job, init=inits[init_job_id(config, job.instance.name, job.initializer, job.seed,
+                                                      start_use_for(config, job.initializer, job.solver))])
                   for job in solve_jobs]
     report.jobs = len(solve_jobs)
     # Progress in budget-seconds, so the ETA weighs a 10 s run ten times a 1 s one.

@@ -72,6 +72,7 @@ SCHEMA = pa.schema(
         ("init_n_candidates", pa.int64()),  # raw candidates the initializer returned, before gating
         ("init_checkpoint", pa.string()),  # file name of the model checkpoint the initializer ran (earli)
         ("init_checkpoint_sha256", pa.string()),
+        ("init_profile", pa.string()),  # JSON: the start fitted to the solver's start use (earli), null otherwise
         ("over_budget", pa.bool_()),  # the run ended past budget + max(0.1 s, 5 %): excluded from means
         ("solver_s", pa.float64()),
         ("wall_s", pa.float64()),  # the whole job in the worker, solver call included
@@ -83,7 +84,7 @@ SCHEMA = pa.schema(
 )
 COLUMNS = tuple(SCHEMA.names)
 # Added after results were first published: older files read them as nulls.
-ADDED_COLUMNS = ("init_n_candidates", "init_checkpoint", "init_checkpoint_sha256", "over_budget")
+ADDED_COLUMNS = ("init_n_candidates", "init_checkpoint", "init_checkpoint_sha256", "over_budget", "init_profile")
 # Columns that vary between identical runs: timings, the anytime trace, and
 # notes (they report wall-clock observations such as a solver's overrun).
 TIMING_COLUMNS = ("init_s", "solver_s", "wall_s", "trace", "notes", "over_budget")

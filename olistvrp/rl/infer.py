@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
@@ -31,9 +32,31 @@ from olistvrp.rl.decode import rollout
 from olistvrp.rl.policy import AttentionPolicy
 from olistvrp.sampling import SampledBatch
 
-__all__ = ["CHECKPOINT_ENV", "SHIPPED_DIR", "choose_checkpoint", "earli_initializer", "sample_solutions"]
+__all__ = ["CHECKPOINT_ENV", "SHIPPED_DIR", "START_PROFILES", "StartProfile", "choose_checkpoint", "earli_initializer",
+           "sample_solutions"]
 
 TEMPERATURE = 0.3  # sampling temperature of the reference implementation
+
+
+@dataclass(frozen=True)
+class StartProfile:
+    """How many solutions to decode and whether to polish them, for one way a solver uses starts."""
+
+    max_solutions: int | None  # None: as many as requested
+    polish: bool
+
+    def record(self, start_use: str | None, n_solutions: int) -> dict:
+        return {"start_use": start_use, "n_solutions": int(n_solutions), "polish": self.polish}
+
+
+# Fitted to the solver (`SolverFacts.start_use`, passed by the harness as `start_use`), from a side-by-side
+# run at N=500 (docs/earli.md, "Starts fitted to the solver"): a solver that keeps one warm start gains from
+# polished starts, and 4 polished cost less time than 8 for the same result; a solver that educates a
+# population itself (HGS) gains nothing from polishing, so its starts come unpolished, 4 of them.
+START_PROFILES = {
+    "best": StartProfile(max_solutions=4, polish=True),
+    "population": StartProfile(max_solutions=4, polish=False),
+}
 # Lets a harness that calls initializers by registry name (4 arguments) pick a checkpoint.
 CHECKPOINT_ENV = "OLISTVRP_EARLI_CHECKPOINT"
 
@@ -101,20 +124,31 @@ def earli_initializer(
     time_cap_s: float | None = None,
     checkpoint: str | Path | None = None,
     *,
-    local_search: bool | str = True,
+    local_search: bool | str | None = None,
     device: str | None = None,
     fleet_aware: bool | str = False,
+    start_use: str | None = None,
 ) -> InitResult:
     """Registry entry `earli`. `time_cap_s` stops the local search early (the
     solutions not yet polished are kept as decoded; `extra` says how many).
+    `start_use` ("best" or "population", the solver's `SolverFacts.start_use`, passed by the
+    harness) picks a `START_PROFILES` entry: at most that many solutions, polished or not; an
+    explicit `local_search` wins over the profile's polish. Without it: `n_solutions`, polished.
     `local_search`, `fleet_aware` may also be given as text ("true"/"false"), as from --init-option."""
     check_arguments("earli", n_solutions, time_cap_s)
-    local_search, fleet_aware = _flag("local_search", local_search), _flag("fleet_aware", fleet_aware)
+    if start_use is not None and start_use not in START_PROFILES:
+        raise ValueError(f"earli: start_use must be one of {', '.join(START_PROFILES)}, got {start_use!r}")
+    profile = START_PROFILES.get(start_use, StartProfile(max_solutions=None, polish=True))
+    if profile.max_solutions is not None:
+        n_solutions = min(int(n_solutions), profile.max_solutions)
+    local_search = profile.polish if local_search is None else _flag("local_search", local_search)
+    fleet_aware = _flag("fleet_aware", fleet_aware)
     start = time.perf_counter()
     path, source, note = _checkpoint_path(instance, checkpoint)
     dev = resolve_device(device)
     extra: dict = {"n_requested": int(n_solutions), "seed": int(seed), "temperature": TEMPERATURE,
-                   "checkpoint_source": source, "device": str(dev), "fleet_aware": fleet_aware}
+                   "checkpoint_source": source, "device": str(dev), "fleet_aware": fleet_aware,
+                   "start_profile": StartProfile(profile.max_solutions, local_search).record(start_use, n_solutions)}
     if path is None or n_solutions == 0:
         why = (f"earli: no checkpoint in {checkpoints.SHIPPED_DIR} (train one with `olistvrp train` or pass --checkpoint)"
                if path is None else "earli: 0 solutions requested")

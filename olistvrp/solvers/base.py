@@ -187,7 +187,7 @@ def _normalise_trace(points: Sequence[tuple[float, float]], offset_s: float) -> 
 # registered: it cannot answer this benchmark's budgets (docs/solvers.md).
 SOLVERS = Registry("solver", group="olistvrp.solvers", default_facts=SolverFacts())
 SOLVERS.register("pyvrp", "olistvrp.solvers.pyvrp_adapter:run", SolverFacts(answers_budgets=True))
-SOLVERS.register("hgs", "olistvrp.solvers.hgs_adapter:run", SolverFacts(answers_budgets=False))
+SOLVERS.register("hgs", "olistvrp.solvers.hgs_adapter:run", SolverFacts(answers_budgets=False, start_use="population"))
 SOLVERS.register("ortools", "olistvrp.solvers.ortools_adapter:run", SolverFacts(answers_budgets=True))
 SOLVERS.register("cuopt", "olistvrp.solvers.cuopt_adapter:run")
 SOLVERS.register("deepaco", "olistvrp.baselines.deepaco.solver:solve_deepaco", SolverFacts(complete_pipeline=True))
@@ -209,11 +209,12 @@ def budget_tolerance_s(budget_s: float) -> float:
 
 
 def register_solver(name: str, target: str | Callable[..., SolverRun], *, answers_budgets: bool = False,
-                    complete_pipeline: bool = False, replace: bool = False) -> None:
+                    complete_pipeline: bool = False, start_use: str = "best", replace: bool = False) -> None:
     """Register an adapter `(instance, time_s, initial_solutions, seed, **options) -> SolverRun` as `name`,
     given as `"module:callable"` or as the callable, with its facts (SolverFacts). A name already
     taken needs `replace=True`."""
-    SOLVERS.register(name, target, SolverFacts(bool(answers_budgets), bool(complete_pipeline)), replace=replace,
+    SOLVERS.register(name, target, SolverFacts(bool(answers_budgets), bool(complete_pipeline), start_use),
+                     replace=replace,
                      source="register_solver")
 
 

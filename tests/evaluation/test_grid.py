@@ -230,7 +230,31 @@ def test_init_options_key_the_init_job_and_reach_the_plan():
     assert grid.init_job_id(plain, "x", "earli", 1) != grid.init_job_id(other, "x", "earli", 1)
     assert grid.init_job_id(plain, "x", "nn", 1) == grid.init_job_id(other, "x", "nn", 1)
     _, inits = grid.plan(other, [inst], ["pyvrp"], ["nn", "earli"], set(), trace_ok=lambda s: True)
-    assert {j.initializer: j.options for j in inits} == {"nn": {}, "earli": {"checkpoint": "/m.pt"}}
+    assert {j.initializer: j.options for j in inits} == {"nn": {}, "earli": {"checkpoint": "/m.pt", "start_use": "best"}}
+
+
+def test_a_start_fitted_to_the_solver_runs_once_per_start_use(tiny_checkpoint):
+    inst = make_random_instance(size=8, seed=1)
+    config = grid.GridConfig(dataset="d", solvers=(), initializers=(), budgets=(0.5,), seeds=(1,))
+    solves, inits = grid.plan(config, [inst], ["pyvrp", "ortools", "hgs"], ["nn", "earli"], set(), trace_ok=lambda s: True)
+    # nn is shared by every solver; earli runs once for the one-start solvers and once for HGS's population.
+    assert sorted((j.initializer, j.options.get("start_use")) for j in inits) == [
+        ("earli", "best"), ("earli", "population"), ("nn", None)]
+    ids = {j.id for j in inits}
+    for job in solves:
+        assert grid.init_job_id(config, inst.name, job.initializer, job.seed,
+                                grid.start_use_for(config, job.initializer, job.solver)) in ids
+    # A start use fixed by the run wins: one earli job for all solvers.
+    fixed = grid.GridConfig(dataset="d", solvers=(), initializers=(), budgets=(0.5,), seeds=(1,),
+                            init_options=(("earli", "start_use", "population"),))
+    _, inits = grid.plan(fixed, [inst], ["pyvrp", "hgs"], ["earli"], set(), trace_ok=lambda s: True)
+    assert [j.options for j in inits] == [{"start_use": "population"}]
+    # The fitted profile is recorded on the rows.
+    init = grid.run_init_job(grid.InitJob("i", "d", inst.replace(fleet=7), "earli", 0, 8, 1.0,
+                                          options={"checkpoint": str(tiny_checkpoint), "start_use": "population"}))
+    assert json.loads(init.profile) == {"start_use": "population", "n_solutions": 4, "polish": False}
+    (row,) = grid.run_solve_job(_solve_job(inst.replace(fleet=7), "earli", (0.2,), init)).rows
+    assert json.loads(row["init_profile"])["start_use"] == "population"
 
 
 def test_an_initializer_slower_than_budget_plus_tolerance_marks_the_row_over_budget():
@@ -263,7 +287,8 @@ def test_evaluate_takes_a_checkpoint_option_and_records_it(dataset, tiny_checkpo
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     df, meta = read_results(out)
-    assert list(df["init_checkpoint"]) == ["tiny-earli.pt"] and df["init_n_candidates"].iloc[0] == 8
+    # PyVRP keeps one start: the fitted profile decodes at most 4 (START_PROFILES["best"]).
+    assert list(df["init_checkpoint"]) == ["tiny-earli.pt"] and df["init_n_candidates"].iloc[0] == 4
     assert meta["runs"][0]["init_options"] == [["earli", "checkpoint", str(tiny_checkpoint.resolve())]]
     missing = subprocess.run([*cmd[:-1], str(tmp_path / "gone.pt")], cwd=ROOT, capture_output=True, text=True,
                              timeout=60)

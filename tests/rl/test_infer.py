@@ -118,3 +118,20 @@ def test_options_given_as_text_are_parsed_and_a_missing_device_is_a_clear_error(
     if not torch.cuda.is_available():
         with pytest.raises(RuntimeError, match="no CUDA device"):
             infer.earli_initializer(inst, 2, seed=0, checkpoint=checkpoint, device="cuda")
+
+
+def test_start_use_fits_the_number_and_polish_to_the_solver(checkpoint):
+    inst = make_random_instance(25, seed=2, capacity=40).replace(fleet=24)
+    population = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, start_use="population")
+    assert population.n_solutions == infer.START_PROFILES["population"].max_solutions == 4
+    assert "local_search_s" not in population.extra  # HGS educates its starts itself: none polished
+    assert population.extra["start_profile"] == {"start_use": "population", "n_solutions": 4, "polish": False}
+    best = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, start_use="best")
+    assert best.n_solutions == 4 and best.extra["local_search_s"] > 0
+    # An explicit local_search wins over the profile; no start use keeps the plain behaviour.
+    forced = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, start_use="population", local_search="true")
+    assert forced.extra["start_profile"]["polish"] is True and forced.extra["local_search_s"] > 0
+    plain = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint)
+    assert plain.n_solutions == 8 and plain.extra["start_profile"]["start_use"] is None
+    with pytest.raises(ValueError, match="start_use must be one of best, population"):
+        infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, start_use="many")

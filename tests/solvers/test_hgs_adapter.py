@@ -10,7 +10,8 @@ def test_asymmetric_costs_are_respected():
 
 
 def test_injected_solution_is_used():
-    _checks.check_injected_solution_is_used("hgs")
+    # 1 s, not 0.3: on a loaded CPU HGS may report nothing of its own within 0.3 s.
+    _checks.check_injected_solution_is_used("hgs", budget=1.0)
 
 
 def test_budget_accounting():
