@@ -513,33 +513,47 @@ def figure_train_size(df: pd.DataFrame):
 
 
 def figure_capacity_regularisation(df: pd.DataFrame):
+    """Left: fleet compliance of the raw candidates (before gating: gated starts keep within the
+    fleet by construction, so their route counts say nothing) against the best start's gap.
+    Right: the same settings against the solver's final gap at each run's largest budget."""
     df = df.copy()
     df["reg"] = stats.tag_values(df, "reg")
     df["lambda"] = stats.tag_values(df, "lambda")
-    rows = df[df["reg"].notna() & df["lambda"].notna() & df["init_best_cost"].notna()]
-    # One start per (instance, seed, setting): the initializer's output, not the solver's.
-    rows = rows.drop_duplicates(["tags", "dataset", "instance", "seed", "initializer"])
+    rows = df[df["reg"].notna() & df["lambda"].notna() & (df["init_n_candidates"].fillna(0) > 0)]
     if len(rows.groupby(["reg", "lambda"])) < 2:
         return None, "needs runs tagged reg=capacity|vehicle and lambda=X for two or more settings (--tag reg=capacity --tag lambda=8)"
-    rows = rows.assign(
-        extra_routes=rows["init_best_routes"].astype(float) - rows["fleet_lower_bound"].astype(float),
-        start_gap=(rows["init_best_cost"].astype(float) - rows["best_cost"]) / rows["best_cost"],
+    final = rows[rows["budget_s"] == rows["run_budget_s"]]
+    # One start per (instance, seed, setting): the initializer's output, not the solver's.
+    starts = rows.drop_duplicates(["tags", "dataset", "instance", "seed", "initializer"])
+    starts = starts.assign(
+        over_fleet=1 - starts["init_meets_fleet"].astype(float) / starts["init_n_candidates"].astype(float),
+        start_gap=(starts["init_best_cost"].astype(float) - starts["best_cost"]) / starts["best_cost"],
     )
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
     styles = _styles(sorted(rows["reg"].unique()))
-    for k, (reg, part) in enumerate(rows.groupby("reg", sort=True)):
-        points = part.groupby("lambda").agg(extra=("extra_routes", "mean"), gap=("start_gap", "mean")).reset_index()
-        points = points.sort_values("extra")
-        ax.plot(points["extra"], _pct(points["gap"]), label=f"{reg} regularisation", **styles[reg])
-        for _, p in points.iterrows():
-            ax.annotate(f"λ={p['lambda']}", (p["extra"], 100 * p["gap"]), fontsize=7, xytext=(3, 3), textcoords="offset points")
-    ax.set_xlabel("mean routes above the lower bound ceil(sum d / Q)")
-    ax.set_ylabel("mean gap of the best start to best known (%)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title("Vehicles vs cost of the initial solutions (paper Fig. 10)")
+    for reg, part in starts.groupby("reg", sort=True):
+        points = part.groupby("lambda").agg(x=("over_fleet", "mean"), start=("start_gap", "mean")).reset_index()
+        ends = final[final["reg"] == reg].groupby("lambda")["gap"].mean()
+        points["end"] = points["lambda"].map(ends)
+        points = points.sort_values("x")
+        for ax, column in ((left, "start"), (right, "end")):
+            ax.plot(_pct(points["x"]), _pct(points[column]), label=f"{reg} regularisation", **styles[reg])
+            for _, p in points.iterrows():
+                ax.annotate(f"λ={p['lambda']}", (100 * p["x"], 100 * p[column]), fontsize=7, xytext=(3, 3),
+                            textcoords="offset points")
+    budgets = sorted(final["budget_s"].unique())
+    for ax, ylabel in ((left, "mean gap of the best fleet-feasible start (%)"),
+                       (right, f"mean gap after the solver, {', '.join(f'{b:g}' for b in budgets)} s (%)")):
+        ax.set_xlabel("candidates over the fleet budget (%)")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Vehicles vs cost of the learned starts (paper Fig. 10)")
     fig.tight_layout()
-    return fig, "Each point: one regularisation setting (tag lambda), averaged over its instances."
+    return fig, ("Each point: one regularisation setting (tag lambda), averaged over its instances. x: share of the "
+                 "decoded candidates that need more vehicles than the fleet budget (dropped by the harness); "
+                 "left y: the best kept start (a nearest-neighbour fallback where none was kept); right y: the "
+                 "solver's result at its largest budget.")
 
 
 FIGURES = (

@@ -32,7 +32,10 @@ def make_rows(rng: np.random.Generator) -> tuple[list[dict], dict]:
                    errors="[]", notes="[]", init_s=0.01, init_n_solutions=1, init_meets_fleet=1, solver_s=budget,
                    wall_s=budget, routes=json.dumps(routes) if feasible else None, versions="{}",
                    trace=json.dumps([[0.01, int(cost * 1.05)], [budget / 2, int(cost)]]) if feasible else "[]",
-                   init_best_cost=extra.get("init_cost"), init_best_routes=extra.get("init_routes"))
+                   init_best_cost=extra.get("init_cost"), init_best_routes=extra.get("init_routes"),
+                   init_n_candidates=extra.get("n_candidates"))
+        if "meets" in extra:
+            row["init_meets_fleet"] = extra["meets"]
         rows.append(row)
 
     for dataset, city, prov in (("sp", "sao-paulo", "{}"), ("rio", "rio", "{}")):
@@ -59,7 +62,8 @@ def make_rows(rng: np.random.Generator) -> tuple[list[dict], dict]:
             tags = json.dumps({"lambda": lam, "reg": reg}, sort_keys=True, separators=(",", ":"))
             for k in range(5):
                 add("sp", "sao-paulo", 21, k, "pyvrp", "earli", 1.0, 21000 * (1 + 0.1 * k), tags=tags,
-                    init_cost=int(23000 * (1 + 0.1 * k) * (1 + lam / 100)), init_routes=2 + (lam == 0) + (reg == "vehicle"))
+                    init_cost=int(23000 * (1 + 0.1 * k) * (1 + lam / 100)), init_routes=2,
+                    n_candidates=8, meets=8 - 4 * (lam == 0) - (reg == "vehicle"))
     return rows, {"instances": geometry, "runs": [{"hand-made": True}], "skipped_solvers": {"cuopt": "no GPU"}}
 
 
