@@ -20,6 +20,10 @@ from olistvrp.instance import Instance
 DEFAULT_CAPACITY = 160_000  # millilitres (160 L, the paper's vehicle)
 
 
+# The per-instance arrays of a SampledBatch (first axis = instance); the other fields are shared.
+_ROW_ARRAYS = ("nodes", "cost", "demand", "xy", "capacity", "lat", "lng", "ids")
+
+
 @dataclass(frozen=True, eq=False)
 class SampledBatch:
     """B instances of N nodes each, as stacked arrays (column 0 is the depot)."""
@@ -48,10 +52,15 @@ class SampledBatch:
     def take(self, indices: Sequence[int] | np.ndarray) -> "SampledBatch":
         """The batch of the given rows, in that order (repeats allowed); provenance kept."""
         idx = np.asarray(indices, dtype=np.int64).reshape(-1)
-        pick = lambda a: None if a is None else a[idx]  # noqa: E731
-        return replace(self, nodes=self.nodes[idx], cost=self.cost[idx], demand=self.demand[idx], xy=self.xy[idx],
-                       capacity=self.capacity[idx], lat=pick(self.lat), lng=pick(self.lng), ids=pick(self.ids),
-                       meta=dict(self.meta))
+        rows = {name: None if getattr(self, name) is None else getattr(self, name)[idx] for name in _ROW_ARRAYS}
+        return replace(self, **rows, meta=dict(self.meta))
+
+    @classmethod
+    def concat(cls, parts: Sequence["SampledBatch"]) -> "SampledBatch":
+        """The rows of `parts` (same size, same optional arrays) as one batch; provenance of the first."""
+        rows = {name: None if getattr(parts[0], name) is None else np.concatenate([getattr(p, name) for p in parts])
+                for name in _ROW_ARRAYS}
+        return replace(parts[0], **rows, meta=dict(parts[0].meta))
 
     @classmethod
     def from_instances(cls, instances: Sequence[Instance]) -> "SampledBatch":

@@ -45,9 +45,6 @@ class StartProfile:
     max_solutions: int | None  # None: as many as requested
     polish: bool
 
-    def record(self, start_use: str | None, n_solutions: int) -> dict:
-        return {"start_use": start_use, "n_solutions": int(n_solutions), "polish": self.polish}
-
 
 # Fitted to the solver (`SolverFacts.start_use`, passed by the harness as `start_use`), from a side-by-side
 # run at N=500 (docs/earli.md, "Starts fitted to the solver"): a solver that keeps one warm start gains from
@@ -148,7 +145,7 @@ def earli_initializer(
     dev = resolve_device(device)
     extra: dict = {"n_requested": int(n_solutions), "seed": int(seed), "temperature": TEMPERATURE,
                    "checkpoint_source": source, "device": str(dev), "fleet_aware": fleet_aware,
-                   "start_profile": StartProfile(profile.max_solutions, local_search).record(start_use, n_solutions)}
+                   "start_profile": {"start_use": start_use, "n_solutions": int(n_solutions), "polish": local_search}}
     if path is None or n_solutions == 0:
         why = (f"earli: no checkpoint in {checkpoints.SHIPPED_DIR} (train one with `olistvrp train` or pass --checkpoint)"
                if path is None else "earli: 0 solutions requested")

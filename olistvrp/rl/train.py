@@ -47,6 +47,7 @@ from olistvrp.rl.decode import rollout
 from olistvrp.rl.policy import AttentionPolicy, PolicyConfig, init_weights
 from olistvrp.rl.pomo import pomo_update
 from olistvrp.rl.ppo import PPOConfig, ppo_update
+from olistvrp.sampling import SampledBatch
 
 VAL_SEED = 20_240_000  # validation draws: fixed across runs, far from training seeds
 ALGOS = ("ppo", "pomo")
@@ -124,17 +125,12 @@ class Source:
     sample_val: Callable[[int, int, np.random.Generator], Any]
 
 
-_BATCH_ARRAYS = ("nodes", "cost", "demand", "xy", "capacity", "lat", "lng", "ids")
-
-
-def finite_set(source: Source, size: int, k: int, seed: int) -> Any:
+def finite_set(source: Source, size: int, k: int, seed: int) -> SampledBatch:
     """The finite training set of `size`: K instances, instance i drawn from the source's train sampler
     with its own `default_rng([seed, size, FINITE_SET_STREAM, i])`, so sets of different K nest
     (the first instances are the same) and none shares the batch rng's stream."""
-    parts = [source.sample(size, 1, np.random.default_rng([seed, size, FINITE_SET_STREAM, i])) for i in range(k)]
-    stacked = {name: None if getattr(parts[0], name) is None else np.concatenate([getattr(p, name) for p in parts])
-               for name in _BATCH_ARRAYS}
-    return replace(parts[0], **stacked)
+    return SampledBatch.concat(
+        [source.sample(size, 1, np.random.default_rng([seed, size, FINITE_SET_STREAM, i])) for i in range(k)])
 
 
 def finite_source(source: Source, k: int, seed: int) -> Source:
