@@ -1,5 +1,6 @@
 """EARLI inference: 8 solutions + local search at N=100/200/500, network vs local-search time, beside nearest
-neighbour; and fleet compliance at the tightest budget (the fleet lower bound), plain vs fleet-aware decoding."""
+neighbour; the network time of the CPU's numpy decoder beside the torch one (same instances, same call order);
+and fleet compliance at the tightest budget (the fleet lower bound), plain vs fleet-aware decoding."""
 
 from __future__ import annotations
 
@@ -69,12 +70,15 @@ def run(args: argparse.Namespace) -> int:
             e_s, res = _time_call(lambda: earli(inst), args.repeat)
             n_s, nn_res = _time_call(lambda: nn_initializer(inst, args.n_solutions, args.seed), args.repeat)
             x = res.extra
+            _, plain = _time_call(lambda: earli(inst, local_search=False, repair=False), args.repeat)
+            _, torch_res = _time_call(lambda: earli(inst, local_search=False, repair=False, decoder="torch"), args.repeat)
             # Fleet compliance where it is hardest: the budget at the lower bound ceil(sum d / Q).
             tight = inst.replace(fleet=inst.fleet_lower_bound)
             within = {aware: sum(earli(tight, local_search=False, fleet_aware=aware).meets_fleet)
                       for aware in (False, True)}
             rows.append({
-                "size": size, "instance": inst.name, "earli_s": e_s, "network_s": x["network_s"],
+                "size": size, "instance": inst.name, "earli_s": e_s, "network_s": x["network_s"], "decoder": x["decoder"],
+                "network_decoder_s": plain.extra["network_s"], "network_torch_s": torch_res.extra["network_s"],
                 "local_search_s": x.get("local_search_s", 0.0), "nn_s": n_s, "fallback": res.fallback,
                 "kept": len(res.solutions), "best_cost": min((s.cost(inst) for s in res.solutions), default=None),
                 "nn_best_cost": min((s.cost(inst) for s in nn_res.solutions), default=None),
@@ -82,16 +86,18 @@ def run(args: argparse.Namespace) -> int:
                 "tight_fleet": tight.fleet, "tight_within": within[False], "tight_within_fleet_aware": within[True],
             })
             print(f"  N={size} {inst.name}: earli {e_s:.3f} s (network {x['network_s']:.3f}, local search "
-                  f"{x.get('local_search_s', 0):.3f}), nn {n_s:.3f} s", file=sys.stderr)
+                  f"{x.get('local_search_s', 0):.3f}), nn {n_s:.3f} s; network alone {x['decoder']} "
+                  f"{plain.extra['network_s']:.3f} s, torch {torch_res.extra['network_s']:.3f} s", file=sys.stderr)
     summary = []
     print(f"{'N':>5} {'earli s':>8} {'network':>8} {'search':>8} {'nn s':>7} {'earli/nn':>9} {'best vs nn':>11} "
-          f"{'at LB':>6} {'aware':>6}")
+          f"{'at LB':>6} {'aware':>6} {'net torch':>10} {'speed-up':>9}")
     for size in sizes:
         r = [row for row in rows if row["size"] == size]
         med = lambda k: statistics.median(row[k] for row in r)  # noqa: E731
         ratios = [row["best_cost"] / row["nn_best_cost"] - 1 for row in r if row["best_cost"] and row["nn_best_cost"]]
         s = {"size": size, "earli_s": med("earli_s"), "network_s": med("network_s"),
              "local_search_s": med("local_search_s"), "nn_s": med("nn_s"),
+             "network_decoder_s": med("network_decoder_s"), "network_torch_s": med("network_torch_s"),
              "cost_vs_nn_pct": 100 * float(np.mean(ratios)) if ratios else None,
              "tight_within_share": sum(row["tight_within"] for row in r) / (len(r) * args.n_solutions),
              "tight_within_share_fleet_aware": sum(row["tight_within_fleet_aware"] for row in r) / (len(r) * args.n_solutions)}
@@ -99,7 +105,8 @@ def run(args: argparse.Namespace) -> int:
         vs = f"{s['cost_vs_nn_pct']:+.1f}%" if s["cost_vs_nn_pct"] is not None else "n/a"
         print(f"{size:>5} {s['earli_s']:>8.3f} {s['network_s']:>8.3f} {s['local_search_s']:>8.3f} {s['nn_s']:>7.3f} "
               f"{s['earli_s'] / s['nn_s']:>9.1f} {vs:>11} {100 * s['tight_within_share']:>5.0f}% "
-              f"{100 * s['tight_within_share_fleet_aware']:>5.0f}%")
+              f"{100 * s['tight_within_share_fleet_aware']:>5.0f}% {s['network_torch_s']:>10.3f} "
+              f"{s['network_torch_s'] / s['network_decoder_s']:>8.1f}x")
     from olistvrp.bench._format import load_average
 
     payload = {"benchmark": "earli", "threads": args.threads, "n_solutions": args.n_solutions, "device": args.device,
@@ -107,7 +114,8 @@ def run(args: argparse.Namespace) -> int:
                "repeat": args.repeat, "summary": summary, "rows": rows,
                "note": "medians over instances of the fastest of --repeat calls; shared CPU, timings are noisy; "
                        "'at LB' / 'aware': share of decoded solutions (no local search) within a fleet budget set to "
-                       "the lower bound, plain / fleet-aware decoding"}
+                       "the lower bound, plain / fleet-aware decoding; network_decoder_s / network_torch_s: the network "
+                       "alone (no repair, no local search) with the default decoder / the torch decoder"}
     write_json_atomic(args.out / "bench-earli.json", payload)
     _plot(summary, args.out / "bench-earli.png", args.threads)
     print(f"wrote {args.out / 'bench-earli.json'} and bench-earli.png", file=sys.stderr)

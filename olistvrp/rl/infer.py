@@ -1,7 +1,9 @@
-"""The `earli` initializer: K solutions from one batched pass of the trained
-policy (1 greedy + K-1 sampled at temperature 0.3), the fleet-feasible ones
-polished by PyVRP's local search. It returns its raw candidates: the fleet
-gating rule runs once, in the harness (`olistvrp.evaluation.grid`).
+"""The `earli` initializer: K solutions from one pass of the trained policy
+(1 greedy + K-1 sampled at temperature 0.3; numpy decoding on the CPU), those
+over the fleet budget repaired where the fleet repair manages it, the
+fleet-feasible ones polished by PyVRP's local search. It returns its raw
+candidates: the fleet gating rule runs once, in the harness
+(`olistvrp.evaluation.grid`).
 
 The checkpoint is the given one (argument, `--checkpoint` /
 `--init-option earli.checkpoint=PATH` of `olistvrp evaluate`, else
@@ -21,11 +23,13 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from olistvrp.initializers import InitResult, check_arguments, make_result
 from olistvrp.instance import Instance, Solution
 from olistvrp.rl import checkpoint as checkpoints
+from olistvrp.rl import cpu_decode
 from olistvrp.rl.checkpoint import SHIPPED_DIR, checkpoint_identity, choose_checkpoint, load_checkpoint
 from olistvrp.rl.data import TensorBatch
 from olistvrp.rl.decode import rollout
@@ -36,6 +40,7 @@ __all__ = ["CHECKPOINT_ENV", "SHIPPED_DIR", "START_PROFILES", "StartProfile", "c
            "sample_solutions"]
 
 TEMPERATURE = 0.3  # sampling temperature of the reference implementation
+DECODERS = ("auto", "numpy", "torch")
 
 
 @dataclass(frozen=True)
@@ -73,20 +78,41 @@ def resolve_device(device: str | None) -> torch.device:
 
 def sample_solutions(
     policy: AttentionPolicy, instance: Instance, n_solutions: int, seed: int, temperature: float = TEMPERATURE,
-    device: torch.device | str = "cpu", fleet_aware: bool = False,
+    device: torch.device | str = "cpu", fleet_aware: bool = False, decoder: str = "auto",
 ) -> list[Solution]:
-    """One batched pass: row 0 greedy, rows 1.. sampled with an explicit generator.
+    """Row 0 greedy, rows 1.. sampled with an explicit generator seeded by `seed`.
     `fleet_aware` masks depot returns that would leave too much demand for the
-    vehicles left (see `CVRPEnv`)."""
+    vehicles left (see `CVRPEnv`). `decoder`: "numpy" (`cpu_decode`, the CPU's
+    fast path), "torch" (`decode.rollout`, one batched pass; any device), or
+    "auto" (numpy on the CPU, torch elsewhere). Both give the same greedy
+    solution; the sampled ones come from different generators."""
     device = torch.device(device)
+    decoder = decoder_for(device, decoder)
     batch = TensorBatch.from_sampled(SampledBatch.from_instances([instance]), device)
-    greedy = torch.zeros(n_solutions, dtype=torch.bool, device=device)
-    greedy[0] = True
-    gen = torch.Generator(device=device).manual_seed(int(seed))
-    fleet = torch.tensor([instance.fleet], device=device) if fleet_aware else None
-    ro = rollout(policy, batch, n_per_instance=n_solutions, greedy=greedy, temperature=temperature, generator=gen,
-                 fleet=fleet)
-    return [Solution.from_giant_tour(row) for row in ro.actions.cpu().tolist()]
+    if decoder == "numpy":
+        tables = cpu_decode.decoder_tables(policy, batch)
+        tours = cpu_decode.decode(tables, instance.demand, instance.capacity, n_solutions, n_greedy=1,
+                                  temperature=temperature, rng=np.random.default_rng(int(seed)),
+                                  fleet=instance.fleet if fleet_aware else None)
+    else:
+        greedy = torch.zeros(n_solutions, dtype=torch.bool, device=device)
+        greedy[0] = True
+        gen = torch.Generator(device=device).manual_seed(int(seed))
+        fleet = torch.tensor([instance.fleet], device=device) if fleet_aware else None
+        tours = rollout(policy, batch, n_per_instance=n_solutions, greedy=greedy, temperature=temperature,
+                        generator=gen, fleet=fleet).actions.cpu().tolist()
+    return [Solution.from_giant_tour(row) for row in tours]
+
+
+def decoder_for(device: torch.device | str, decoder: str = "auto") -> str:
+    """The decoder `sample_solutions` runs: "numpy" or "torch"."""
+    if decoder not in DECODERS:
+        raise ValueError(f"earli: decoder must be one of {', '.join(DECODERS)}, got {decoder!r}")
+    if decoder == "auto":
+        return "numpy" if torch.device(device).type == "cpu" else "torch"
+    if decoder == "numpy" and torch.device(device).type != "cpu":
+        raise ValueError(f"earli: the numpy decoder runs on the CPU, not on {device}")
+    return decoder
 
 
 def _flag(name: str, value: bool | str) -> bool:
@@ -125,13 +151,19 @@ def earli_initializer(
     device: str | None = None,
     fleet_aware: bool | str = False,
     start_use: str | None = None,
+    repair: bool | str = True,
+    decoder: str = "auto",
 ) -> InitResult:
     """Registry entry `earli`. `time_cap_s` stops the local search early (the
     solutions not yet polished are kept as decoded; `extra` says how many).
     `start_use` ("best" or "population", the solver's `SolverFacts.start_use`, passed by the
     harness) picks a `START_PROFILES` entry: at most that many solutions, polished or not; an
     explicit `local_search` wins over the profile's polish. Without it: `n_solutions`, polished.
-    `local_search`, `fleet_aware` may also be given as text ("true"/"false"), as from --init-option."""
+    `repair` empties decoded solutions that use more routes than the fleet budget into the
+    others' spare capacity (`baselines.fleet_repair`, as savings and sweep do) before polishing;
+    `extra` keeps the decoded costs and routes and counts the repairs. `decoder`: see
+    `sample_solutions`. `local_search`, `fleet_aware`, `repair` may also be given as text
+    ("true"/"false"), as from --init-option."""
     check_arguments("earli", n_solutions, time_cap_s)
     if start_use is not None and start_use not in START_PROFILES:
         raise ValueError(f"earli: start_use must be one of {', '.join(START_PROFILES)}, got {start_use!r}")
@@ -140,10 +172,13 @@ def earli_initializer(
         n_solutions = min(int(n_solutions), profile.max_solutions)
     local_search = profile.polish if local_search is None else _flag("local_search", local_search)
     fleet_aware = _flag("fleet_aware", fleet_aware)
+    repair = _flag("repair", repair)
     start = time.perf_counter()
     path, source, note = _checkpoint_path(instance, checkpoint)
     dev = resolve_device(device)
-    extra: dict = {"n_requested": int(n_solutions), "seed": int(seed), "temperature": TEMPERATURE,
+    decoder = decoder_for(dev, decoder)
+    extra: dict = {"decoder": decoder, "repair": repair, "n_requested": int(n_solutions), "seed": int(seed),
+                   "temperature": TEMPERATURE,
                    "checkpoint_source": source, "device": str(dev), "fleet_aware": fleet_aware,
                    "start_profile": {"start_use": start_use, "n_solutions": int(n_solutions), "polish": local_search}}
     if path is None or n_solutions == 0:
@@ -161,14 +196,28 @@ def earli_initializer(
     if note:
         extra["checkpoint_note"] = note
     t_net = time.perf_counter()
-    decoded = sample_solutions(policy, instance, n_solutions, seed, device=dev, fleet_aware=fleet_aware)
+    decoded = sample_solutions(policy, instance, n_solutions, seed, device=dev, fleet_aware=fleet_aware,
+                               decoder=decoder)
     extra["network_s"] = time.perf_counter() - t_net
     extra["decoded_costs"] = [s.cost(instance) for s in decoded]
     extra["decoded_routes"] = [s.n_routes for s in decoded]
+    if repair:
+        decoded = _repair(instance, decoded, extra)
     solutions = decoded
     if local_search:
         solutions = _polish(instance, decoded, seed, start, time_cap_s, extra)
     return make_result("earli", instance, solutions, time.perf_counter() - start, extra=extra)
+
+
+def _repair(instance: Instance, decoded: list[Solution], extra: dict) -> list[Solution]:
+    """Each decoded solution over the fleet budget repaired where the repair manages it."""
+    from olistvrp.baselines.fleet_repair import repair_fleet, repair_summary
+
+    t = time.perf_counter()
+    repaired = [repair_fleet(instance, sol) for sol in decoded]
+    extra.update(repair_summary([info for _, info in repaired]))
+    extra["repair_s"] = time.perf_counter() - t
+    return [sol for sol, _ in repaired]
 
 
 def _polish(instance: Instance, decoded: list[Solution], seed: int, start: float, time_cap_s: float | None,

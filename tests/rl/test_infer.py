@@ -135,3 +135,19 @@ def test_start_use_fits_the_number_and_polish_to_the_solver(checkpoint):
     assert plain.n_solutions == 8 and plain.extra["start_profile"]["start_use"] is None
     with pytest.raises(ValueError, match="start_use must be one of best, population"):
         infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, start_use="many")
+
+
+def test_over_fleet_candidates_are_repaired_and_counted(checkpoint):
+    inst = make_random_instance(40, seed=8, capacity=30)
+    tight = inst.replace(fleet=inst.fleet_lower_bound + 1)
+    plain = infer.earli_initializer(tight, 6, seed=0, checkpoint=checkpoint, local_search=False, repair=False)
+    fixed = infer.earli_initializer(tight, 6, seed=0, checkpoint=checkpoint, local_search=False)
+    verify_result(tight, fixed)
+    assert plain.extra["repair"] is False and "repair_needed" not in plain.extra
+    x = fixed.extra
+    assert x["repair"] is True and x["decoded_routes"] == plain.extra["decoded_routes"]
+    over = sum(r > tight.fleet for r in x["decoded_routes"])
+    assert over > 0, "the tiny model must overshoot this budget for the test to mean anything"
+    assert x["repair_needed"] == over and x["routes_after_repair"] == [s.n_routes for s in fixed.solutions]
+    assert sum(fixed.meets_fleet) == sum(plain.meets_fleet) + x["repair_succeeded"]
+    assert x["decoder"] == "numpy"
