@@ -144,6 +144,7 @@ class SolveJob:
     budgets: tuple[float, ...]
     deadline_s: float = float("inf")
     plugins: tuple[str, ...] = ()
+    init_id: str | None = None  # the InitJob whose candidates this run starts from
     init: InitOutcome | None = None
 
 
@@ -481,8 +482,7 @@ def plan(
                     for budgets in groups:
                         job_id = json.dumps([config.dataset, instance.name, solver, initializer, int(seed),
                                              config.tags, list(budgets)])
-                        solve_jobs.append(SolveJob(job_id, config.dataset, instance, solver, initializer, int(seed),
-                                                   config.tags, tuple(budgets), _deadline_s(budgets), config.plugins))
+                        init_id = None
                         if initializer != NO_INIT:
                             start_use = start_use_for(config, initializer, solver)
                             init_id = init_job_id(config, instance.name, initializer, seed, start_use)
@@ -492,6 +492,9 @@ def plan(
                             init_keys[init_id] = InitJob(init_id, config.dataset, instance, initializer, int(seed),
                                                          config.n_init_solutions, float(max(config.budgets)),
                                                          _deadline_s(config.budgets), options, config.plugins)
+                        solve_jobs.append(SolveJob(job_id, config.dataset, instance, solver, initializer, int(seed),
+                                                   config.tags, tuple(budgets), _deadline_s(budgets), config.plugins,
+                                                   init_id))
     # Longest first: the pool ends together instead of waiting on one long run.
     solve_jobs.sort(key=lambda j: -max(j.budgets))
     return solve_jobs, list(init_keys.values())
@@ -631,10 +634,7 @@ def run_grid(
             bar.update(1)
         bar.close()
 
-    solve_jobs = [job if job.initializer == NO_INIT else
-                  replace(job, init=inits[init_job_id(config, job.instance.name, job.initializer, job.seed,
-                                                      start_use_for(config, job.initializer, job.solver))])
-                  for job in solve_jobs]
+    solve_jobs = [job if job.init_id is None else replace(job, init=inits[job.init_id]) for job in solve_jobs]
     report.jobs = len(solve_jobs)
     # Progress in budget-seconds, so the ETA weighs a 10 s run ten times a 1 s one.
     weights = [int(round(1000 * max(j.budgets))) for j in solve_jobs]
