@@ -1,6 +1,7 @@
 """EARLI inference: 8 solutions + local search at N=100/200/500, network vs local-search time, beside nearest
 neighbour; the network time of the CPU's numpy decoder beside the torch one (same instances, same call order);
-and fleet compliance at the tightest budget (the fleet lower bound), plain vs fleet-aware decoding."""
+and fleet compliance at the tightest budget (the fleet lower bound): plain and fleet-aware decoding, and plain
+decoding followed by the fleet repair."""
 
 from __future__ import annotations
 
@@ -74,8 +75,9 @@ def run(args: argparse.Namespace) -> int:
             _, torch_res = _time_call(lambda: earli(inst, local_search=False, repair=False, decoder="torch"), args.repeat)
             # Fleet compliance where it is hardest: the budget at the lower bound ceil(sum d / Q).
             tight = inst.replace(fleet=inst.fleet_lower_bound)
-            within = {aware: sum(earli(tight, local_search=False, fleet_aware=aware).meets_fleet)
+            within = {aware: sum(earli(tight, local_search=False, fleet_aware=aware, repair=False).meets_fleet)
                       for aware in (False, True)}
+            within["repaired"] = sum(earli(tight, local_search=False).meets_fleet)
             rows.append({
                 "size": size, "instance": inst.name, "earli_s": e_s, "network_s": x["network_s"], "decoder": x["decoder"],
                 "network_decoder_s": plain.extra["network_s"], "network_torch_s": torch_res.extra["network_s"],
@@ -84,13 +86,14 @@ def run(args: argparse.Namespace) -> int:
                 "nn_best_cost": min((s.cost(inst) for s in nn_res.solutions), default=None),
                 "checkpoint": identity["name"], "checkpoint_sha256": identity["sha256"],
                 "tight_fleet": tight.fleet, "tight_within": within[False], "tight_within_fleet_aware": within[True],
+                "tight_within_repaired": within["repaired"],
             })
             print(f"  N={size} {inst.name}: earli {e_s:.3f} s (network {x['network_s']:.3f}, local search "
                   f"{x.get('local_search_s', 0):.3f}), nn {n_s:.3f} s; network alone {x['decoder']} "
                   f"{plain.extra['network_s']:.3f} s, torch {torch_res.extra['network_s']:.3f} s", file=sys.stderr)
     summary = []
     print(f"{'N':>5} {'earli s':>8} {'network':>8} {'search':>8} {'nn s':>7} {'earli/nn':>9} {'best vs nn':>11} "
-          f"{'at LB':>6} {'aware':>6} {'net torch':>10} {'speed-up':>9}")
+          f"{'at LB':>6} {'aware':>6} {'repaired':>9} {'net torch':>10} {'speed-up':>9}")
     for size in sizes:
         r = [row for row in rows if row["size"] == size]
         med = lambda k: statistics.median(row[k] for row in r)  # noqa: E731
@@ -100,12 +103,14 @@ def run(args: argparse.Namespace) -> int:
              "network_decoder_s": med("network_decoder_s"), "network_torch_s": med("network_torch_s"),
              "cost_vs_nn_pct": 100 * float(np.mean(ratios)) if ratios else None,
              "tight_within_share": sum(row["tight_within"] for row in r) / (len(r) * args.n_solutions),
-             "tight_within_share_fleet_aware": sum(row["tight_within_fleet_aware"] for row in r) / (len(r) * args.n_solutions)}
+             "tight_within_share_fleet_aware": sum(row["tight_within_fleet_aware"] for row in r) / (len(r) * args.n_solutions),
+             "tight_within_share_repaired": sum(row["tight_within_repaired"] for row in r) / (len(r) * args.n_solutions)}
         summary.append(s)
         vs = f"{s['cost_vs_nn_pct']:+.1f}%" if s["cost_vs_nn_pct"] is not None else "n/a"
         print(f"{size:>5} {s['earli_s']:>8.3f} {s['network_s']:>8.3f} {s['local_search_s']:>8.3f} {s['nn_s']:>7.3f} "
               f"{s['earli_s'] / s['nn_s']:>9.1f} {vs:>11} {100 * s['tight_within_share']:>5.0f}% "
-              f"{100 * s['tight_within_share_fleet_aware']:>5.0f}% {s['network_torch_s']:>10.3f} "
+              f"{100 * s['tight_within_share_fleet_aware']:>5.0f}% {100 * s['tight_within_share_repaired']:>8.0f}% "
+              f"{s['network_torch_s']:>10.3f} "
               f"{s['network_torch_s'] / s['network_decoder_s']:>8.1f}x")
     from olistvrp.bench._format import load_average
 
@@ -113,8 +118,8 @@ def run(args: argparse.Namespace) -> int:
                "load_average": load_average(),
                "repeat": args.repeat, "summary": summary, "rows": rows,
                "note": "medians over instances of the fastest of --repeat calls; shared CPU, timings are noisy; "
-                       "'at LB' / 'aware': share of decoded solutions (no local search) within a fleet budget set to "
-                       "the lower bound, plain / fleet-aware decoding; network_decoder_s / network_torch_s: the network "
+                       "'at LB' / 'aware' / 'repaired': share of solutions (no local search) within a fleet budget set "
+                       "to the lower bound: decoded plainly / decoded fleet-aware / decoded plainly, then the fleet repair; network_decoder_s / network_torch_s: the network "
                        "alone (no repair, no local search) with the default decoder / the torch decoder"}
     write_json_atomic(args.out / "bench-earli.json", payload)
     _plot(summary, args.out / "bench-earli.png", args.threads)

@@ -34,6 +34,7 @@ def test_bench_writes_split_timings_json_and_plot(tmp_path, capsys):
         assert row["decoder"] == "numpy" and row["network_decoder_s"] > 0 and row["network_torch_s"] > 0
         assert row["checkpoint"] == "tiny.pt" and len(row["checkpoint_sha256"]) == 64
         assert 0 <= row["tight_within"] <= 8 and 0 <= row["tight_within_fleet_aware"] <= 8
+        assert row["tight_within"] <= row["tight_within_repaired"] <= 8  # the repair never loses a solution
     assert all(0 <= s["tight_within_share_fleet_aware"] <= 1 for s in stored["summary"])
     assert (tmp_path / "bench-earli.png").stat().st_size > 0
 
