@@ -85,8 +85,9 @@ def run_serve(args: argparse.Namespace) -> int:
 
     osrm.install(quiet=False)
     prepared = osrm.prepare(_pbf(args.pbf), algorithm=args.algorithm, profile=args.profile)
-    # SIGTERM (e.g. from a process manager) ends the loop like Ctrl-C, so the server is stopped.
-    previous = signal.signal(signal.SIGTERM, _interrupt)
+    # SIGTERM (e.g. from a process manager) ends the loop like Ctrl-C, so the server is stopped. SIGINT is
+    # set too: a process started in the background by a shell inherits it ignored, and Ctrl-C must still stop it.
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
         with osrm.OsrmServer(prepared, port=args.port, max_table_size=args.max_table_size) as server:
             print(f"serving {prepared.pbf_name} ({args.algorithm}) at {server.url}  (Ctrl-C stops it)", flush=True)
@@ -99,7 +100,8 @@ def run_serve(args: argparse.Namespace) -> int:
             status = server.process.returncode if server.process is not None else None
         raise CommandError(f"osrm-routed exited by itself (status {status})")
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _interrupt(signum: int, frame: object) -> None:
