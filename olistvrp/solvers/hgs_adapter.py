@@ -13,7 +13,8 @@ Clock: HGS-CVRP's `timeLimit` counts process CPU seconds (C `clock()`), not
 wall-clock. On a CPU shared with other work a run would overrun a wall-clock
 budget by the inverse of its CPU share (3x was measured here). So the budget
 is spent in slices: each slice's CPU limit is the wall time left times the
-CPU share measured so far (the load average before the first slice); on a
+CPU share measured so far (before the first slice: the lower of what the
+load average and the tasks runnable at that moment allow); on a
 shared CPU each slice takes only half of that, so a drop in share cannot
 double the overrun. Each later slice is seeded with the previous slice's
 feasible population. On an idle machine the share is 1 and this is one ordinary HGS
@@ -59,14 +60,33 @@ def version() -> str:
     return f"hybgensea {importlib.metadata.version('hybgensea')}"
 
 
+def _runnable_now() -> int | None:
+    """Tasks runnable at this moment, this one included (`procs_running` of /proc/stat; None elsewhere)."""
+    try:
+        with open("/proc/stat") as fh:
+            for line in fh:
+                if line.startswith("procs_running"):
+                    return int(line.split()[1])
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
 def _load_share() -> float:
-    """This process's expected CPU share from the 1-minute load average (1 on an idle machine)."""
+    """This process's expected CPU share (1 on an idle machine): the lower of the
+    shares the 1-minute load average and the tasks runnable right now allow.
+    The load average lags by tens of seconds, so work that started just before
+    the call (another job, a test run) shows only in the runnable count; without
+    it the first slice would get the whole budget and overrun it by the inverse
+    of the true share."""
+    cores = os.cpu_count() or 1
     try:
         load = os.getloadavg()[0]
     except OSError:
-        return 1.0
-    cores = os.cpu_count() or 1
-    return float(min(1.0, max(0.05, cores / max(load, 1.0))))
+        load = 1.0
+    runnable = _runnable_now()
+    busy = max(load, float(runnable) if runnable is not None else 1.0, 1.0)
+    return float(min(1.0, max(0.05, cores / busy)))
 
 
 def run(

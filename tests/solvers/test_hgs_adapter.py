@@ -39,3 +39,26 @@ def test_hgs_slices_keep_the_wall_clock_and_each_slice_is_recorded():
     late = one.total_s - 0.4 > budget_tolerance_s(0.4)
     assert one.extra["over_budget"] is late
     assert late == any(n.startswith("budget overrun") for n in one.notes) and one.verified
+
+
+def test_the_first_slice_trusts_the_busier_of_load_average_and_runnable_tasks(monkeypatch):
+    import os
+
+    from olistvrp.solvers import hgs_adapter
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.3, 0.3, 0.3))  # lagging: the new work is not in it yet
+    monkeypatch.setattr(hgs_adapter, "_runnable_now", lambda: 4)
+    assert hgs_adapter._load_share() == 0.5
+    monkeypatch.setattr(hgs_adapter, "_runnable_now", lambda: None)  # no /proc: the load average alone
+    assert hgs_adapter._load_share() == 1.0
+    monkeypatch.setattr(os, "getloadavg", lambda: (8.0, 8.0, 8.0))
+    monkeypatch.setattr(hgs_adapter, "_runnable_now", lambda: 1)
+    assert hgs_adapter._load_share() == 0.25
+
+
+def test_runnable_tasks_count_this_process():
+    from olistvrp.solvers import hgs_adapter
+
+    count = hgs_adapter._runnable_now()
+    assert count is None or count >= 1
