@@ -71,7 +71,6 @@ def run(args: argparse.Namespace) -> int:
             e_s, res = _time_call(lambda: earli(inst), args.repeat)
             n_s, nn_res = _time_call(lambda: nn_initializer(inst, args.n_solutions, args.seed), args.repeat)
             x = res.extra
-            _, plain = _time_call(lambda: earli(inst, local_search=False, repair=False), args.repeat)
             _, torch_res = _time_call(lambda: earli(inst, local_search=False, repair=False, decoder="torch"), args.repeat)
             # Fleet compliance where it is hardest: the budget at the lower bound ceil(sum d / Q).
             tight = inst.replace(fleet=inst.fleet_lower_bound)
@@ -80,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
             within["repaired"] = sum(earli(tight, local_search=False).meets_fleet)
             rows.append({
                 "size": size, "instance": inst.name, "earli_s": e_s, "network_s": x["network_s"], "decoder": x["decoder"],
-                "network_decoder_s": plain.extra["network_s"], "network_torch_s": torch_res.extra["network_s"],
+                "network_decoder_s": x["network_s"], "network_torch_s": torch_res.extra["network_s"],
                 "local_search_s": x.get("local_search_s", 0.0), "nn_s": n_s, "fallback": res.fallback,
                 "kept": len(res.solutions), "best_cost": min((s.cost(inst) for s in res.solutions), default=None),
                 "nn_best_cost": min((s.cost(inst) for s in nn_res.solutions), default=None),
@@ -90,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
             })
             print(f"  N={size} {inst.name}: earli {e_s:.3f} s (network {x['network_s']:.3f}, local search "
                   f"{x.get('local_search_s', 0):.3f}), nn {n_s:.3f} s; network alone {x['decoder']} "
-                  f"{plain.extra['network_s']:.3f} s, torch {torch_res.extra['network_s']:.3f} s", file=sys.stderr)
+                  f"{x['network_s']:.3f} s, torch {torch_res.extra['network_s']:.3f} s", file=sys.stderr)
     summary = []
     print(f"{'N':>5} {'earli s':>8} {'network':>8} {'search':>8} {'nn s':>7} {'earli/nn':>9} {'best vs nn':>11} "
           f"{'at LB':>6} {'aware':>6} {'repaired':>9} {'net torch':>10} {'speed-up':>9}")
@@ -120,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
                "note": "medians over instances of the fastest of --repeat calls; shared CPU, timings are noisy; "
                        "'at LB' / 'aware' / 'repaired': share of solutions (no local search) within a fleet budget set "
                        "to the lower bound: decoded plainly / decoded fleet-aware / decoded plainly, then the fleet repair; network_decoder_s / network_torch_s: the network "
-                       "alone (no repair, no local search) with the default decoder / the torch decoder"}
+                       "time with the default decoder (the timed call's) / the torch decoder"}
     write_json_atomic(args.out / "bench-earli.json", payload)
     _plot(summary, args.out / "bench-earli.png", args.threads)
     print(f"wrote {args.out / 'bench-earli.json'} and bench-earli.png", file=sys.stderr)

@@ -22,7 +22,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from olistvrp.rl.data import TensorBatch
 from olistvrp.rl.policy import AttentionPolicy
@@ -64,7 +63,7 @@ def decoder_tables(policy: AttentionPolicy, batch: TensorBatch) -> DecoderTables
     if batch.batch_size != 1:
         raise ValueError(f"the numpy decoder takes one instance, got a batch of {batch.batch_size}")
     with torch.inference_mode():
-        cache = policy.encode(batch)
+        cache = policy.decoder_cache(batch)
         n, d = cache.nodes.shape[1:]
         h = policy.cfg.heads
         np32 = lambda t: np.ascontiguousarray(t.detach().cpu().numpy(), dtype=np.float32)  # noqa: E731
@@ -75,7 +74,7 @@ def decoder_tables(policy: AttentionPolicy, batch: TensorBatch) -> DecoderTables
             v_glimpse=np32(cache.v_glimpse[0]),
             w_out=np32(policy.project_out.weight.t()),
             k_logit=np32(cache.k_logit[0] / math.sqrt(d)),
-            cost_bias=np32(F.softplus(policy.logit_cost) * cache.cost_norm[0]),
+            cost_bias=np32(cache.cost_bias),
             clip=float(policy.cfg.clip),
         )
 
