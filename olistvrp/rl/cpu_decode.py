@@ -92,8 +92,10 @@ def step_logits(tables: DecoderTables, current: np.ndarray, context: np.ndarray,
     compat += forbid
     compat -= compat.max(axis=2, keepdims=True)
     np.exp(compat, out=compat)
-    compat /= compat.sum(axis=2, keepdims=True)
-    glimpse = (compat @ tables.v_glimpse).transpose(1, 0, 2).reshape(r, d) @ tables.w_out  # (R,d)
+    # Normalised after the value product: (H,R,dh) divisions instead of (H,R,M).
+    heads = compat @ tables.v_glimpse
+    heads /= compat.sum(axis=2, keepdims=True)
+    glimpse = heads.transpose(1, 0, 2).reshape(r, d) @ tables.w_out  # (R,d)
     u = glimpse @ tables.k_logit
     bias = tables.cost_bias[current]
     u -= bias if cols is None or len(cols) == bias.shape[1] else np.take(bias, cols, axis=1)
@@ -134,7 +136,8 @@ def decode(
     n_left = np.full(rows, n - 1, dtype=np.int64)
     demand_left = np.full(rows, total, dtype=np.int64)
     opened = np.zeros(rows, dtype=np.int64)
-    scale = np.array([1.0 / capacity, 1.0 / max(n - 1, 1), 1.0 / max(total, 1)])
+    scale = np.array([1.0 / capacity, 1.0 / max(n - 1, 1), 1.0 / max(total, 1)], dtype=np.float32)
+    context = np.empty((rows, 3), dtype=np.float32)
     row_index = np.arange(rows)
     actions = np.zeros((2 * n + 1, rows), dtype=np.int64)
     for t in range(2 * n + 1):
@@ -153,7 +156,8 @@ def decode(
             spare = (fleet - opened) * capacity
             may_close &= (demand_left <= spare) | ~allowed[:, 1:].any(axis=1)
         allowed[:, 0] = may_close | (n_left == 0)
-        context = (np.stack([remaining, n_left, demand_left], axis=1) * scale).astype(np.float32)
+        context[:, 0], context[:, 1], context[:, 2] = remaining, n_left, demand_left
+        context *= scale
         logits = step_logits(tables, current, context, allowed, cols)
         column = logits.argmax(axis=1)
         if n_sampled > 0:

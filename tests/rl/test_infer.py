@@ -122,10 +122,10 @@ def test_options_given_as_text_are_parsed_and_a_missing_device_is_a_clear_error(
 
 def test_start_use_fits_the_number_and_polish_to_the_solver(checkpoint):
     inst = make_random_instance(25, seed=2, capacity=40).replace(fleet=24)
-    population = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, start_use="population")
-    assert population.n_solutions == infer.START_PROFILES["population"].max_solutions == 4
+    population = infer.earli_initializer(inst, 12, seed=0, checkpoint=checkpoint, start_use="population")
+    assert population.n_solutions == infer.START_PROFILES["population"].max_solutions == 8
     assert "local_search_s" not in population.extra  # HGS educates its starts itself: none polished
-    assert population.extra["start_profile"] == {"start_use": "population", "n_solutions": 4, "polish": False}
+    assert population.extra["start_profile"] == {"start_use": "population", "n_solutions": 8, "polish": False}
     best = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, start_use="best")
     assert best.n_solutions == 4 and best.extra["local_search_s"] > 0
     # An explicit local_search wins over the profile; no start use keeps the plain behaviour.
@@ -151,3 +151,16 @@ def test_over_fleet_candidates_are_repaired_and_counted(checkpoint):
     assert x["repair_needed"] == over and x["routes_after_repair"] == [s.n_routes for s in fixed.solutions]
     assert sum(fixed.meets_fleet) == sum(plain.meets_fleet) + x["repair_succeeded"]
     assert x["decoder"] == "numpy"
+
+
+def test_first_call_set_up_is_timed_apart_and_not_charged(checkpoint):
+    inst = make_random_instance(20, seed=5, capacity=40).replace(fleet=19)
+    infer._policy.cache_clear()
+    first = infer.earli_initializer(inst, 2, seed=0, checkpoint=checkpoint, local_search=False)
+    later = infer.earli_initializer(inst, 2, seed=0, checkpoint=checkpoint, local_search=False)
+    assert first.extra["setup_charged"] is False
+    # The first call loaded the model; the later one found it cached.
+    assert first.extra["setup_s"] > later.extra["setup_s"]
+    for res in (first, later):
+        assert res.wall_s >= res.extra["network_s"] > 0
+    assert [s.routes for s in first.solutions] == [s.routes for s in later.solutions]
