@@ -28,8 +28,10 @@ from olistvrp.rl.policy import AttentionPolicy
 
 
 # Every so many steps the columns of nodes that every row has visited are dropped
-# from the tables: a step's work is proportional to the columns kept.
+# from the tables, once they are at least 1/COMPACT_SHARE of the columns: a step's
+# work is proportional to the columns kept, and each drop copies the tables.
 COMPACT_EVERY = 4
+COMPACT_SHARE = 8
 
 
 @dataclass(frozen=True)
@@ -140,6 +142,10 @@ def decode(
     context = np.empty((rows, 3), dtype=np.float32)
     row_index = np.arange(rows)
     actions = np.zeros((2 * n + 1, rows), dtype=np.int64)
+    if n_sampled > 0:
+        # All the uniforms at once: the same values as one draw per step, without a call per step.
+        uniforms = np.maximum(rng.random((2 * n + 1, n_sampled)), 1e-7)
+        row_offset = np.arange(n_sampled, dtype=np.float64)[:, None]
     for t in range(2 * n + 1):
         if not (n_left.any() or current.any()):
             actions = actions[:t]
@@ -147,7 +153,7 @@ def decode(
         if t and t % COMPACT_EVERY == 0:
             keep = unvisited.any(axis=0)
             keep[0] = True
-            if not keep.all():
+            if keep.size - np.count_nonzero(keep) >= max(1, keep.size // COMPACT_SHARE):
                 keep = np.flatnonzero(keep)
                 tables, cols, col_demand, unvisited = tables.columns(keep), cols[keep], col_demand[keep], unvisited[:, keep]
         allowed = unvisited & (col_demand <= remaining[:, None])
@@ -164,9 +170,14 @@ def decode(
             z = logits[n_greedy:] * np.float32(1.0 / temperature)
             z -= z.max(axis=1, keepdims=True)
             cdf = np.exp(z, out=z).cumsum(axis=1)
-            u = np.maximum(rng.random(n_sampled), 1e-7) * cdf[:, -1]
-            # The first column whose cumulative mass reaches u: never one of probability 0.
-            column[n_greedy:] = np.minimum((cdf < u[:, None]).sum(axis=1), len(cols) - 1)
+            m = cdf.shape[1]
+            # The first column whose cumulative mass reaches u (never one of probability 0), for every row
+            # in one binary search: row i's cumulative masses (at most m) are shifted by i * (m + 1), exactly
+            # in float64, so the rows laid end to end stay sorted.
+            shift = row_offset * (m + 1)
+            u = uniforms[t] * cdf[:, -1] + shift[:, 0]
+            found = np.searchsorted((cdf + shift).ravel(), u) - np.arange(n_sampled) * m
+            column[n_greedy:] = np.minimum(found, m - 1)
         action = cols[column]
         served = demand[action]
         unvisited[row_index, column] = False

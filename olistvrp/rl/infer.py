@@ -54,13 +54,13 @@ class StartProfile:
     polish: bool
 
 
-# Fitted to the solver (`SolverFacts.start_use`, passed by the harness as `start_use`), from a side-by-side
-# run at N=500 (docs/earli.md, "Starts fitted to the solver"): a solver that keeps one warm start gains from
-# polished starts, and 4 polished cost less time than 8 for the same result; a solver that educates a
-# population itself (HGS) gains nothing from polishing, so its starts come unpolished; it gains from more of
-# them (8 against 4: lower mean gap at 1 s in three side-by-side runs at N=200-500, docs/earli.md).
+# Fitted to the solver (`SolverFacts.start_use`, passed by the harness as `start_use`), from side-by-side runs
+# (docs/earli.md, "Starts fitted to the solver"): a solver that keeps one warm start gains from polished
+# starts, and from 8 of them rather than 4 where few decoded solutions keep within the fleet (roads); a
+# solver that educates a population itself (HGS) gains nothing from polishing, so its starts come unpolished,
+# and it gains from more of them (8 against 4: lower mean gap at 1 s in three runs at N=200-500).
 START_PROFILES = {
-    "best": StartProfile(max_solutions=4, polish=True),
+    "best": StartProfile(max_solutions=8, polish=True),
     "population": StartProfile(max_solutions=8, polish=False),
 }
 # Lets a harness that calls initializers by registry name (4 arguments) pick a checkpoint.

@@ -283,12 +283,12 @@ def test_evaluate_takes_a_checkpoint_option_and_records_it(dataset, tiny_checkpo
     out = tmp_path / "r.parquet"
     cmd = [sys.executable, "-m", "olistvrp", "evaluate", "--dataset", str(dataset), "--solvers", "pyvrp",
            "--initializers", "earli", "--budgets", "0.2", "--seeds", "1", "--workers", "1", "--limit", "1",
-           "--out", str(out), "--no-progress", "--checkpoint", str(tiny_checkpoint)]
+           "--n-init", "12", "--out", str(out), "--no-progress", "--checkpoint", str(tiny_checkpoint)]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     df, meta = read_results(out)
-    # PyVRP keeps one start: the fitted profile decodes at most 4 (START_PROFILES["best"]).
-    assert list(df["init_checkpoint"]) == ["tiny-earli.pt"] and df["init_n_candidates"].iloc[0] == 4
+    # PyVRP keeps one start: the fitted profile decodes at most 8 of the 12 asked (START_PROFILES["best"]).
+    assert list(df["init_checkpoint"]) == ["tiny-earli.pt"] and df["init_n_candidates"].iloc[0] == 8
     assert meta["runs"][0]["init_options"] == [["earli", "checkpoint", str(tiny_checkpoint.resolve())]]
     missing = subprocess.run([*cmd[:-1], str(tmp_path / "gone.pt")], cwd=ROOT, capture_output=True, text=True,
                              timeout=60)

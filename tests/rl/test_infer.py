@@ -126,8 +126,8 @@ def test_start_use_fits_the_number_and_polish_to_the_solver(checkpoint):
     assert population.n_solutions == infer.START_PROFILES["population"].max_solutions == 8
     assert "local_search_s" not in population.extra  # HGS educates its starts itself: none polished
     assert population.extra["start_profile"] == {"start_use": "population", "n_solutions": 8, "polish": False}
-    best = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, start_use="best")
-    assert best.n_solutions == 4 and best.extra["local_search_s"] > 0
+    best = infer.earli_initializer(inst, 12, seed=0, checkpoint=checkpoint, start_use="best")
+    assert best.n_solutions == infer.START_PROFILES["best"].max_solutions == 8 and best.extra["local_search_s"] > 0
     # An explicit local_search wins over the profile; no start use keeps the plain behaviour.
     forced = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, start_use="population", local_search="true")
     assert forced.extra["start_profile"]["polish"] is True and forced.extra["local_search_s"] > 0
