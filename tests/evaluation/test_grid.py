@@ -250,9 +250,9 @@ def test_a_start_fitted_to_the_solver_runs_once_per_start_use(tiny_checkpoint):
     _, inits = grid.plan(fixed, [inst], ["pyvrp", "hgs"], ["earli"], set(), trace_ok=lambda s: True)
     assert [j.options for j in inits] == [{"start_use": "population"}]
     # The fitted profile is recorded on the rows.
-    init = grid.run_init_job(grid.InitJob("i", "d", inst.replace(fleet=7), "earli", 0, 8, 1.0,
+    init = grid.run_init_job(grid.InitJob("i", "d", inst.replace(fleet=7), "earli", 0, 12, 1.0,
                                           options={"checkpoint": str(tiny_checkpoint), "start_use": "population"}))
-    assert json.loads(init.profile) == {"start_use": "population", "n_solutions": 4, "polish": False}
+    assert json.loads(init.profile) == {"start_use": "population", "n_solutions": 8, "polish": False}
     (row,) = grid.run_solve_job(_solve_job(inst.replace(fleet=7), "earli", (0.2,), init)).rows
     assert json.loads(row["init_profile"])["start_use"] == "population"
 
