@@ -90,8 +90,10 @@ def run_serve(args: argparse.Namespace) -> int:
     previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
         with osrm.OsrmServer(prepared, port=args.port, max_table_size=args.max_table_size) as server:
-            print(f"serving {prepared.pbf_name} ({args.algorithm}) at {server.url}  (Ctrl-C stops it)", flush=True)
             try:
+                # Inside the try: a signal that lands while the line is still being written (a client may
+                # read it and signal at once) stops the server like any other.
+                print(f"serving {prepared.pbf_name} ({args.algorithm}) at {server.url}  (Ctrl-C stops it)", flush=True)
                 while server.running:
                     time.sleep(0.2)
             except KeyboardInterrupt:
