@@ -217,9 +217,9 @@ def earli_initializer(
     return make_result("earli", instance, solutions, time.perf_counter() - start - setup_s, extra=extra)
 
 
-@lru_cache(maxsize=1)
 def _helpers() -> None:
-    """Imports the fleet repair and the polishing search (part of the uncharged set-up)."""
+    """Imports the fleet repair and the polishing search (part of the uncharged set-up; Python caches
+    the modules, so later calls cost a dictionary look-up)."""
     import olistvrp.baselines.fleet_repair  # noqa: F401
     import olistvrp.local_search  # noqa: F401
 
