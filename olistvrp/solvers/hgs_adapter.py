@@ -15,10 +15,11 @@ budget by the inverse of its CPU share (3x was measured here). So the budget
 is spent in slices: each slice's CPU limit is the wall time left times the
 CPU share measured so far (before the first slice: the lower of what the
 load average and the tasks runnable at that moment allow); on a
-shared CPU each slice takes only half of that, so a drop in share cannot
-double the overrun. Each later slice is seeded with the previous slice's
-feasible population. On an idle machine the share is 1 and this is one ordinary HGS
-call. `sliced=False` gives the plain single call (and its overrun).
+shared CPU (a share below 1, or no core to spare) each slice takes only half
+of that, so a drop in share to half costs no overrun. Each later slice is
+seeded with the previous slice's feasible population. On a machine with a
+core to spare this is one ordinary HGS call. `sliced=False` gives the plain
+single call (and its overrun).
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ SEEDED_MU = 5  # with seeds: 4 * 5 = 20 random individuals instead of 100
 MIN_SLICE_CPU_S = 0.05  # below this a new slice would only rebuild a population
 RESEED = 25  # feasible individuals carried into the next slice
 CONTENDED_FRACTION = 0.5  # of the remaining wall time (times the CPU share) per slice on a shared CPU
+SPARE_CORE = 0.5  # busy cores (this task included) above cores - SPARE_CORE: no core to spare, the CPU is shared
 
 # "It  785  62 | T(s) 1.00 | Feas 25 25261.00 25510.16 | Inf ..."
 _LINE = re.compile(r"^It\s+\d+\s+\d+\s+\|\s+T\(s\)\s+\S+\s+\|\s+Feas\s+(\d+)\s+(\S+)")
@@ -72,13 +74,15 @@ def _runnable_now() -> int | None:
     return None
 
 
-def _load_share() -> float:
-    """This process's expected CPU share (1 on an idle machine): the lower of the
-    shares the 1-minute load average and the tasks runnable right now allow.
-    The load average lags by tens of seconds, so work that started just before
-    the call (another job, a test run) shows only in the runnable count; without
-    it the first slice would get the whole budget and overrun it by the inverse
-    of the true share."""
+def _cpu_outlook() -> tuple[float, bool]:
+    """This process's expected CPU share (1 on an idle machine), and whether the
+    CPU is shared. The share is the lower of those the 1-minute load average and
+    the tasks runnable right now allow. The load average lags by tens of
+    seconds, so work that started just before the call (another job, a test
+    run) shows only in the runnable count; without it the first slice would get
+    the whole budget and overrun it by the inverse of the true share. Shared
+    means no core is left over: the share may be 1 now, but any task that
+    starts mid-slice takes its CPU from this one."""
     cores = os.cpu_count() or 1
     try:
         load = os.getloadavg()[0]
@@ -86,7 +90,7 @@ def _load_share() -> float:
         load = 1.0
     runnable = _runnable_now()
     busy = max(load, float(runnable) if runnable is not None else 1.0, 1.0)
-    return float(min(1.0, max(0.05, cores / busy)))
+    return float(min(1.0, max(0.05, cores / busy))), busy > cores - SPARE_CORE
 
 
 def run(
@@ -121,17 +125,17 @@ def run(
         # The seeds are in the population before the search starts.
         trace.append((0.0, float(initial_solutions[0].cost(instance))))
 
-    share = _load_share() if sliced else 1.0
+    share, shared = _cpu_outlook() if sliced else (1.0, False)
     best = None
     slices: list[dict[str, float]] = []
     notes: list[str] = []
     while True:
         left = deadline - time.perf_counter()
         cpu_limit = left * share
-        if share < 0.95:
+        if shared or share < 0.95:
             # A shared CPU: the share is a guess (the load average, then the
             # last slice), and other work comes and goes; each slice takes
-            # half of what is left so a drop in share costs at most half.
+            # half of what is left so a drop in share to half costs no overrun.
             cpu_limit *= CONTENDED_FRACTION
         if slices and (cpu_limit < MIN_SLICE_CPU_S or not sliced):
             break
@@ -151,6 +155,7 @@ def run(
         slices.append({"cpu_limit_s": round(cpu_limit, 6), "wall_s": round(wall, 6), "cpu_s": round(cpu, 6)})
         if wall > 0:
             share = float(min(1.0, max(0.05, cpu / wall)))
+        shared = shared or _cpu_outlook()[1]
         if result is None:
             if best is None and time.perf_counter() < deadline and sliced:
                 continue

@@ -49,12 +49,38 @@ def test_the_first_slice_trusts_the_busier_of_load_average_and_runnable_tasks(mo
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
     monkeypatch.setattr(os, "getloadavg", lambda: (0.3, 0.3, 0.3))  # lagging: the new work is not in it yet
     monkeypatch.setattr(hgs_adapter, "_runnable_now", lambda: 4)
-    assert hgs_adapter._load_share() == 0.5
+    assert hgs_adapter._cpu_outlook() == (0.5, True)
     monkeypatch.setattr(hgs_adapter, "_runnable_now", lambda: None)  # no /proc: the load average alone
-    assert hgs_adapter._load_share() == 1.0
+    assert hgs_adapter._cpu_outlook() == (1.0, False)
     monkeypatch.setattr(os, "getloadavg", lambda: (8.0, 8.0, 8.0))
     monkeypatch.setattr(hgs_adapter, "_runnable_now", lambda: 1)
-    assert hgs_adapter._load_share() == 0.25
+    assert hgs_adapter._cpu_outlook() == (0.25, True)
+
+
+def test_a_cpu_with_no_spare_core_counts_as_shared_even_at_full_share(monkeypatch):
+    import os
+
+    from olistvrp.solvers import hgs_adapter
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(os, "getloadavg", lambda: (1.9, 1.9, 1.9))  # this run and one other job on 2 cores
+    monkeypatch.setattr(hgs_adapter, "_runnable_now", lambda: 2)
+    assert hgs_adapter._cpu_outlook() == (1.0, True)
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.2, 0.2, 0.2))  # a core to spare
+    monkeypatch.setattr(hgs_adapter, "_runnable_now", lambda: 1)
+    assert hgs_adapter._cpu_outlook() == (1.0, False)
+
+
+def test_on_a_shared_cpu_the_first_slice_leaves_room_for_a_drop_in_share(monkeypatch):
+    from olistvrp.solvers import hgs_adapter, solve
+    from tests.conftest import make_random_instance
+
+    # Full share now, but no core to spare: a task starting mid-slice would slow this one.
+    monkeypatch.setattr(hgs_adapter, "_cpu_outlook", lambda: (1.0, True))
+    result = solve(make_random_instance(50, seed=2), "hgs", 0.4, seed=0)
+    slices = result.extra["slices"]
+    assert slices[0]["cpu_limit_s"] <= hgs_adapter.CONTENDED_FRACTION * 0.4 + 1e-9
+    assert len(slices) >= 2 and result.verified
 
 
 def test_runnable_tasks_count_this_process():
