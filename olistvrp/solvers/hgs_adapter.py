@@ -3,8 +3,9 @@
 Seeds: every given initial solution is injected into the population. HGS-CVRP
 builds a random initial population of 4 * mu individuals (each improved by
 local search) before the genetic loop starts, seeded or not; when seeds are
-given, `mu` is lowered to `SEEDED_MU` so that phase is short and the seeds
-compete at once (`olistvrp bench hgs_population`, docs/solvers.md).
+given, `mu` is lowered (`seeded_mu`: 5 up to N = 200, fewer above, as that
+phase's cost grows with N) so it is short and the seeds compete at once
+(`olistvrp bench hgs_population`, docs/solvers.md).
 
 Trace: the periodic log is too coarse, so the log is asked for after every
 iteration (`nbIterTraces = 1`) and each line is time-stamped as it arrives.
@@ -44,7 +45,8 @@ else:
     _IMPORT_ERROR = None
 
 DEFAULT_MU = 25  # HGS-CVRP's default
-SEEDED_MU = 5  # with seeds: 4 * 5 = 20 random individuals instead of 100
+SEEDED_MU = 5  # with seeds: 4 * 5 = 20 random individuals instead of 100 ...
+SEEDED_MU_TIMES_N = 1000  # ... while mu * N stays within this (mu >= 1): N = 500 gets mu = 2
 MIN_SLICE_CPU_S = 0.05  # below this a new slice would only rebuild a population
 RESEED = 25  # feasible individuals carried into the next slice
 CONTENDED_FRACTION = 0.5  # of the remaining wall time (times the CPU share) per slice on a shared CPU
@@ -93,6 +95,13 @@ def _cpu_outlook() -> tuple[float, bool]:
     return float(min(1.0, max(0.05, cores / busy))), busy > cores - SPARE_CORE
 
 
+def seeded_mu(n_customers: int) -> int:
+    """HGS's mu when seeds are given. Each random individual costs a local search that grows with N (about
+    40 ms at N = 500 here), so 20 of them would take most of a 1 s budget; at N = 500, mu = 2 beat mu = 5 in
+    11 of 12 start x budget cells at 1-5 s (docs/solvers.md)."""
+    return max(1, min(SEEDED_MU, SEEDED_MU_TIMES_N // max(1, int(n_customers))))
+
+
 def run(
     instance: Instance,
     time_s: float,
@@ -105,7 +114,8 @@ def run(
     start = time.perf_counter()
     cpu_start = time.process_time()
     deadline = start + float(time_s)
-    mu = int(options.pop("mu", SEEDED_MU if initial_solutions else DEFAULT_MU))
+    reseeded_mu = seeded_mu(instance.n_customers)
+    mu = int(options.pop("mu", reseeded_mu if initial_solutions else DEFAULT_MU))
     sliced = bool(options.pop("sliced", True))
     if options:
         raise TypeError(f"hgs adapter: unknown options {sorted(options)}")
@@ -139,7 +149,7 @@ def run(
             cpu_limit *= CONTENDED_FRACTION
         if slices and (cpu_limit < MIN_SLICE_CPU_S or not sliced):
             break
-        slice_mu = mu if not slices else SEEDED_MU
+        slice_mu = mu if not slices else reseeded_mu
         w0, c0 = time.perf_counter(), time.process_time()
         try:
             result = _hgs.solve_cvrp_dist_mtx(

@@ -88,3 +88,23 @@ def test_runnable_tasks_count_this_process():
 
     count = hgs_adapter._runnable_now()
     assert count is None or count >= 1
+
+
+def test_with_seeds_the_random_population_shrinks_as_instances_grow():
+    from olistvrp.solvers import hgs_adapter
+
+    assert [hgs_adapter.seeded_mu(n) for n in (20, 200, 300, 500, 1000, 5000)] == [5, 5, 3, 2, 1, 1]
+
+
+def test_a_seeded_run_records_the_population_size_it_used():
+    from olistvrp.initializers import get_initializer
+    from olistvrp.solvers import hgs_adapter, solve
+    from tests.conftest import make_random_instance
+
+    inst = make_random_instance(301, seed=3, capacity=500)  # 300 customers
+    nn = get_initializer("nn")(inst, 2, 0, None)
+    starts = [s for s, ok in zip(nn.solutions, nn.meets_fleet) if ok]
+    assert starts
+    seeded = solve(inst, "hgs", 0.3, initial_solutions=starts, seed=0)
+    assert seeded.extra["mu"] == 3 and seeded.extra["n_seeds"] == len(starts)
+    assert solve(inst, "hgs", 0.3, seed=0).extra["mu"] == hgs_adapter.DEFAULT_MU
