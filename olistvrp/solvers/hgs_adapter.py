@@ -97,7 +97,7 @@ def _cpu_outlook() -> tuple[float, bool]:
 
 def seeded_mu(n_customers: int) -> int:
     """HGS's mu when seeds are given. Each random individual costs a local search that grows with N (about
-    40 ms at N = 500 here), so 20 of them would take most of a 1 s budget; at N = 500, mu = 2 beat mu = 5 in
+    20 ms at N = 500 here), so 20 of them take 0.4 s of a 1 s budget; at N = 500, mu = 2 beat mu = 5 in
     11 of 12 start x budget cells at 1-5 s (docs/solvers.md)."""
     return max(1, min(SEEDED_MU, SEEDED_MU_TIMES_N // max(1, int(n_customers))))
 
