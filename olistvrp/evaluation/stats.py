@@ -14,6 +14,9 @@ Definitions (the paper's, section 4.6):
   area under its incumbent curve over the budget T, relative to the best
   known cost BKS, with 1.1 x BKS before the first solution:
   PI = 100 * [sum_i v(i-1) (t_i - t(i-1)) + v(n) (T - t_n)] / (T * BKS) - 100.
+- paired difference of a focus start (e.g. earli) against another start of the
+  same solver: gap(focus) - gap(other) per instance, its mean with a bootstrap
+  CI over instances, and how many instances each side won.
 - no interval is given from fewer than two values (it would be a point).
 """
 
@@ -301,6 +304,50 @@ def cost_reduction(df: pd.DataFrame, *, baseline: str = BASELINE, scope: Sequenc
     joined["reduction"] = (joined["cost_base"].astype(float) - joined["cost"].astype(float)) / joined["cost_base"].astype(float)
     out = joined.groupby([*scope, "solver", "budget_s", "initializer", *UNIT], sort=True)["reduction"].mean().reset_index()
     return out
+
+
+def paired_differences(
+    df: pd.DataFrame,
+    focus: str,
+    *,
+    scope: Sequence[str] = ("solver",),
+    seed: int = 0,
+    n_resamples: int = 9999,
+) -> pd.DataFrame:
+    """The `focus` initializer against every other start of the same solver, paired per instance:
+    gap(focus) - gap(other) (mean over seeds; negative = focus better), with a bootstrap CI over
+    instances and the counts of instances where focus was better / worse / level. Every start is
+    compared at the focus's budget; the solver's own start ("none") also at every longer budget,
+    which asks whether the focus start reaches in b seconds what the solver alone reaches in b'.
+    Only instances where both runs kept within their budget with a feasible solution count."""
+    scope = list(scope)
+    columns = [*scope, "budget_s", "against", "against_budget_s", "mean_diff", "ci_lo", "ci_hi",
+               "n_instances", "better", "worse", "level"]
+    per = df.groupby([*scope, "initializer", "budget_s", *UNIT], sort=True)["gap"].mean()
+    records = []
+    for key, group in per.groupby(level=list(range(len(scope))), sort=True) if scope else [((), per)]:
+        group = group.droplevel(list(range(len(scope)))) if scope else group
+        starts = group.index.get_level_values("initializer")
+        if focus not in starts:
+            continue
+        mine = group.xs(focus, level="initializer")
+        for budget in sorted(mine.index.get_level_values("budget_s").unique()):
+            a = mine.xs(budget, level="budget_s")
+            for other in sorted(set(starts) - {focus}):
+                theirs = group.xs(other, level="initializer")
+                for b in sorted(theirs.index.get_level_values("budget_s").unique()):
+                    if b < budget or (b > budget and other != "none"):
+                        continue
+                    both = pd.concat([a, theirs.xs(b, level="budget_s")], axis=1, join="inner").dropna()
+                    if both.empty:
+                        continue
+                    diff = (both.iloc[:, 0] - both.iloc[:, 1]).to_numpy(dtype=np.float64)
+                    lo, hi = bootstrap_ci(diff, seed=seed, n_resamples=n_resamples)
+                    records.append({**dict(zip(scope, _as_tuple(key))), "budget_s": budget, "against": other,
+                                    "against_budget_s": b, "mean_diff": float(diff.mean()), "ci_lo": lo, "ci_hi": hi,
+                                    "n_instances": int(diff.size), "better": int((diff < 0).sum()),
+                                    "worse": int((diff > 0).sum()), "level": int((diff == 0).sum())})
+    return pd.DataFrame.from_records(records, columns=columns)
 
 
 def tag_values(df: pd.DataFrame, name: str) -> pd.Series:

@@ -21,7 +21,9 @@ from olistvrp.reporting import figures
 from olistvrp.reporting.maps import RoadGeometry
 
 
-TABLES = ("mean_gap", "primal_integral", "win_ratio", "feasibility", "cost_reduction", "best_known")
+TABLES = ("mean_gap", "paired_difference", "primal_integral", "win_ratio", "feasibility", "cost_reduction", "best_known")
+# The learned start the paired comparison centres on.
+FOCUS = "earli"
 GEOMETRY_CACHE = "route-geometry.json"  # kept from report to report in the same folder
 MISSING = "-"
 # What a report writes; anything else in the folder (a results file, the geometry cache) is kept.
@@ -71,6 +73,7 @@ def tables(df: pd.DataFrame) -> dict[str, pd.DataFrame]:
     scope = (*SCOPE, "solver", "budget_s")
     return {
         "mean_gap": stats.mean_gaps(main, scope=scope, by=("method",)),
+        "paired_difference": stats.paired_differences(main, FOCUS, scope=(*SCOPE, "solver")),
         "primal_integral": stats.mean_gaps(main, scope=scope, by=("method",), value="primal_integral")
         .rename(columns={"mean_gap": "mean_primal_integral"}),
         "win_ratio": stats.win_ratios(df, scope=(*SCOPE, "tags", "solver", "budget_s")),
@@ -275,6 +278,8 @@ def _index_text(results, df, meta, parts, made, captions, has_external) -> str:
     excl = parts["mean_gap"].groupby([*SCOPE, "solver", "budget_s"])[["n_instances", "excluded"]].max().reset_index()
     lines += ["Instances used / excluded per budget:", "", _markdown(excl)]
 
+    lines += _paired_lines(parts["paired_difference"])
+
     def integral_cells(part):
         return _budget_pivot(part, ["solver", "method"], _mean_cells(part, "mean_primal_integral", 1.0, 2))
 
@@ -334,6 +339,36 @@ def _index_text(results, df, meta, parts, made, captions, has_external) -> str:
     lines += ["## Tables (CSV)", ""]
     lines += [f"- [{name}.csv]({name}.csv)" for name in parts] + [""]
     return "\n".join(lines)
+
+
+def _paired_lines(table: pd.DataFrame) -> list[str]:
+    """The focus start against each other start, paired per instance (two tables per dataset)."""
+    lines = [f"## {FOCUS} against each start, paired per instance", ""]
+    if table.empty:
+        return lines + [f"_No {FOCUS} rows._", ""]
+    lines += [f"Untagged runs. Per instance, gap with {FOCUS} minus gap with the other start, in points (negative: "
+              f"{FOCUS} better), mean with a 95% bootstrap CI over the instances where both runs kept within their "
+              f"budget, then the number of instances {FOCUS} won and lost. An interval that holds 0 does not tell the "
+              "two starts apart.", ""]
+
+    def cells(part):
+        return [f"{_fmt_ci(m, lo, hi, n)}; {b} / {w}" for m, lo, hi, n, b, w in
+                zip(part["mean_diff"], part["ci_lo"], part["ci_hi"], part["n_instances"], part["better"], part["worse"])]
+
+    same = table[table["budget_s"] == table["against_budget_s"]]
+    longer = table[(table["against"] == "none") & (table["budget_s"] <= table["against_budget_s"])]
+    for (dataset, customers), part in same.groupby(SCOPE, sort=True):
+        lines += [f"**{dataset}**, N-1 = {customers} customers: at the same budget", "",
+                  _markdown(_budget_pivot(part, ["solver", "against"], cells(part)).replace({"against": {"none": "own start"}}))]
+        mine = longer[(longer["dataset"] == dataset) & (longer["customers"] == customers)]
+        if mine["budget_s"].nunique() and (mine["budget_s"] < mine["against_budget_s"]).any():
+            pivot = mine.assign(cell=cells(mine)).pivot_table(index=["solver", "budget_s"], columns="against_budget_s",
+                                                               values="cell", aggfunc="first")
+            pivot.columns = [f"own start {b:g} s" for b in pivot.columns]
+            pivot = pivot.reset_index().rename(columns={"budget_s": f"{FOCUS} budget (s)"}).fillna(MISSING)
+            lines += [f"{FOCUS} at one budget against the solver's own start at the same or a longer one:", "",
+                      _markdown(pivot)]
+    return lines
 
 
 def _machine_lines(runs: list) -> list[str]:

@@ -130,6 +130,16 @@ def _flag(name: str, value: bool | str) -> bool:
     raise ValueError(f"earli: {name} must be true or false, got {value!r}")
 
 
+def _temperature(value: float | str) -> float:
+    try:
+        t = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"earli: temperature must be a number, got {value!r}") from None
+    if not (t > 0 and t < float("inf")):
+        raise ValueError(f"earli: temperature must be positive and finite, got {value!r}")
+    return t
+
+
 def _checkpoint_path(instance: Instance, checkpoint: str | Path | None) -> tuple[Path | None, str, str | None]:
     """(path or None, where it came from, note on a kind mismatch)."""
     source = "argument"
@@ -157,6 +167,7 @@ def earli_initializer(
     start_use: str | None = None,
     repair: bool | str = True,
     decoder: str = "auto",
+    temperature: float | str = TEMPERATURE,
 ) -> InitResult:
     """Registry entry `earli`. `time_cap_s` stops the local search early (the
     solutions not yet polished are kept as decoded; `extra` says how many).
@@ -166,8 +177,9 @@ def earli_initializer(
     `repair` empties decoded solutions that use more routes than the fleet budget into the
     others' spare capacity (`baselines.fleet_repair`, as savings and sweep do) before polishing;
     `extra` keeps the decoded costs and routes and counts the repairs. `decoder`: see
-    `sample_solutions`. `local_search`, `fleet_aware`, `repair` may also be given as text
-    ("true"/"false"), as from --init-option."""
+    `sample_solutions`. `temperature`: of the sampled rows (row 0 is greedy). `local_search`,
+    `fleet_aware`, `repair` may also be given as text ("true"/"false"), and `temperature` as a
+    number in text, as from --init-option."""
     check_arguments("earli", n_solutions, time_cap_s)
     if start_use is not None and start_use not in START_PROFILES:
         raise ValueError(f"earli: start_use must be one of {', '.join(START_PROFILES)}, got {start_use!r}")
@@ -177,6 +189,7 @@ def earli_initializer(
     local_search = profile.polish if local_search is None else _flag("local_search", local_search)
     fleet_aware = _flag("fleet_aware", fleet_aware)
     repair = _flag("repair", repair)
+    temperature = _temperature(temperature)
     start = time.perf_counter()
     # One-time set-up (scanning the shipped checkpoints, loading the model, hashing its file, importing the
     # repair and polish code) is cached per process and timed apart: a deployment that solves instance after
@@ -185,7 +198,7 @@ def earli_initializer(
     dev = resolve_device(device)
     decoder = decoder_for(dev, decoder)
     extra: dict = {"decoder": decoder, "repair": repair, "n_requested": int(n_solutions), "seed": int(seed),
-                   "temperature": TEMPERATURE,
+                   "temperature": temperature,
                    "checkpoint_source": source, "device": str(dev), "fleet_aware": fleet_aware,
                    "start_profile": {"start_use": start_use, "n_solutions": int(n_solutions), "polish": local_search}}
     if path is None or n_solutions == 0:
@@ -204,8 +217,8 @@ def earli_initializer(
     if note:
         extra["checkpoint_note"] = note
     t_net = time.perf_counter()
-    decoded = sample_solutions(policy, instance, n_solutions, seed, device=dev, fleet_aware=fleet_aware,
-                               decoder=decoder)
+    decoded = sample_solutions(policy, instance, n_solutions, seed, temperature=temperature, device=dev,
+                               fleet_aware=fleet_aware, decoder=decoder)
     extra["network_s"] = time.perf_counter() - t_net
     extra["decoded_costs"] = [s.cost(instance) for s in decoded]
     extra["decoded_routes"] = [s.n_routes for s in decoded]

@@ -117,6 +117,30 @@ def test_mean_gap_excludes_instances_where_any_method_failed():
     assert out.loc["s+random", "mean_gap"] == pytest.approx((0.1 + 0) / 2)
 
 
+def test_paired_differences_pair_instances_and_compare_the_own_start_at_longer_budgets():
+    table = rows([
+        ("i1", "s", "earli", 1.0, 1, True, 100), ("i1", "s", "nn", 1.0, 1, True, 110),
+        ("i2", "s", "earli", 1.0, 1, True, 105), ("i2", "s", "nn", 1.0, 1, True, 100),
+        ("i3", "s", "earli", 1.0, 1, True, 100), ("i3", "s", "nn", 1.0, 1, False, None),  # unpaired: dropped
+        ("i1", "s", "none", 1.0, 1, True, 120), ("i2", "s", "none", 1.0, 1, True, 120), ("i3", "s", "none", 1.0, 1, True, 120),
+        ("i1", "s", "none", 2.0, 1, True, 100), ("i2", "s", "none", 2.0, 1, True, 100), ("i3", "s", "none", 2.0, 1, True, 100),
+        ("i1", "s", "nn", 2.0, 1, True, 100), ("i2", "s", "nn", 2.0, 1, True, 100),  # a longer nn run: not compared
+    ])
+    table = stats.add_gaps(table, stats.best_known(table))  # best 100 on every instance
+    out = stats.paired_differences(table, "earli", scope=("solver",))
+    pairs = {(a, b): r for a, b, r in zip(out["against"], out["against_budget_s"], out.itertuples())}
+    assert set(pairs) == {("nn", 1.0), ("none", 1.0), ("none", 2.0)}
+    nn = pairs[("nn", 1.0)]
+    assert nn.n_instances == 2 and (nn.better, nn.worse, nn.level) == (1, 1, 0)
+    assert nn.mean_diff == pytest.approx(((0 - 0.1) + (0.05 - 0)) / 2)
+    own = pairs[("none", 1.0)]
+    assert (own.better, own.worse) == (3, 0) and own.mean_diff == pytest.approx((-0.2 - 0.15 - 0.2) / 3)
+    assert own.ci_lo <= own.mean_diff <= own.ci_hi < 0
+    longer = pairs[("none", 2.0)]  # earli at 1 s against the solver alone at 2 s
+    assert (longer.better, longer.worse, longer.level) == (0, 1, 2) and longer.mean_diff == pytest.approx(0.05 / 3)
+    assert stats.paired_differences(table, "savings").empty  # no such start: nothing to compare
+
+
 def test_cost_reduction_and_feasibility():
     table = rows([
         ("i1", "s", "random", 1.0, 1, True, 100), ("i1", "s", "earli", 1.0, 1, True, 90),

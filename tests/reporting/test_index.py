@@ -91,7 +91,7 @@ def test_every_figure_with_data_is_written(report):
     index = (out / "index.md").read_text()
     for name in ALL:
         assert f"({name}.png)" in index
-    for table in ("mean_gap", "primal_integral", "win_ratio", "feasibility", "cost_reduction", "best_known"):
+    for table in ("mean_gap", "paired_difference", "primal_integral", "win_ratio", "feasibility", "cost_reduction", "best_known"):
         assert (out / f"{table}.csv").exists() and f"({table}.csv)" in index
     for name in ALL:  # vector versions beside every PNG
         assert (out / f"{name}.pdf").read_bytes().startswith(b"%PDF") and b"<svg" in (out / f"{name}.svg").read_bytes()
@@ -112,6 +112,11 @@ def test_tables_hold_the_statistics(report):
     assert earli["win_ratio"].tolist() == [1.0] * 4 and earli["wins"].tolist() == [6] * 4
     assert set(zip(earli["dataset"], earli["customers"])) == {("sp", 20), ("sp", 50), ("rio", 20), ("rio", 50)}
     assert (out / "index.md").read_text().count("pyvrp+earli") >= 1
+    paired = pd.read_csv(out / "paired_difference.csv")
+    against_nn = paired[(paired["dataset"] == "sp") & (paired["customers"] == 20) & (paired["solver"] == "pyvrp")
+                        & (paired["budget_s"] == 0.5) & (paired["against"] == "nn")]
+    assert len(against_nn) == 1 and against_nn["mean_diff"].iloc[0] < 0  # earli is the better start in these rows
+    assert "## earli against each start, paired per instance" in (out / "index.md").read_text()
 
 
 def test_report_skips_what_has_no_data_and_is_deterministic(tmp_path):

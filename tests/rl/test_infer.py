@@ -120,6 +120,20 @@ def test_options_given_as_text_are_parsed_and_a_missing_device_is_a_clear_error(
             infer.earli_initializer(inst, 2, seed=0, checkpoint=checkpoint, device="cuda")
 
 
+def test_the_sampling_temperature_is_an_option_recorded_with_the_start(checkpoint):
+    inst = make_random_instance(30, seed=5, capacity=40).replace(fleet=29)
+    hot = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, local_search=False, temperature=5.0)
+    cold = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, local_search=False, temperature="0.01")
+    assert hot.extra["temperature"] == 5.0 and cold.extra["temperature"] == 0.01
+    assert infer.earli_initializer(inst, 2, seed=0, checkpoint=checkpoint).extra["temperature"] == infer.TEMPERATURE
+    # Row 0 is greedy either way; near zero the sampled rows collapse onto it, hot ones spread out.
+    assert hot.solutions[0] == cold.solutions[0]
+    assert len(set(cold.solutions)) < len(set(hot.solutions))
+    for bad in ("warm", 0, -1.0, "inf"):
+        with pytest.raises(ValueError, match="temperature must be"):
+            infer.earli_initializer(inst, 2, seed=0, checkpoint=checkpoint, temperature=bad)
+
+
 def test_start_use_fits_the_number_and_polish_to_the_solver(checkpoint):
     inst = make_random_instance(25, seed=2, capacity=40).replace(fleet=24)
     population = infer.earli_initializer(inst, 12, seed=0, checkpoint=checkpoint, start_use="population")
