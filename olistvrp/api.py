@@ -432,6 +432,7 @@ def report(
     best_known: PathLike | None = None,
     instances: Sequence[PathLike] = (),
     osrm_url: str | None = None,
+    focus: str = "earli",
     say: Callable[[str], None] = _say,
 ) -> ReportResult:
     """Figures, CSV tables and index.md from a results file alone, as `olistvrp report` does.
@@ -439,13 +440,14 @@ def report(
     `best_known` adds external best-known costs (CSV name,cost or CVRPLIB
     .sol); `instances` are the datasets whose instances check those .sol
     routes (default: the datasets named in the results); `osrm_url` draws
-    the solution map along road geometry.
+    the solution map along road geometry; `focus` is the initializer set
+    against every other start, paired per instance.
     """
     from olistvrp.reporting.index import write_report
 
     out = Path(out)
     made = write_report(results, out, best_known_file=best_known, instances=[Path(p) for p in instances],
-                        osrm_url=osrm_url, say=say)
+                        osrm_url=osrm_url, focus=focus, say=say)
     return ReportResult(index=out / "index.md",
                         figures={k: v for k, v in made.items() if isinstance(v, Path)},
                         skipped={k: str(v) for k, v in made.items() if not isinstance(v, Path)})

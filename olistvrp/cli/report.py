@@ -19,6 +19,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--osrm-url", default=None,
                    help="osrm-routed to draw Figure 8 along road geometry (cached in OUT/route-geometry.json); "
                         "without it or a cache, straight lines")
+    p.add_argument("--focus", default="earli",
+                   help="initializer set against every other start, paired per instance (default earli)")
     p.set_defaults(func=run)
 
 
@@ -26,6 +28,6 @@ def run(args: argparse.Namespace) -> int:
     from olistvrp.api import report
 
     made = report(args.results, args.out, best_known=args.best_known, instances=args.instances,
-                  osrm_url=args.osrm_url)
+                  osrm_url=args.osrm_url, focus=args.focus)
     print(f"wrote {made.index}: {len(made.figures)} figures (PNG, PDF, SVG), {len(made.skipped)} skipped for lack of data")
     return 0

@@ -22,7 +22,7 @@ from olistvrp.reporting.maps import RoadGeometry
 
 
 TABLES = ("mean_gap", "paired_difference", "primal_integral", "win_ratio", "feasibility", "cost_reduction", "best_known")
-# The learned start the paired comparison centres on.
+# The start the paired comparison centres on, unless the caller names another.
 FOCUS = "earli"
 GEOMETRY_CACHE = "route-geometry.json"  # kept from report to report in the same folder
 MISSING = "-"
@@ -65,7 +65,7 @@ def _write_csv(table: pd.DataFrame, path: Path) -> None:
     write_bytes_atomic(path, table.to_csv(index=False, float_format="%.6g").encode())
 
 
-def tables(df: pd.DataFrame) -> dict[str, pd.DataFrame]:
+def tables(df: pd.DataFrame, focus: str = FOCUS) -> dict[str, pd.DataFrame]:
     """Every table per (dataset, size): results of different problems are never pooled."""
     main = figures.main_rows(df)
     # Each solver's initializers are compared on their own common set (as the
@@ -73,7 +73,7 @@ def tables(df: pd.DataFrame) -> dict[str, pd.DataFrame]:
     scope = (*SCOPE, "solver", "budget_s")
     return {
         "mean_gap": stats.mean_gaps(main, scope=scope, by=("method",)),
-        "paired_difference": stats.paired_differences(main, FOCUS, scope=(*SCOPE, "solver")),
+        "paired_difference": stats.paired_differences(main, focus, scope=(*SCOPE, "solver")),
         "primal_integral": stats.mean_gaps(main, scope=scope, by=("method",), value="primal_integral")
         .rename(columns={"mean_gap": "mean_primal_integral"}),
         "win_ratio": stats.win_ratios(df, scope=(*SCOPE, "tags", "solver", "budget_s")),
@@ -175,6 +175,7 @@ def write_report(
     best_known_file: str | Path | None = None,
     instances: Sequence[str | Path] = (),
     osrm_url: str | None = None,
+    focus: str = FOCUS,
     say: Callable[[str], None] = lambda m: print(m, file=sys.stderr, flush=True),
 ) -> dict[str, Path | str]:
     """Write every figure that has data (PNG, PDF, SVG), the CSV tables and index.md
@@ -182,7 +183,8 @@ def write_report(
 
     `instances` (datasets) check the routes of best-known .sol files; without
     them the datasets named in the results are tried. `osrm_url` fetches road
-    geometry for Figure 8 (cached in `out/route-geometry.json`).
+    geometry for Figure 8 (cached in `out/route-geometry.json`). `focus` is the initializer
+    the paired comparison sets against every other start (default earli).
     """
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -199,10 +201,10 @@ def write_report(
     stage = _stage(out)
     try:
         made, captions, drawing = _write_figures(df, meta, stage, out, osrm_url, say)
-        parts = tables(df)
+        parts = tables(df, focus)
         for name, table in parts.items():
             _write_csv(table, stage / f"{name}.csv")
-        text = _index_text(results, df, meta, parts, made, captions, external is not None)
+        text = _index_text(results, df, meta, parts, made, captions, external is not None, focus)
         write_bytes_atomic(stage / "index.md", text.encode())
         _move_into_place(stage, out)
     except BaseException:
@@ -237,7 +239,7 @@ def _write_figures(df, meta, stage: Path, out: Path, osrm_url: str | None, say):
     return made, captions, drawing
 
 
-def _index_text(results, df, meta, parts, made, captions, has_external) -> str:
+def _index_text(results, df, meta, parts, made, captions, has_external, focus: str = FOCUS) -> str:
     lines = ["# olistvrp evaluation report", ""]
     lines.append(f"Regenerated from `{results}` alone by `olistvrp report`. Gap = (cost - best) / best, where best is "
                  "the lowest feasible cost over all stored results" + (" and the external best-known file" if has_external else "")
@@ -278,7 +280,7 @@ def _index_text(results, df, meta, parts, made, captions, has_external) -> str:
     excl = parts["mean_gap"].groupby([*SCOPE, "solver", "budget_s"])[["n_instances", "excluded"]].max().reset_index()
     lines += ["Instances used / excluded per budget:", "", _markdown(excl)]
 
-    lines += _paired_lines(parts["paired_difference"])
+    lines += _paired_lines(parts["paired_difference"], focus)
 
     def integral_cells(part):
         return _budget_pivot(part, ["solver", "method"], _mean_cells(part, "mean_primal_integral", 1.0, 2))
@@ -341,14 +343,14 @@ def _index_text(results, df, meta, parts, made, captions, has_external) -> str:
     return "\n".join(lines)
 
 
-def _paired_lines(table: pd.DataFrame) -> list[str]:
+def _paired_lines(table: pd.DataFrame, focus: str) -> list[str]:
     """The focus start against each other start, paired per instance (two tables per dataset)."""
-    lines = [f"## {FOCUS} against each start, paired per instance", ""]
+    lines = [f"## {focus} against each start, paired per instance", ""]
     if table.empty:
-        return lines + [f"_No {FOCUS} rows._", ""]
-    lines += [f"Untagged runs. Per instance, gap with {FOCUS} minus gap with the other start, in points (negative: "
-              f"{FOCUS} better), mean with a 95% bootstrap CI over the instances where both runs kept within their "
-              f"budget, then the number of instances {FOCUS} won and lost. An interval that holds 0 does not tell the "
+        return lines + [f"_No {focus} rows._", ""]
+    lines += [f"Untagged runs. Per instance, gap with {focus} minus gap with the other start, in points (negative: "
+              f"{focus} better), mean with a 95% bootstrap CI over the instances where both runs kept within their "
+              f"budget, then the number of instances {focus} won and lost. An interval that holds 0 does not tell the "
               "two starts apart.", ""]
 
     def cells(part):
@@ -365,8 +367,8 @@ def _paired_lines(table: pd.DataFrame) -> list[str]:
             pivot = mine.assign(cell=cells(mine)).pivot_table(index=["solver", "budget_s"], columns="against_budget_s",
                                                                values="cell", aggfunc="first")
             pivot.columns = [f"own start {b:g} s" for b in pivot.columns]
-            pivot = pivot.reset_index().rename(columns={"budget_s": f"{FOCUS} budget (s)"}).fillna(MISSING)
-            lines += [f"{FOCUS} at one budget against the solver's own start at the same or a longer one:", "",
+            pivot = pivot.reset_index().rename(columns={"budget_s": f"{focus} budget (s)"}).fillna(MISSING)
+            lines += [f"{focus} at one budget against the solver's own start at the same or a longer one:", "",
                       _markdown(pivot)]
     return lines
 

@@ -119,6 +119,18 @@ def test_tables_hold_the_statistics(report):
     assert "## earli against each start, paired per instance" in (out / "index.md").read_text()
 
 
+def test_the_paired_comparison_centres_on_the_start_asked_for(results, tmp_path):
+    write_report(results, tmp_path / "nn", focus="nn", say=lambda m: None)
+    index = (tmp_path / "nn" / "index.md").read_text()
+    assert "## nn against each start, paired per instance" in index and "## earli against" not in index
+    paired = pd.read_csv(tmp_path / "nn" / "paired_difference.csv")
+    assert "nn" not in set(paired["against"]) and "earli" in set(paired["against"])
+    against_earli = paired[(paired["against"] == "earli") & (paired["solver"] == "pyvrp")]
+    assert (against_earli["mean_diff"] > 0).all()  # the mirror image of earli against nn
+    write_report(results, tmp_path / "none", focus="deepaco", say=lambda m: None)
+    assert "_No deepaco rows._" in (tmp_path / "none" / "index.md").read_text()
+
+
 def test_report_skips_what_has_no_data_and_is_deterministic(tmp_path):
     rows, meta = make_rows(np.random.default_rng(1))
     only = [r for r in rows if r["dataset"] == "sp" and r["tags"] == "{}" and r["size"] == 21 and r["initializer"] != "nn"]
