@@ -331,10 +331,10 @@ def paired_differences(
         if focus not in starts:
             continue
         mine = group.xs(focus, level="initializer")
+        others = {other: group.xs(other, level="initializer") for other in sorted(set(starts) - {focus})}
         for budget in sorted(mine.index.get_level_values("budget_s").unique()):
             a = mine.xs(budget, level="budget_s")
-            for other in sorted(set(starts) - {focus}):
-                theirs = group.xs(other, level="initializer")
+            for other, theirs in others.items():
                 for b in sorted(theirs.index.get_level_values("budget_s").unique()):
                     if b < budget or (b > budget and other != "none"):
                         continue

@@ -358,12 +358,12 @@ def _paired_lines(table: pd.DataFrame, focus: str) -> list[str]:
                 zip(part["mean_diff"], part["ci_lo"], part["ci_hi"], part["n_instances"], part["better"], part["worse"])]
 
     same = table[table["budget_s"] == table["against_budget_s"]]
-    longer = table[(table["against"] == "none") & (table["budget_s"] <= table["against_budget_s"])]
+    longer = table[table["against"] == "none"]  # paired_differences never pairs with a shorter budget
     for (dataset, customers), part in same.groupby(SCOPE, sort=True):
         lines += [f"**{dataset}**, N-1 = {customers} customers: at the same budget", "",
                   _markdown(_budget_pivot(part, ["solver", "against"], cells(part)).replace({"against": {"none": "own start"}}))]
         mine = longer[(longer["dataset"] == dataset) & (longer["customers"] == customers)]
-        if mine["budget_s"].nunique() and (mine["budget_s"] < mine["against_budget_s"]).any():
+        if (mine["budget_s"] < mine["against_budget_s"]).any():
             pivot = mine.assign(cell=cells(mine)).pivot_table(index=["solver", "budget_s"], columns="against_budget_s",
                                                                values="cell", aggfunc="first")
             pivot.columns = [f"own start {b:g} s" for b in pivot.columns]
