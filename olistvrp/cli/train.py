@@ -41,14 +41,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--ppo-epochs", type=int, default=2, help="passes over each rollout batch")
     g.add_argument("--minibatches", type=int, default=2)
     g.add_argument("--entropy", type=float, default=0.01, help="entropy bonus coefficient")
-    g.add_argument("--algo", choices=("ppo", "pomo"), default="ppo",
+    g.add_argument("--algo", choices=("ppo", "pomo", "imitation"), default="ppo",
                    help="ppo: clipped PPO with a value head (default); pomo: REINFORCE with a shared baseline, "
                         "--pomo-k sampled rollouts per instance, advantage = return - mean of the instance's rollouts "
-                        "(batch // pomo-k instances per iteration, so both decode --batch rollouts per iteration)")
+                        "(batch // pomo-k instances per iteration, so both decode --batch rollouts per iteration); "
+                        "imitation: teacher-forced log-likelihood of --expert solutions of --train-instances instances")
     g.add_argument("--pomo-k", type=int, default=8, help="with --algo pomo: rollouts per instance (>= 2, default 8)")
     g.add_argument("--train-instances", type=int, default=None, metavar="K",
                    help="train on a finite set of K instances per size, drawn once from --seed; every batch is drawn "
                         "from them with replacement (default: fresh instances every iteration)")
+    g.add_argument("--expert", choices=("hgs", "pyvrp"), default="hgs",
+                   help="with --algo imitation: the solver whose solutions are imitated (default hgs)")
+    g.add_argument("--expert-seconds", type=float, default=2.0,
+                   help="with --algo imitation: the expert's time per training instance (default 2)")
+    g.add_argument("--expert-workers", type=int, default=1,
+                   help="with --algo imitation: processes solving the training instances (default 1)")
     g.add_argument("--width", type=int, default=128)
     g.add_argument("--heads", type=int, default=8)
     g.add_argument("--layers", type=int, default=3)
@@ -105,6 +112,11 @@ def earli_config(args: argparse.Namespace):
                            f"got {args.pomo_k}")
     if args.train_instances is not None and args.train_instances < 1:
         raise CommandError(f"--train-instances must be at least 1, got {args.train_instances}")
+    if args.algo == "imitation" and args.train_instances is None:
+        raise CommandError("--algo imitation learns from a finite set of solved instances: give --train-instances K")
+    if args.expert_seconds <= 0 or args.expert_workers < 1:
+        raise CommandError(f"--expert-seconds must be positive and --expert-workers at least 1, "
+                           f"got {args.expert_seconds} and {args.expert_workers}")
     batches = _per_stage(args.batch, n, "batch") if args.batch else [64 if s <= 150 else 32 for s in sizes]
     stages = tuple(Stage(size=s, minutes=m, epochs=e, lr=lr, lam=lam, batch=b)
                    for s, m, e, lr, lam, b in zip(sizes, minutes, epochs, lrs, lams, batches))
@@ -114,7 +126,8 @@ def earli_config(args: argparse.Namespace):
         ppo=PPOConfig(epochs=args.ppo_epochs, minibatches=args.minibatches, entropy_coef=args.entropy, reg=args.reg),
         val_n=args.val_n, val_seconds=args.val_seconds, threads=args.threads, device=args.device,
         init_from=str(args.init) if args.init else None, algo=args.algo, pomo_k=args.pomo_k,
-        train_instances=args.train_instances,
+        train_instances=args.train_instances, expert=args.expert, expert_seconds=args.expert_seconds,
+        expert_workers=args.expert_workers,
     )
 
 

@@ -1,4 +1,4 @@
-"""Curriculum training of the EARLI policy (PPO, or POMO-style REINFORCE), resumable,
+"""Curriculum training of the EARLI policy (PPO, POMO-style REINFORCE or imitation), resumable,
 validated every epoch.
 
 A run is a sequence of stages over instance sizes (e.g. 50 -> 100); each
@@ -20,6 +20,9 @@ Algorithms (`algo`): "ppo" (`rl.ppo.ppo_update`, one rollout per instance,
 draws B = max(1, stage.batch // pomo_k) instances per iteration, so both
 decode the same number of rollout rows per iteration (B * pomo_k =
 stage.batch when pomo_k divides it) and are compared at equal rows.
+"imitation" (`rl.imitation`) needs a finite training set: it is solved once by
+the expert solver (cached in `labels/`), and every iteration scores
+`stage.batch` of its expert solutions by teacher forcing.
 
 Training data: fresh draws from the source every iteration, or with
 `train_instances` = K a finite set of K instances per size, drawn once from
@@ -44,13 +47,14 @@ from olistvrp.rl.checkpoint import read_checkpoint, save_checkpoint
 from olistvrp.rl.infer import resolve_device
 from olistvrp.rl.data import TensorBatch
 from olistvrp.rl.decode import rollout
+from olistvrp.rl.imitation import imitation_update
 from olistvrp.rl.policy import AttentionPolicy, PolicyConfig, init_weights
 from olistvrp.rl.pomo import pomo_update
 from olistvrp.rl.ppo import PPOConfig, ppo_update
 from olistvrp.sampling import SampledBatch
 
 VAL_SEED = 20_240_000  # validation draws: fixed across runs, far from training seeds
-ALGOS = ("ppo", "pomo")
+ALGOS = ("ppo", "pomo", "imitation")
 FINITE_SET_STREAM = 7  # instance i of the finite training set of size N: default_rng([seed, N, 7, i])
 
 
@@ -78,9 +82,12 @@ class TrainConfig:
     threads: int = 1
     init_from: str | None = None  # fine-tune from this checkpoint's weights (its history is carried over)
     device: str = "cpu"  # torch device for the model and its batches, e.g. "cuda"
-    algo: str = "ppo"  # "ppo" or "pomo" (shared-baseline REINFORCE, see rl.pomo)
+    algo: str = "ppo"  # "ppo", "pomo" (shared-baseline REINFORCE, see rl.pomo) or "imitation" (rl.imitation)
     pomo_k: int = 8  # pomo: rollouts per instance
     train_instances: int | None = None  # a finite training set of this many instances per size (None: fresh draws)
+    expert: str = "hgs"  # imitation: the solver whose solutions are imitated ...
+    expert_seconds: float = 2.0  # ... its time per training instance ...
+    expert_workers: int = 1  # ... and how many processes solve them
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -89,14 +96,25 @@ class TrainConfig:
             raise ValueError(f"pomo_k must be >= 2 (the baseline is the mean of an instance's rows), got {self.pomo_k}")
         if self.train_instances is not None and self.train_instances < 1:
             raise ValueError(f"train_instances must be >= 1 (or None for fresh draws), got {self.train_instances}")
+        if self.algo == "imitation":
+            from olistvrp.rl.imitation import EXPERTS
+
+            if self.train_instances is None:
+                raise ValueError("imitation learns from a finite set of solved instances: give train_instances")
+            if self.expert not in EXPERTS:
+                raise ValueError(f"unknown expert {self.expert!r}; choose from {', '.join(EXPERTS)}")
+            if self.expert_seconds <= 0 or self.expert_workers < 1:
+                raise ValueError(f"expert_seconds must be > 0 and expert_workers >= 1, got "
+                                 f"{self.expert_seconds} and {self.expert_workers}")
 
     def instances_per_iteration(self, stage: Stage) -> int:
-        """Instances drawn per iteration: the stage's batch for PPO, batch // pomo_k (at least 1) for POMO."""
-        return stage.batch if self.algo == "ppo" else max(1, stage.batch // self.pomo_k)
+        """Instances drawn per iteration: the stage's batch for PPO and imitation, batch // pomo_k (at least 1)
+        for POMO."""
+        return max(1, stage.batch // self.pomo_k) if self.algo == "pomo" else stage.batch
 
     def rows_per_iteration(self, stage: Stage) -> int:
-        """Rollout rows decoded per iteration."""
-        return stage.batch if self.algo == "ppo" else self.instances_per_iteration(stage) * self.pomo_k
+        """Rollout rows decoded (or, for imitation, scored) per iteration."""
+        return self.instances_per_iteration(stage) * self.pomo_k if self.algo == "pomo" else stage.batch
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -297,6 +315,7 @@ def _meta(cfg: TrainConfig, source: Source, stage_index: int, state: dict) -> di
         "algo": cfg.algo,
         "pomo_k": cfg.pomo_k if cfg.algo == "pomo" else None,
         "train_instances": cfg.train_instances,
+        "expert": {"solver": cfg.expert, "seconds": cfg.expert_seconds} if cfg.algo == "imitation" else None,
         "train_config": cfg.to_dict(),
         "seconds_trained": state["seconds"],
         "epochs": state["epochs_total"],
@@ -329,6 +348,20 @@ def _log_up_to(path: Path, epochs: int, log: Callable[[str], None]) -> None:
         log(f"{path}: dropped {dropped} line(s) past the saved state (epoch {epochs}); those epochs run again")
 
 
+def _labelled_set(cfg: TrainConfig, size: int, out: Path, progress: bool, log: Callable[[str], None]):
+    """The finite training set of `size` with its expert solutions (solved once, cached in `out`)."""
+    from olistvrp.rl.imitation import LabelledSet, expert_labels
+
+    train_set = finite_set(make_source(cfg.dataset), size, cfg.train_instances, cfg.seed)
+    path = out / "labels" / f"n{size}-k{cfg.train_instances}-{cfg.expert}-{cfg.expert_seconds:g}s-fleet.jsonl"
+    labels = expert_labels(train_set, path, expert=cfg.expert, seconds=cfg.expert_seconds, seed=cfg.seed,
+                           workers=cfg.expert_workers, progress=progress, log=log)
+    costs = np.array([lab.cost for lab in labels], dtype=np.float64)
+    log(f"imitating {len(labels)} {cfg.expert} solutions of N={size} ({cfg.expert_seconds:g} s each, "
+        f"mean cost {costs.mean():.1f}, {np.mean([len(lab.routes) for lab in labels]):.1f} routes)")
+    return LabelledSet.of(train_set, labels)
+
+
 def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Callable[[str], None] = print,
           progress: bool = True) -> list[Path]:
     """Run (or continue) the curriculum; returns the per-stage checkpoint paths."""
@@ -358,8 +391,10 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
         if saved.policy != cfg.policy or saved.dataset != cfg.dataset:
             raise ValueError(f"{state_path}: resuming needs the same model and dataset as the saved run "
                              f"(saved {saved.policy}, dataset {saved.dataset!r})")
-        for name in ("algo", "pomo_k", "train_instances"):
-            if getattr(saved, name) != getattr(cfg, name) and (name != "pomo_k" or cfg.algo == "pomo"):
+        for name in ("algo", "pomo_k", "train_instances", "expert", "expert_seconds"):
+            relevant = {"pomo_k": cfg.algo == "pomo", "expert": cfg.algo == "imitation",
+                        "expert_seconds": cfg.algo == "imitation"}.get(name, True)
+            if getattr(saved, name) != getattr(cfg, name) and relevant:
                 raise ValueError(f"{state_path}: resuming needs the same {name} as the saved run "
                                  f"(saved {getattr(saved, name)!r}, now {getattr(cfg, name)!r}); "
                                  "start a new run with --init to change it")
@@ -393,6 +428,7 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
                 if group["lr"] != stage.lr:
                     log(f"learning rate {group['lr']:g} -> {stage.lr:g} (from the current configuration)")
                     group["lr"] = stage.lr
+        labelled = _labelled_set(cfg, stage.size, out, progress, log) if cfg.algo == "imitation" else None
         budget_s = None if stage.minutes is None else stage.minutes * 60
         if budget_s is None and stage.epochs is None:
             raise ValueError(f"stage N={stage.size} has neither minutes nor epochs")
@@ -409,10 +445,14 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
             stats = []
             n_inst = cfg.instances_per_iteration(stage)
             for _ in range(cfg.iters_per_epoch):
-                batch = TensorBatch.from_sampled(source.sample(stage.size, n_inst, rng), dev)
-                if cfg.algo == "pomo":
+                if labelled is not None:
+                    batch, actions = labelled.draw(n_inst, rng, dev)
+                    stats.append(imitation_update(policy, optimizer, batch, actions, cfg.ppo.max_grad_norm))
+                elif cfg.algo == "pomo":
+                    batch = TensorBatch.from_sampled(source.sample(stage.size, n_inst, rng), dev)
                     stats.append(pomo_update(policy, optimizer, batch, ppo_cfg, gen, cfg.pomo_k))
                 else:
+                    batch = TensorBatch.from_sampled(source.sample(stage.size, n_inst, rng), dev)
                     stats.append(ppo_update(policy, optimizer, batch, ppo_cfg, gen))
                 state["instances"] += n_inst
                 state["rows"] += cfg.rows_per_iteration(stage)

@@ -198,3 +198,44 @@ def test_training_with_two_instances_only_ever_sees_those_two(tmp_path, monkeypa
     assert all(any(np.array_equal(m, a) for a in allowed) for c in seen for m in c)
     meta = read_checkpoint(path)["meta"]
     assert meta["train_instances"] == 2 and meta["train_config"]["train_instances"] == 2
+
+
+# ---------------------------------------------------------------- imitation
+
+def _imitation(**changes) -> TrainConfig:
+    return _config(**{"stages": (Stage(8, epochs=1, batch=4), Stage(10, epochs=1, batch=4)), "iters_per_epoch": 2,
+                      "algo": "imitation", "train_instances": 3, "expert": "pyvrp", "expert_seconds": 0.05,
+                      **changes})
+
+
+def test_imitation_solves_its_training_set_once_and_resumes_like_an_uninterrupted_run(tmp_path):
+    a = train(_imitation(), tmp_path / "a", log=_quiet, progress=False)[1]
+    train(_imitation(stages=_imitation().stages[:1]), tmp_path / "b", log=_quiet, progress=False)
+    messages = []
+    b = train(_imitation(), tmp_path / "b", resume=True, log=messages.append, progress=False)[1]
+    wa, wb = _weights(a), _weights(b)
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)
+    labels = sorted(p.name for p in (tmp_path / "b" / "labels").iterdir())
+    assert labels == ["n10-k3-pyvrp-0.05s-fleet.jsonl", "n8-k3-pyvrp-0.05s-fleet.jsonl"]
+    assert all(len((tmp_path / "b" / "labels" / n).read_text().splitlines()) == 3 for n in labels)
+    meta = read_checkpoint(b)["meta"]
+    assert meta["algo"] == "imitation" and meta["expert"] == {"solver": "pyvrp", "seconds": 0.05}
+    assert meta["instances_seen"] == 2 * 2 * 4
+    assert set(meta["curve"][-1]["train"]) == {"loss", "agree", "cost", "routes"}
+    # a new run over the same folder solves nothing again
+    before = (tmp_path / "b" / "labels" / labels[1]).read_bytes()
+    (tmp_path / "b" / "state.pt").unlink()
+    train(_imitation(stages=(Stage(8, epochs=1, batch=4),)), tmp_path / "b", log=_quiet, progress=False)
+    assert (tmp_path / "b" / "labels" / labels[1]).read_bytes() == before
+
+
+def test_imitation_needs_a_finite_training_set_and_a_known_expert(tmp_path):
+    with pytest.raises(ValueError, match="give train_instances"):
+        _imitation(train_instances=None)
+    with pytest.raises(ValueError, match="unknown expert"):
+        _imitation(expert="lkh")
+    one = _imitation(stages=(Stage(8, epochs=1, batch=4),))
+    train(one, tmp_path, log=_quiet, progress=False)
+    with pytest.raises(ValueError, match="same expert_seconds"):
+        train(replace(one, stages=(Stage(8, epochs=2, batch=4),), expert_seconds=0.1), tmp_path, resume=True,
+              log=_quiet, progress=False)
