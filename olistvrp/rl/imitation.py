@@ -63,39 +63,21 @@ def fingerprint(batch: SampledBatch, i: int) -> int:
     return int.from_bytes(digest.digest()[:8], "little")
 
 
-def _instance(batch: SampledBatch, i: int):
-    """Instance i of `batch` with the benchmark's fleet budget (`olistvrp.fleet`): the expert keeps to the
-    fleet the evaluation asks for, so the policy does not learn to spend more vehicles."""
-    from olistvrp.fleet import fleet_budgets
-    from olistvrp.instance import Instance
-
-    n = batch.size
-    (budget,) = fleet_budgets(batch.demand[i:i + 1], batch.capacity[i:i + 1])
-    return Instance(name=f"train-{n}-{i}", cost=batch.cost[i], demand=batch.demand[i],
-                    capacity=int(batch.capacity[i]), fleet=budget.fleet, x=batch.xy[i, :, 0], y=batch.xy[i, :, 1])
-
-
 def solve_one(args: tuple[SampledBatch, int, str, float, int]) -> Label:
     """The expert's solution of a one-instance batch, labelled as instance i of the training set
-    (one process's job; the cost is re-computed from the routes)."""
+    (one process's job). The instance gets the benchmark's fleet budget (`SampledBatch.instances`), so the
+    policy does not learn to spend more vehicles than the evaluation allows; the cost is re-computed from
+    the routes (`solvers.solve`)."""
+    from olistvrp.solvers import solve
+
     one, i, expert, seconds, seed = args
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    inst = _instance(one, 0)
-    if expert == "hgs":
-        from olistvrp.solvers import hgs_adapter
-
-        run = hgs_adapter.run(inst, seconds, seed=seed)
-    elif expert == "pyvrp":
-        from olistvrp.solvers import pyvrp_adapter
-
-        run = pyvrp_adapter.run(inst, seconds, seed=seed)
-    else:
-        raise ValueError(f"unknown expert {expert!r}; choose from {', '.join(EXPERTS)}")
-    if run.solution is None:
-        raise RuntimeError(f"the {expert} expert found no solution for training instance {i} in {seconds:g} s")
-    if not run.solution.is_feasible(inst):
-        raise RuntimeError(f"the {expert} expert's solution of training instance {i} is infeasible")
-    return Label(i, fingerprint(one, 0), int(run.solution.cost(inst)), run.solution.routes)
+    (inst,) = one.instances(names=[f"train-{one.size}-{i}"])
+    result = solve(inst, expert, seconds, seed=seed)
+    if result.solution is None or not result.feasible:
+        raise RuntimeError(f"the {expert} expert found no feasible solution for training instance {i} in "
+                           f"{seconds:g} s: {'; '.join(result.errors) or 'no solution returned'}")
+    return Label(i, fingerprint(one, 0), int(result.cost), result.solution.routes)
 
 
 def _line(label: Label) -> str:
@@ -258,7 +240,8 @@ def imitation_update(
     optimizer.step()
     with torch.no_grad():
         agree = ((logits.argmax(dim=2) == ro.actions) & act).sum() / n_act
-    return {"loss": float(loss.detach()), "agree": float(agree), "cost": float((ro.total_cost.double() / batch.scale).mean()),
+    return {"loss": float(loss.detach()), "agree": float(agree),
+            "cost": float((ro.total_cost.double() / batch.scale).mean()),
             "routes": float(ro.n_routes.double().mean())}
 
 
@@ -277,7 +260,8 @@ class LabelledSet:
         sym = np.array([np.array_equal(c, c.T) for c in batch.cost])
         return cls(batch, tuple(labels), sym)
 
-    def draw(self, n: int, rng: np.random.Generator, device: torch.device | str = "cpu") -> tuple[TensorBatch, torch.Tensor]:
+    def draw(self, n: int, rng: np.random.Generator,
+             device: torch.device | str = "cpu") -> tuple[TensorBatch, torch.Tensor]:
         """n labelled instances drawn with replacement, each under a random box symmetry, and the actions of
         one random spelling of each one's expert solution."""
         idx = rng.integers(len(self.labels), size=n)

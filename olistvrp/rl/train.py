@@ -348,11 +348,13 @@ def _log_up_to(path: Path, epochs: int, log: Callable[[str], None]) -> None:
         log(f"{path}: dropped {dropped} line(s) past the saved state (epoch {epochs}); those epochs run again")
 
 
-def _labelled_set(cfg: TrainConfig, size: int, out: Path, progress: bool, log: Callable[[str], None]):
-    """The finite training set of `size` with its expert solutions (solved once, cached in `out`)."""
+def _labelled_set(cfg: TrainConfig, source: Source, size: int, out: Path, progress: bool,
+                  log: Callable[[str], None]):
+    """The finite training set of `size` drawn from `source` with its expert solutions (solved once, cached
+    in `out`)."""
     from olistvrp.rl.imitation import LabelledSet, expert_labels
 
-    train_set = finite_set(make_source(cfg.dataset), size, cfg.train_instances, cfg.seed)
+    train_set = finite_set(source, size, cfg.train_instances, cfg.seed)
     path = out / "labels" / f"n{size}-k{cfg.train_instances}-{cfg.expert}-{cfg.expert_seconds:g}s-fleet.jsonl"
     labels = expert_labels(train_set, path, expert=cfg.expert, seconds=cfg.expert_seconds, seed=cfg.seed,
                            workers=cfg.expert_workers, progress=progress, log=log)
@@ -373,9 +375,10 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
     for path in sweep_temporaries(out, recursive=True):
         log(f"removed {path} (half-written by a killed earlier run)")
     torch.set_num_threads(cfg.threads)
-    source = make_source(cfg.dataset)
+    base_source = make_source(cfg.dataset)
+    source = base_source
     if cfg.train_instances is not None:
-        source = finite_source(source, cfg.train_instances, cfg.seed)
+        source = finite_source(base_source, cfg.train_instances, cfg.seed)
     dev = resolve_device(cfg.device)
     policy = AttentionPolicy(cfg.policy)
     rng = np.random.default_rng(cfg.seed)
@@ -428,7 +431,7 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
                 if group["lr"] != stage.lr:
                     log(f"learning rate {group['lr']:g} -> {stage.lr:g} (from the current configuration)")
                     group["lr"] = stage.lr
-        labelled = _labelled_set(cfg, stage.size, out, progress, log) if cfg.algo == "imitation" else None
+        labelled = _labelled_set(cfg, base_source, stage.size, out, progress, log) if cfg.algo == "imitation" else None
         budget_s = None if stage.minutes is None else stage.minutes * 60
         if budget_s is None and stage.epochs is None:
             raise ValueError(f"stage N={stage.size} has neither minutes nor epochs")
