@@ -20,19 +20,19 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
-from olistvrp.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, EXACT_METHODS
-from olistvrp.instance import Instance, Solution
+from olistvrp.instances.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, EXACT_METHODS
+from olistvrp.core.instance import Instance, Solution
 from olistvrp.roads import ALGORITHMS, METRICS
-from olistvrp.sampling import DEFAULT_CAPACITY
-from olistvrp.splits import DEFAULT_DAYS, DEFAULT_FRACTIONS, DEFAULT_START, WITHOUT_ITEMS_POLICIES
+from olistvrp.instances.sampling import DEFAULT_CAPACITY
+from olistvrp.etl.splits import DEFAULT_DAYS, DEFAULT_FRACTIONS, DEFAULT_START, WITHOUT_ITEMS_POLICIES
 
 if TYPE_CHECKING:  # only for annotations: importing these costs pandas / pyarrow
-    from olistvrp.card import DatasetIdentity
-    from olistvrp.cities import City
+    from olistvrp.instances.card import DatasetIdentity
+    from olistvrp.etl.cities import City
     from olistvrp.evaluation.grid import GridReport
-    from olistvrp.pools import PoolsResult
+    from olistvrp.etl.pools.orders import PoolsResult
     from olistvrp.roads.matrices import MatricesResult
-    from olistvrp.instance_sets import InstanceSetResult
+    from olistvrp.instances.sets import InstanceSetResult
     from olistvrp.solvers.base import SolveResult
 
 PathLike = str | os.PathLike
@@ -170,7 +170,7 @@ StageHook = Callable[[str, BuildResult], None]
 
 
 def resolve_pbf(osm: str | Path | None, city: "City") -> Path:
-    """`osm` as a file, else as a named extract (osrm/extracts.json), else the city preset's extract."""
+    """`osm` as a file, else as a named extract (olistvrp/roads/extracts.json), else the city preset's extract."""
     from olistvrp.roads import extracts
 
     if osm is not None and (str(osm).endswith(".pbf") or Path(osm).exists()):
@@ -186,14 +186,14 @@ def build_pools_stage(out: Path, city: "City | None", seed: int, options: PoolOp
     """Stage `pools`: the raw tables (or your orders) -> located order pools and depots, and their figure.
 
     With your orders and no `city`, the area is the points' bounding box (the returned result's `city`)."""
-    from olistvrp.io import sweep_temporaries
-    from olistvrp.paths import default_raw_dir, resolve_data
-    from olistvrp.pools import plot_pools
+    from olistvrp.core.io import sweep_temporaries
+    from olistvrp.core.paths import default_raw_dir, resolve_data
+    from olistvrp.etl.pools.orders import plot_pools
 
     sweep_temporaries(out)  # half-written files of a killed earlier run
     data = None
     if options.orders is not None:
-        from olistvrp.user_orders import build_user_pools
+        from olistvrp.etl.pools.user import build_user_pools
 
         made = build_user_pools(options.orders, options.depots, out, seed, city=city,
                                 split_fractions=options.split_fractions)
@@ -203,12 +203,12 @@ def build_pools_stage(out: Path, city: "City | None", seed: int, options: PoolOp
         data = resolve_data().describe() if options.raw_dir is None else f"data: --raw-dir {raw_dir}"
         say(data)  # which data was used is said, never silently chosen
         if options.locations == "geolocation":
-            from olistvrp.geolocation_pool import build_geolocation_pools
+            from olistvrp.etl.pools.geolocation import build_geolocation_pools
 
             made = build_geolocation_pools(raw_dir, out, city, seed, geolocation_files=options.geolocation,
                                            split_fractions=options.split_fractions, progress=progress)
         else:
-            from olistvrp.pools import build_pools
+            from olistvrp.etl.pools.orders import build_pools
 
             made = build_pools(raw_dir, out, city, seed, start=options.start, days=options.days,
                                split_fractions=options.split_fractions, split_dates=options.split_dates,
@@ -228,7 +228,7 @@ def build_matrices_stage(out: Path, city: "City", options: MatrixOptions, *, pro
 def build_instances_stage(out: Path, seed: int, options: InstanceOptions, *,
                           progress: bool = True) -> tuple["InstanceSetResult", ...]:
     """Stage `instances`: pools + matrices -> instance files per split and size (no OSRM call)."""
-    from olistvrp.instance_sets import build_instance_sets
+    from olistvrp.instances.sets import build_instance_sets
 
     _, results = build_instance_sets(out, options.sizes, options.counts, seed, options.capacity,
                                      exact=options.fleet_search, node_limit=options.fleet_node_limit,
@@ -238,8 +238,8 @@ def build_instances_stage(out: Path, seed: int, options: InstanceOptions, *,
 
 def _recorded_city(out: Path) -> "City":
     """The area a bring-your-own pools stage chose, for its later stages."""
-    from olistvrp.cities import City
-    from olistvrp.manifest import read_manifest
+    from olistvrp.etl.cities import City
+    from olistvrp.instances.manifest import read_manifest
 
     city = read_manifest(out).get("pools", {}).get("parameters", {}).get("city")
     if city is None:
@@ -274,8 +274,8 @@ def build(
     `on_stage(name, result)` is called after each stage (the command prints
     its summary there).
     """
-    from olistvrp.cities import resolve_city
-    from olistvrp.paths import default_dataset_dir
+    from olistvrp.etl.cities import resolve_city
+    from olistvrp.core.paths import default_dataset_dir
 
     _choice("stage", stage, (*STAGES, "all"))
     user = pools.orders is not None
@@ -303,7 +303,7 @@ def build(
         if on_stage is not None:
             on_stage(name, result)
     if "instances" in stages:
-        from olistvrp.card import write_card
+        from olistvrp.instances.card import write_card
 
         result = replace(result, dataset=write_card(folder))
     return result
@@ -351,7 +351,7 @@ def evaluate(
     from olistvrp.evaluation.backends import make_backend, usable_cores
     from olistvrp.evaluation.grid import GridConfig, run_grid
     from olistvrp.evaluation.store import canonical_tags
-    from olistvrp.registry import load_plugins
+    from olistvrp.core.registry import load_plugins
 
     if workers < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
@@ -405,7 +405,7 @@ def _names(value: Sequence[str] | str) -> tuple[str, ...] | str:
 def _best_known_file(dataset: str, given: PathLike | None, say: Callable[[str], None]) -> Path | None:
     if given is not None:
         return Path(given)
-    from olistvrp.best_known import dataset_best_known_file
+    from olistvrp.instances.best_known import dataset_best_known_file
 
     found = dataset_best_known_file(dataset)
     if found is not None:
@@ -483,10 +483,10 @@ def synth(
     Same seed, same bytes. `distortion` (barrel or pincushion) and `alpha` go
     together; `capacity` replaces the paper's rule (50 up to 150 nodes, else
     uniform 40..80)."""
-    from olistvrp import synthetic
+    from olistvrp.instances import synthetic
     from olistvrp.formats.native import write_native
-    from olistvrp.io import sha256_file
-    from olistvrp.manifest import read_manifest, update_manifest
+    from olistvrp.core.io import sha256_file
+    from olistvrp.instances.manifest import read_manifest, update_manifest
 
     if n < 1:
         raise ValueError(f"--n must be at least 1, got {n}")
@@ -497,7 +497,7 @@ def synth(
     files = dict(read_manifest(out).get("instances", {}).get("files", {}))
     made = []
     for size in sizes:
-        params = {"generator": "olistvrp.synthetic", "size": size, "n": n, "seed": seed, "split": split,
+        params = {"generator": "olistvrp.instances.synthetic", "size": size, "n": n, "seed": seed, "split": split,
                   "distortion": distortion, "alpha": alpha, "capacity": capacity,
                   "capacity_rule": synthetic.capacity_rule(size) if capacity is None else f"fixed {capacity}",
                   "cost_scale": synthetic.COST_SCALE, "cost_unit": synthetic.COST_UNIT}
@@ -533,7 +533,7 @@ def solve(
     its time is charged to the budget; else `initial_solutions`, if any, are
     the starts. `options` go to the solver's adapter.
     """
-    from olistvrp.registry import load_plugins
+    from olistvrp.core.registry import load_plugins
     from olistvrp.solvers import solve as solve_with
 
     load_plugins(tuple(str(p) for p in plugins))

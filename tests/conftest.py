@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from olistvrp.instance import Instance
-from olistvrp.paths import CENTRO_PBF, SAMPLE_DIR
+from olistvrp.core.instance import Instance
+from olistvrp.core.paths import CENTRO_PBF, SAMPLE_DIR
 
 
 def _data_root() -> Path | None:

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from olistvrp.raw import TABLE_FILES
+from olistvrp.etl.raw import TABLE_FILES
 
 CENTER = (-23.533773, -46.625290)
 N_ORDERS = 120

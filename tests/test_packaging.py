@@ -21,19 +21,18 @@ SKIP = ("__pycache__", "*.pyc")
 
 
 def _package_folders() -> dict[Path, str]:
-    """Every folder of the package tree (links followed: olistvrp/baselines, olistvrp/osrm_data) -> its package."""
+    """Every folder of the package tree -> its package."""
     found = {}
-    for folder, dirs, _ in os.walk(ROOT / "olistvrp", followlinks=True):
+    for folder, dirs, _ in os.walk(ROOT / "olistvrp"):
         dirs[:] = [d for d in dirs if not any(fnmatch(d, s) for s in SKIP)]
         found[Path(folder)] = ".".join(Path(folder).relative_to(ROOT).parts)
     return found
 
 
-def test_one_top_level_package_found_through_the_links():
+def test_one_top_level_package_and_no_links_in_it():
     assert CONFIG["packages"]["find"]["include"] == ["olistvrp*"]
-    for link, target in (("baselines", "baselines"), ("osrm_data", "osrm")):
-        path = ROOT / "olistvrp" / link
-        assert path.is_symlink() and path.resolve() == (ROOT / target).resolve()
+    links = [p for p in (ROOT / "olistvrp").rglob("*") if p.is_symlink()]
+    assert links == [], f"links in the package tree: {links}"
 
 
 def test_package_data_names_only_files_that_exist_and_every_data_file_is_named():
@@ -75,13 +74,11 @@ def test_the_wheel_installs_only_olistvrp_and_builds_sao_paulo_from_another_fold
     (wheel,) = wheels.glob("olistvrp-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
     assert {n.split("/")[0] for n in names} == {"olistvrp", f"{wheel.name.split('-py')[0]}.dist-info"}
-    for expected in ("olistvrp/osrm_data/extracts.json", "olistvrp/baselines/deepaco/solver.py",
-                     "olistvrp/baselines/deepaco/checkpoints/synthetic-100.pt", "olistvrp/checkpoints/README.md",
+    for expected in ("olistvrp/roads/extracts.json", "olistvrp/models/deepaco/solver.py",
+                     "olistvrp/models/deepaco/checkpoints/synthetic-100.pt", "olistvrp/checkpoints/README.md",
                      "olistvrp/sample_data/osm/sao-paulo-centro.osm.pbf"):
         assert expected in names
     sources = {f"olistvrp/{p.relative_to(ROOT / 'olistvrp').as_posix()}" for p in (ROOT / "olistvrp").rglob("*.py")}
-    sources |= {f"olistvrp/baselines/{p.relative_to(ROOT / 'baselines').as_posix()}"
-                for p in (ROOT / "baselines").rglob("*.py")}
     assert sources - set(names) == set(), "modules of the tree missing from the wheel"
 
     installed = subprocess.run([*pip, "install", "--no-deps", "--target", str(site), str(wheel)],
@@ -93,7 +90,7 @@ def test_the_wheel_installs_only_olistvrp_and_builds_sao_paulo_from_another_fold
     env = {k: v for k, v in os.environ.items() if k not in ("OLISTVRP_DATA", "PYTHONPATH")}
     env["PYTHONPATH"] = str(site)
     check = ("import importlib.util, olistvrp; from olistvrp import build, evaluate, report, solve, load; "
-             "import olistvrp.baselines.deepaco.solver; from olistvrp.roads.extracts import TABLE; "
+             "import olistvrp.models.deepaco.solver; from olistvrp.roads.extracts import TABLE; "
              "print(olistvrp.__file__); print(TABLE); print(importlib.util.find_spec('baselines'))")
     out = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True, cwd=elsewhere, env=env)
     assert out.returncode == 0, out.stderr[-3000:]

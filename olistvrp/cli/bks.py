@@ -25,9 +25,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from olistvrp import best_known as bk
+    from olistvrp.instances import best_known as bk
     from olistvrp.evaluation.grid import load_instances
-    from olistvrp.manifest import file_table, read_manifest, update_manifest
+    from olistvrp.instances.manifest import file_table, read_manifest, update_manifest
 
     if args.budget <= 0:
         raise ValueError(f"--budget must be positive, got {args.budget:g}")

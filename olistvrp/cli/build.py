@@ -33,7 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from olistvrp.api import build
-    from olistvrp.card import CARD
+    from olistvrp.instances.card import CARD
     from olistvrp.cli import CommandError
     from olistvrp.roads import RoadsError
 

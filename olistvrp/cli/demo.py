@@ -60,7 +60,7 @@ def _step(number: int, text: str) -> float:
 def build_city(folder: Path, n_test: int, seed: int, progress: bool = True) -> Path:
     from olistvrp.api import InstanceOptions, MatrixOptions, PoolOptions, build
     from olistvrp.cli.build import print_stage
-    from olistvrp.paths import data_root, resolve_data
+    from olistvrp.core.paths import data_root, resolve_data
 
     # $OLISTVRP_DATA, else fetched tables, else the embedded sample: said, and stored with the results.
     data = resolve_data()

@@ -18,7 +18,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import olistvrp
-    from olistvrp.io import safe_file_name
+    from olistvrp.core.io import safe_file_name
     from olistvrp.formats.native import group_by_split_size, write_native
 
     instances = olistvrp.load(args.dataset)

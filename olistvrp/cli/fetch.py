@@ -10,8 +10,8 @@ import zipfile
 from pathlib import Path
 
 from olistvrp.cli import CommandError
-from olistvrp.io import atomic_path
-from olistvrp.paths import cache_dir
+from olistvrp.core.io import atomic_path
+from olistvrp.core.paths import cache_dir
 
 KAGGLE_HANDLE = "olistbr/brazilian-ecommerce"
 KAGGLE_URL = "https://www.kaggle.com/api/v1/datasets/download/olistbr/brazilian-ecommerce"
@@ -27,7 +27,7 @@ OFFLINE_HINT = (
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("fetch", help="download the Kaggle Olist tables (kagglehub or plain HTTP) into the cache")
-    p.add_argument("--dest", type=Path, default=None, help="target folder (default: the cache's olist/, see olistvrp.paths)")
+    p.add_argument("--dest", type=Path, default=None, help="target folder (default: the cache's olist/, see olistvrp.core.paths)")
     p.add_argument("--url", default=None,
                    help=f"download this zip over plain HTTP instead of kagglehub (default when no Kaggle credentials: {KAGGLE_URL})")
     p.add_argument("--sha256", default=None, help="expected sha256 of the zip (checked before it is unpacked)")
@@ -71,8 +71,8 @@ def _copy_tables(source_dir: Path, dest: Path) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # Imported here: they pull in requests and pandas, which `olistvrp --help` need not pay for.
-    from olistvrp.download import DownloadError, download
-    from olistvrp.raw import TABLE_FILES, find_sources
+    from olistvrp.etl.download import DownloadError, download
+    from olistvrp.etl.raw import TABLE_FILES, find_sources
 
     dest = args.dest if args.dest is not None else cache_dir() / "olist"
     if not args.force:

@@ -9,8 +9,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from olistvrp.instance import Instance
-from olistvrp.plotting import save_figure
+from olistvrp.core.instance import Instance
+from olistvrp.core.plotting import save_figure
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -92,7 +92,7 @@ def _print(stats: dict[str, dict[str, Any]]) -> None:
 
 
 def plot(instances: Sequence[Instance], path: Path) -> Path:
-    from olistvrp.plotting import pyplot
+    from olistvrp.core.plotting import pyplot
 
     plt = pyplot()
 

@@ -31,7 +31,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def _graph_options(p: argparse.ArgumentParser, required: bool) -> None:
     p.add_argument("--pbf", required=required, default=None, metavar="FILE|NAME",
-                   help="an .osm.pbf file or a named extract from osrm/extracts.json" + ("" if required else " (default sao-paulo-centro)"))
+                   help="an .osm.pbf file or a named extract from olistvrp/roads/extracts.json" + ("" if required else " (default sao-paulo-centro)"))
     p.add_argument("--algorithm", choices=ALGORITHMS, default="mld", help="default mld")
     p.add_argument("--profile", default="car", help="an OSRM profile shipped in the wheel (default car)")
 

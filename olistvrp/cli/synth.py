@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from olistvrp.cli._lists import comma_list
-from olistvrp.distortions import KINDS
+from olistvrp.instances.distortions import KINDS
 
 _sizes = comma_list(int, "integers")
 

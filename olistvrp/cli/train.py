@@ -71,7 +71,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def _deepaco_arguments(p: argparse.ArgumentParser) -> None:
     try:
-        from olistvrp.baselines.deepaco.options import add_arguments
+        from olistvrp.models.deepaco.options import add_arguments
     except ImportError:
         return  # reported when --method deepaco is run
     add_arguments(p)
@@ -89,9 +89,9 @@ def _per_stage(values: list, n: int, name: str) -> list:
 
 
 def earli_config(args: argparse.Namespace):
-    from olistvrp.rl.policy import PolicyConfig
-    from olistvrp.rl.ppo import PPOConfig
-    from olistvrp.rl.train import Stage, TrainConfig
+    from olistvrp.models.earli.policy import PolicyConfig
+    from olistvrp.models.earli.ppo import PPOConfig
+    from olistvrp.models.earli.train import Stage, TrainConfig
 
     sizes = args.sizes
     n = len(sizes)
@@ -136,11 +136,11 @@ def run(args: argparse.Namespace) -> int:
         args.out = Path("runs") / args.method
     if args.method == "deepaco":
         try:
-            from olistvrp.baselines.deepaco.train import run as deepaco_run
+            from olistvrp.models.deepaco.train import run as deepaco_run
         except ImportError as error:
-            raise CommandError(f"--method deepaco is unavailable: cannot import olistvrp.baselines.deepaco.train ({error})") from error
+            raise CommandError(f"--method deepaco is unavailable: cannot import olistvrp.models.deepaco.train ({error})") from error
         return int(deepaco_run(args) or 0)
-    from olistvrp.rl.train import train
+    from olistvrp.models.earli.train import train
 
     cfg = earli_config(args)
     paths = train(cfg, args.out, resume=args.resume, log=lambda m: print(m, file=sys.stderr),

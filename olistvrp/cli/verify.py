@@ -13,7 +13,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from olistvrp.verify import verify_dataset
+    from olistvrp.instances.verify import verify_dataset
 
     verdict = verify_dataset(args.dataset)
     for line in verdict.problems:

@@ -29,10 +29,10 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from olistvrp import __version__
-from olistvrp.card import dataset_key
-from olistvrp.instance import Instance, Solution, check_solution
+from olistvrp.instances.card import dataset_key
+from olistvrp.core.instance import Instance, Solution, check_solution
 from olistvrp.evaluation.backends import JobFailed
-from olistvrp.machine import machine_facts
+from olistvrp.core.machine import machine_facts
 
 NO_INIT = "none"
 INIT_JOB = "olistvrp.evaluation.grid:run_init_job"
@@ -170,7 +170,7 @@ def run_init_job(job: InitJob) -> InitOutcome:
     there were and how many kept within the fleet before gating, the gated
     starts, the one fallback message, and the model checkpoint (earli)."""
     from olistvrp.initializers import get_initializer, verify_result
-    from olistvrp.registry import load_plugins
+    from olistvrp.core.registry import load_plugins
 
     load_plugins(job.plugins)
     start, cpu_start = time.perf_counter(), time.process_time()
@@ -182,7 +182,7 @@ def run_init_job(job: InitJob) -> InitOutcome:
         result = raw
         # `random` means the solver's own start: nothing to gate, no nn fallback.
         if not (name == "random" and not raw.solutions):
-            from olistvrp.baselines.gating import gate
+            from olistvrp.initializers.gating import gate
 
             result = gate(instance, raw)
         outcome = InitOutcome(routes=tuple(s.routes for s in result.solutions), wall_s=float(result.wall_s),
@@ -262,7 +262,7 @@ def _blank_row(job: SolveJob, instance: Instance, budget: float,
 
 def run_solve_job(job: SolveJob) -> SolveOutcome:
     """One solver call (at the largest budget of the job) and the rows it answers."""
-    from olistvrp.registry import load_plugins
+    from olistvrp.core.registry import load_plugins
     from olistvrp.solvers import solve
 
     load_plugins(job.plugins)
@@ -419,7 +419,7 @@ class GridReport:
     skipped_initializers: dict[str, str] = field(default_factory=dict)
     spans: list[tuple[int, float, float]] = field(default_factory=list)  # (pid, start, end) per job
     started_at: float = 0.0  # epoch seconds
-    dataset: str = ""  # what the rows call the dataset (its id@version when built, see olistvrp.card)
+    dataset: str = ""  # what the rows call the dataset (its id@version when built, see olistvrp.instances.card)
 
     @property
     def overhead(self) -> float:
@@ -566,7 +566,7 @@ def run_grid(
 
     from olistvrp.evaluation.store import ResultStore, row_key
 
-    from olistvrp.registry import load_plugins
+    from olistvrp.core.registry import load_plugins
 
     started = time.perf_counter()
     plugins = load_plugins(config.plugins)  # before the names are resolved: they may register some
@@ -584,7 +584,7 @@ def run_grid(
         raise ValueError("no usable solver among those requested" + (f" (skipped: {', '.join(report.skipped_solvers)})" if report.skipped_solvers else ""))
     if not initializers and not all(complete_pipeline(s) for s in solvers):
         raise ValueError("no usable initializer among those requested")
-    # Rows name a built dataset by its id@version (olistvrp.card), not by the path typed.
+    # Rows name a built dataset by its id@version (olistvrp.instances.card), not by the path typed.
     config = GridConfig(**{**asdict(config), "solvers": solvers, "initializers": initializers, "plugins": plugins,
                            "dataset": dataset_key(config.dataset, instances)})
     report.dataset = config.dataset

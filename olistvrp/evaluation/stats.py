@@ -29,7 +29,7 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from olistvrp.instance import Instance, check_solution
+from olistvrp.core.instance import Instance, check_solution
 
 UNIT = ["dataset", "instance"]  # what a CI resamples over
 BASELINE = "random"

@@ -33,7 +33,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from olistvrp.io import atomic_path, sweep_temporaries, write_json_atomic
+from olistvrp.core.io import atomic_path, sweep_temporaries, write_json_atomic
 
 # The row key: a stored row with this key is a finished run.
 KEY_COLUMNS = ("dataset", "instance", "solver", "initializer", "budget_s", "seed", "tags")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from olistvrp.instance import Instance
+from olistvrp.core.instance import Instance
 
 
 def load_any(path: str | Path) -> list[Instance]:

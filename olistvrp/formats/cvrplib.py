@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import vrplib
 
-from olistvrp.instance import Instance, Solution
+from olistvrp.core.instance import Instance, Solution
 
 
 def read_vrplib_file(path: str | Path, what: str, *, solution: bool = False,

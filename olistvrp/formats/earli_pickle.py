@@ -6,7 +6,7 @@
     capacities      (P,)
 
 What the format cannot hold is rebuilt on read, and the provenance says so:
-the fleet budget (olistvrp.fleet rule), names (`<file stem>-<index>`), city,
+the fleet budget (olistvrp.instances.fleet rule), names (`<file stem>-<index>`), city,
 split, cost unit, seed and lat/lng (unknown). We write `positions` as the
 local x, y and the costs as int64; float costs in published files are rounded
 to the nearest integer on read (stated in the provenance when any changed).
@@ -24,9 +24,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from olistvrp.fleet import fleet_budget
-from olistvrp.instance import Instance
-from olistvrp.io import write_bytes_atomic
+from olistvrp.instances.fleet import fleet_budget
+from olistvrp.core.instance import Instance
+from olistvrp.core.io import write_bytes_atomic
 
 KEYS = ("positions", "distance_matrix", "demands", "capacities")
 _ALLOWED = {
@@ -98,7 +98,7 @@ def read_pickle(path: str | Path, *, exact_fleet: bool | str = "bnb") -> list[In
         fb = fleet_budget(dem[i].astype(np.int64), int(cap[i]), exact=exact_fleet)
         prov = {
             "format": "earli-pickle", "source": path.name, "index": i,
-            "rebuilt_on_read": "name, fleet (olistvrp.fleet rule), city, split, cost_unit, seed, lat/lng unknown",
+            "rebuilt_on_read": "name, fleet (olistvrp.instances.fleet rule), city, split, cost_unit, seed, lat/lng unknown",
             **fb.provenance(),
         }
         if rounded_cost:

@@ -29,8 +29,8 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from olistvrp.instance import Instance
-from olistvrp.io import atomic_path, safe_file_name
+from olistvrp.core.instance import Instance
+from olistvrp.core.io import atomic_path, safe_file_name
 
 FORMAT = "olistvrp-native"
 VERSION = 1

@@ -24,8 +24,8 @@ import numpy as np
 import vrplib
 
 from olistvrp.formats.cvrplib import read_vrplib_file
-from olistvrp.instance import Instance
-from olistvrp.io import atomic_path, safe_file_name
+from olistvrp.core.instance import Instance
+from olistvrp.core.io import atomic_path, safe_file_name
 
 MARKER = "OLISTVRP_FORMAT"
 VERSION = 1

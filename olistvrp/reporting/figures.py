@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from olistvrp.evaluation import stats
-from olistvrp.plotting import pyplot
+from olistvrp.core.plotting import pyplot
 
 plt = pyplot()
 

@@ -14,9 +14,9 @@ import pandas as pd
 
 from olistvrp.evaluation import stats
 from olistvrp.evaluation.store import read_results
-from olistvrp.io import sweep_temporaries, write_bytes_atomic
-from olistvrp.machine import describe
-from olistvrp.plotting import save_figure_formats
+from olistvrp.core.io import sweep_temporaries, write_bytes_atomic
+from olistvrp.core.machine import describe
+from olistvrp.core.plotting import save_figure_formats
 from olistvrp.reporting import figures
 from olistvrp.reporting.maps import RoadGeometry
 

@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 from typing import Sequence
 
-from olistvrp.io import write_json_atomic
+from olistvrp.core.io import write_json_atomic
 
 MAX_WAYPOINTS = 100  # per Route request; longer routes are asked in pieces
 

@@ -1,7 +1,7 @@
-"""Named OSM extracts (osrm/extracts.json): find, download, verify, clip.
+"""Named OSM extracts (olistvrp/roads/extracts.json): find, download, verify, clip.
 
 A name resolves to a local copy under $OLISTVRP_DATA when the table has one
-and it is there, else to a download into `<cache>/osm/` (olistvrp.download:
+and it is there, else to a download into `<cache>/osm/` (olistvrp.etl.download:
 streamed into `<file>.part`, resumed with an HTTP Range request, moved into
 place only after the sha256, when pinned, matches). Big regional extracts
 are clipped to the city box with pyosmium before OSRM sees them.
@@ -16,12 +16,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import urlparse
 
-from olistvrp.io import atomic_path, sha256_file
-from olistvrp.paths import SAMPLE_DIR, cache_dir, data_root
+from olistvrp.core.io import atomic_path, sha256_file
+from olistvrp.core.paths import SAMPLE_DIR, cache_dir, data_root
 from olistvrp.roads import RoadsError
 
-# osrm/extracts.json, package data of olistvrp (olistvrp/osrm_data links to the repository's osrm/).
-TABLE = Path(__file__).resolve().parents[1] / "osrm_data" / "extracts.json"
+# The table of named extracts is package data, beside this module.
+TABLE = Path(__file__).resolve().parent / "extracts.json"
 
 
 class DownloadError(RoadsError):
@@ -74,11 +74,11 @@ def get_extract(name: str, path: Path = TABLE) -> Extract:
 
 
 def fetch(url: str, dest: Path, sha256: str | None, progress: bool = True) -> Path:
-    """olistvrp.download.download (streamed, resumable, checksummed), with the road tooling's error type.
+    """olistvrp.etl.download.download (streamed, resumable, checksummed), with the road tooling's error type.
 
     Offline it fails at once (5 s connect timeout, no retry) and says what to do instead.
     """
-    from olistvrp import download as dl
+    from olistvrp.etl import download as dl
 
     try:
         return dl.download(url, dest, sha256, progress=progress)

@@ -7,15 +7,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from olistvrp.plotting import save_figure
-from olistvrp.splits import SPLITS
+from olistvrp.core.plotting import save_figure
+from olistvrp.etl.splits import SPLITS
 
 COLOURS = {"train": "tab:blue", "val": "tab:orange", "test": "tab:green"}
 
 
 def plot_matrices(out_dir: str | Path, max_snap_m: float | None, cost_unit: str, path: str | Path | None = None) -> Path:
     """Three panels: map of kept / dropped points, snap distances (osrm only), cost histogram per split."""
-    from olistvrp.plotting import pyplot
+    from olistvrp.core.plotting import pyplot
 
     plt = pyplot()
 

@@ -27,13 +27,13 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from olistvrp.io import atomic_path, sha256_file, sweep_temporaries, write_npy_atomic
-from olistvrp.manifest import update_manifest
+from olistvrp.core.io import atomic_path, sha256_file, sweep_temporaries, write_npy_atomic
+from olistvrp.instances.manifest import update_manifest
 from olistvrp.roads import METRICS
 from olistvrp.roads.figures import plot_matrices
 from olistvrp.roads.flying import flying_matrix, to_int32
 from olistvrp.roads.table import ROUNDING, OsrmUnavailable, TableClient, full_matrix
-from olistvrp.splits import SPLITS
+from olistvrp.etl.splits import SPLITS
 
 POOL_COLUMNS = ("order_id", "lat", "lng", "x", "y", "demand")
 DEPOT_COLUMNS = ("seller_id", "lat", "lng", "x", "y")

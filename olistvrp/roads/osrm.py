@@ -26,8 +26,8 @@ from pathlib import Path
 import requests
 from tqdm import tqdm
 
-from olistvrp.io import pid_alive, sha256_file, write_json_atomic
-from olistvrp.paths import cache_dir
+from olistvrp.core.io import pid_alive, sha256_file, write_json_atomic
+from olistvrp.core.paths import cache_dir
 from olistvrp.roads import ALGORITHMS, RoadsError
 
 OSRM_VERSION = "26.10.0"

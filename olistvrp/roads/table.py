@@ -23,7 +23,7 @@ import numpy as np
 import requests
 from tqdm import tqdm
 
-from olistvrp.io import write_npy_atomic
+from olistvrp.core.io import write_npy_atomic
 from olistvrp.roads import RoadsError
 from olistvrp.roads.flying import round_half_up, to_int32  # noqa: F401 (re-exported: the rounding rule of road costs)
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pandas as pd
 
-# sao-paulo-centro.osm.pbf header box (osrm/extracts.json): min_lng, min_lat, max_lng, max_lat
+# sao-paulo-centro.osm.pbf header box (olistvrp/roads/extracts.json): min_lng, min_lat, max_lng, max_lat
 BOX = (-46.7081, -23.5954, -46.5818, -23.4643)
 TABLES = ("customers", "geolocation", "order_items", "orders", "products", "sellers")
 

@@ -15,8 +15,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
-from olistvrp.instance import Instance, Solution, check_solution
-from olistvrp.registry import Registry, SolverFacts, Unavailable
+from olistvrp.core.instance import Instance, Solution, check_solution
+from olistvrp.core.registry import Registry, SolverFacts, Unavailable
 
 Trace = tuple[tuple[float, int], ...]
 
@@ -190,7 +190,7 @@ SOLVERS.register("pyvrp", "olistvrp.solvers.pyvrp_adapter:run", SolverFacts(answ
 SOLVERS.register("hgs", "olistvrp.solvers.hgs_adapter:run", SolverFacts(answers_budgets=False, start_use="population"))
 SOLVERS.register("ortools", "olistvrp.solvers.ortools_adapter:run", SolverFacts(answers_budgets=True))
 SOLVERS.register("cuopt", "olistvrp.solvers.cuopt_adapter:run")
-SOLVERS.register("deepaco", "olistvrp.baselines.deepaco.solver:solve_deepaco", SolverFacts(complete_pipeline=True))
+SOLVERS.register("deepaco", "olistvrp.models.deepaco.solver:solve_deepaco", SolverFacts(complete_pipeline=True))
 
 SolverUnavailable = Unavailable
 

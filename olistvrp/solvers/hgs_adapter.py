@@ -33,7 +33,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from olistvrp.instance import Instance, Solution
+from olistvrp.core.instance import Instance, Solution
 from olistvrp.solvers.base import SolverRun
 
 try:

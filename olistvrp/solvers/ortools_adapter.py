@@ -15,7 +15,7 @@ import importlib.metadata
 import time
 from typing import Any, Sequence
 
-from olistvrp.instance import Instance, Solution
+from olistvrp.core.instance import Instance, Solution
 from olistvrp.solvers.base import SolverRun
 
 try:

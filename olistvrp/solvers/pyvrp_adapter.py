@@ -17,8 +17,8 @@ from typing import Any, Sequence
 import numpy as np
 import pyvrp as _pyvrp
 
-from olistvrp.instance import Instance, Solution
-from olistvrp.pyvrp_data import from_pyvrp, problem_data, to_pyvrp
+from olistvrp.core.instance import Instance, Solution
+from olistvrp.core.pyvrp_data import from_pyvrp, problem_data, to_pyvrp
 from olistvrp.solvers.base import SolverRun
 
 

@@ -8,13 +8,13 @@ from pathlib import Path
 import pytest
 
 import olistvrp
-from olistvrp import best_known as bk
+from olistvrp.instances import best_known as bk
 from olistvrp.cli import main
 from olistvrp.evaluation.stats import read_best_known
 from olistvrp.formats.cvrplib import read_cvrplib_solution
 from olistvrp.formats.earli_pickle import write_pickle
-from olistvrp.instance import check_solution
-from olistvrp.verify import verify_dataset
+from olistvrp.core.instance import check_solution
+from olistvrp.instances.verify import verify_dataset
 
 
 @pytest.fixture
@@ -46,7 +46,7 @@ def test_bks_writes_checked_solutions_and_resumes(dataset: Path, capsys: pytest.
 
 
 def test_a_worse_run_keeps_the_reference(tmp_path: Path, small_instance) -> None:
-    from olistvrp.instance import Solution
+    from olistvrp.core.instance import Solution
 
     folder = tmp_path / "ref"
     folder.mkdir()

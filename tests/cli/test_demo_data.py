@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from olistvrp import paths
+from olistvrp.core import paths
 from olistvrp.cli import main
 from olistvrp.evaluation.store import read_results
-from olistvrp.verify import verify_dataset
+from olistvrp.instances.verify import verify_dataset
 
 pytestmark = [pytest.mark.osrm, pytest.mark.slow]
 

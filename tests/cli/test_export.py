@@ -1,6 +1,6 @@
 import olistvrp
 from olistvrp.cli import main
-from olistvrp.instance import instance_differences
+from olistvrp.core.instance import instance_differences
 
 
 def test_export_vrplib_pickle_native_round_trips(tmp_path):

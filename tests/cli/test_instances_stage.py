@@ -96,7 +96,7 @@ def test_missing_matrices_stage_is_named(tmp_path, capsys):
 
 
 def test_sets_larger_than_a_chunk_are_streamed(tmp_path, monkeypatch):
-    import olistvrp.instance_sets as instance_sets
+    import olistvrp.instances.sets as instance_sets
 
     monkeypatch.setattr(instance_sets, "CHUNK", 2)
     _write_matrices_stage(tmp_path)

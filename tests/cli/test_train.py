@@ -57,7 +57,7 @@ def test_deepaco_import_failure_is_reported_clearly(monkeypatch):
     import sys
 
     args = _parse("--method", "deepaco")
-    monkeypatch.setitem(sys.modules, "olistvrp.baselines.deepaco.train", None)  # makes the import raise ImportError
+    monkeypatch.setitem(sys.modules, "olistvrp.models.deepaco.train", None)  # makes the import raise ImportError
     with pytest.raises(CommandError, match="--method deepaco is unavailable"):
         cli_train.run(args)
 

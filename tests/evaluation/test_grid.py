@@ -67,7 +67,7 @@ def test_rows_trace_answers_and_skips(reference, dataset):
     for _, row in full.iterrows():
         inst = make_random_instance(size=8, seed=int(row["instance"].split("-")[1]))
         routes = json.loads(row["routes"])
-        from olistvrp.instance import Solution
+        from olistvrp.core.instance import Solution
 
         assert Solution(tuple(map(tuple, routes))).cost(inst) == row["cost"]
     # The initializer is charged once per (instance, seed): same init_s on every row of that start.
@@ -105,7 +105,7 @@ def test_resume_after_sigkill_gives_the_same_rows(reference, dataset, tmp_path):
 
 def _nn_start_job(init_s: float, budgets: tuple[float, ...]):
     """A pyvrp job on a tiny instance whose nearest-neighbour start took `init_s` seconds."""
-    from olistvrp.baselines.nearest import nearest_neighbour
+    from olistvrp.initializers.nearest import nearest_neighbour
 
     inst = make_random_instance(size=8, seed=3)
     nn = nearest_neighbour(inst)
@@ -199,14 +199,14 @@ def test_failed_jobs_become_rows_with_the_reason():
 
 @pytest.fixture
 def tiny_checkpoint(tmp_path):
-    from olistvrp.rl.checkpoint import save_checkpoint
-    from tests.rl.conftest import tiny_policy
+    from olistvrp.models.earli.checkpoint import save_checkpoint
+    from tests.models.earli.conftest import tiny_policy
 
     return save_checkpoint(tmp_path / "tiny-earli.pt", tiny_policy(seed=1), {"kind": "synthetic", "size": 20})
 
 
 def test_earli_is_gated_once_in_the_harness_and_its_checkpoint_recorded(tiny_checkpoint):
-    from olistvrp.rl.checkpoint import checkpoint_identity
+    from olistvrp.models.earli.checkpoint import checkpoint_identity
 
     inst = make_random_instance(size=20, seed=4, capacity=30).replace(fleet=1)  # no start keeps within 1 route
     init = grid.run_init_job(grid.InitJob("i", "d", inst, "earli", 0, 4, 1.0,

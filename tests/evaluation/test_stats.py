@@ -12,7 +12,7 @@ from scipy.stats import bootstrap
 
 from olistvrp.evaluation import stats
 from olistvrp.evaluation.store import read_results
-from olistvrp.instance import solution_cost
+from olistvrp.core.instance import solution_cost
 from tests.conftest import make_random_instance
 
 ROOT = Path(__file__).resolve().parents[2]

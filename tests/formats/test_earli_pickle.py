@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import olistvrp
-from olistvrp import synthetic
+from olistvrp.instances import synthetic
 from olistvrp.formats.earli_pickle import read_pickle, write_pickle
-from olistvrp.instance import instance_differences
+from olistvrp.core.instance import instance_differences
 
 
 def test_round_trip_keeps_what_the_format_holds(tmp_path):

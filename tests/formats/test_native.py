@@ -6,9 +6,9 @@ import pandas as pd
 import pytest
 
 import olistvrp
-from olistvrp import synthetic
+from olistvrp.instances import synthetic
 from olistvrp.formats.native import load_native, read_native_meta, write_native
-from olistvrp.instance import instance_differences
+from olistvrp.core.instance import instance_differences
 from tests.conftest import make_random_instance
 
 

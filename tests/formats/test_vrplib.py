@@ -3,9 +3,9 @@ import pytest
 import vrplib
 
 import olistvrp
-from olistvrp import synthetic
+from olistvrp.instances import synthetic
 from olistvrp.formats.vrplib import is_olistvrp_export, read_vrplib, write_vrplib, write_vrplib_folder
-from olistvrp.instance import instance_differences
+from olistvrp.core.instance import instance_differences
 from tests.conftest import make_random_instance
 
 

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 import olistvrp
 from olistvrp.formats.native import write_native
 from olistvrp.formats.vrplib import write_vrplib
-from olistvrp.raw import TABLE_FILES, read_raw
+from olistvrp.etl.raw import TABLE_FILES, read_raw
 from tests.conftest import make_random_instance
 from tests.olist_tables import write_raw
 

@@ -93,8 +93,8 @@ def test_pools_stage_killed_mid_write_resumes_to_the_same_files(tmp_path):
 
 TRAIN = """
 import dataclasses, sys
-from olistvrp.baselines.deepaco.train import train
-from tests.baselines.deepaco.test_train import TINY
+from olistvrp.models.deepaco.train import train
+from tests.models.deepaco.test_train import TINY
 train("synthetic", 12, sys.argv[1], seed=5, minutes=0, config=dataclasses.replace(TINY, epochs=int(sys.argv[2])),
       progress=False, resume=True)
 """

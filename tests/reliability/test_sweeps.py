@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.test_io import KILLED_WRITER
+from tests.core.test_io import KILLED_WRITER
 
 
 def _killed_writers_temporary(target: Path) -> Path:
@@ -32,8 +32,8 @@ def _reaped_pid() -> int:
 
 @pytest.mark.slow
 def test_deepaco_training_sweeps_a_killed_runs_temporaries(tmp_path):
-    from olistvrp.baselines.deepaco.train import train
-    from tests.baselines.deepaco.test_train import TINY
+    from olistvrp.models.deepaco.train import train
+    from tests.models.deepaco.test_train import TINY
 
     left = _killed_writers_temporary(tmp_path / "synthetic-12-deepaco-state.pt")
     train("synthetic", 12, tmp_path, seed=5, minutes=0, config=dataclasses.replace(TINY, epochs=1), progress=False)
@@ -78,7 +78,7 @@ def test_a_report_killed_between_its_renames_gets_its_old_folder_back(tmp_path):
 
 
 def test_the_best_known_writers_sweep_a_killed_writers_temporaries(tmp_path):
-    from olistvrp import best_known as bk
+    from olistvrp.instances import best_known as bk
 
     for write in (lambda: bk.merge_published(tmp_path, {}),
                   lambda: bk.improve([], tmp_path, "pyvrp", 1.0, say=lambda m: None, progress=False)):

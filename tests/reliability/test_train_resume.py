@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from olistvrp.rl.checkpoint import read_checkpoint
+from olistvrp.models.earli.checkpoint import read_checkpoint
 from tests.reliability.test_kill_resume import _children_of
 
 pytestmark = pytest.mark.slow
@@ -30,9 +30,9 @@ WALL_CLOCK = {"train_minutes", "seconds_trained"}  # the only fields that legiti
 # the worst moment, with a half-written temporary and a log one epoch ahead of the state.
 KILLED_AT_THE_4TH_STATE_WRITE = """
 import os, sys
-import olistvrp.rl.train as train
+import olistvrp.models.earli.train as train
 from olistvrp.cli import main
-from olistvrp.io import atomic_path
+from olistvrp.core.io import atomic_path
 
 real, writes = train.save_checkpoint, []
 

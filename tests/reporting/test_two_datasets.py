@@ -14,7 +14,7 @@ import pytest
 
 from olistvrp.evaluation.store import read_results
 from olistvrp.formats.native import write_native
-from olistvrp.machine import cpu_model
+from olistvrp.core.machine import cpu_model
 from olistvrp.reporting.index import write_report
 from tests.conftest import make_random_instance
 

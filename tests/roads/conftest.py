@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from olistvrp.cities import PRESETS
+from olistvrp.etl.cities import PRESETS
 from olistvrp.roads import osrm
 from olistvrp.roads.table import TableClient
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from olistvrp.paths import SAMPLE_DIR
+from olistvrp.core.paths import SAMPLE_DIR
 from olistvrp.roads import extracts
 from tests.local_http import Behaviour, closed_port, serve
 
@@ -77,7 +77,7 @@ def test_http_errors_are_named(tmp_path: Path) -> None:
 def test_table_entries_are_valid() -> None:
     table = extracts.load_table()
     assert {"sao-paulo-centro", "rio-de-janeiro", "sao-paulo", "porto-alegre"} <= set(table)
-    from olistvrp.cities import PRESETS
+    from olistvrp.etl.cities import PRESETS
 
     for city in PRESETS.values():
         assert city.extract in table, city.name

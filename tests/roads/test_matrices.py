@@ -193,7 +193,7 @@ def _two_islands(path: Path) -> Path:
 
 
 def test_unroutable_points_are_dropped_not_zeroed(tmp_path: Path, osrm_bins: Path) -> None:
-    from olistvrp.cities import PRESETS
+    from olistvrp.etl.cities import PRESETS
 
     pbf = _two_islands(tmp_path / "islands.osm.pbf")
     city = PRESETS["sao-paulo"]
@@ -228,7 +228,7 @@ def test_unroutable_points_are_dropped_not_zeroed(tmp_path: Path, osrm_bins: Pat
 
 def test_a_failed_extract_check_leaves_good_matrices_trusted(tmp_path: Path, geo_points) -> None:
     from olistvrp.roads import RoadsError
-    from olistvrp.sampling import PoolSampler
+    from olistvrp.instances.sampling import PoolSampler
 
     folder = write_pools(tmp_path / "ds", geo_points, SIZES)
     build_matrices(folder, "haversine", progress=False)

@@ -7,10 +7,10 @@ import functools
 import numpy as np
 import pytest
 
-from olistvrp.instance import Instance, Solution
+from olistvrp.core.instance import Instance, Solution
 from olistvrp.solvers import SOLVERS, get_solver, register_solver, solve
 from olistvrp.solvers.base import OVERSHOOT_NOTE_S, budget_tolerance_s
-from olistvrp.synthetic import generate
+from olistvrp.instances.synthetic import generate
 from tests.conftest import make_random_instance
 
 

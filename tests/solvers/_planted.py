@@ -1,7 +1,7 @@
 """Planted adapters for verifier tests: solvers that lie in ways no real solver
 can be made to (a wrong cost, a trace better than the answer, a dropped customer)."""
 
-from olistvrp.instance import Solution
+from olistvrp.core.instance import Solution
 from olistvrp.solvers.base import SolverRun
 
 

@@ -3,7 +3,7 @@ import json
 import numpy as np
 import pytest
 
-from olistvrp.instance import Solution
+from olistvrp.core.instance import Solution
 from olistvrp.solvers import (
     SOLVERS,
     SolveResult,
@@ -17,7 +17,7 @@ from olistvrp.solvers import (
     solver_status,
     verify,
 )
-from olistvrp.registry import SolverFacts
+from olistvrp.core.registry import SolverFacts
 from tests.conftest import make_random_instance
 
 

@@ -6,8 +6,8 @@ import argparse
 
 from olistvrp.api import BuildResult, InstanceOptions
 from olistvrp.cli._lists import comma_list
-from olistvrp.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, EXACT_METHODS
-from olistvrp.sampling import DEFAULT_CAPACITY
+from olistvrp.instances.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, EXACT_METHODS
+from olistvrp.instances.sampling import DEFAULT_CAPACITY
 
 # Sizes count nodes including the depot.
 _sizes = comma_list(int, "sizes (nodes including the depot)", minimum=2)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from olistvrp.api import BuildResult, MatrixOptions
-from olistvrp.manifest import format_funnel
+from olistvrp.instances.manifest import format_funnel
 from olistvrp.roads import ALGORITHMS, METRICS
 
 
@@ -14,7 +14,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--metric", choices=METRICS, default="osrm",
                    help="osrm: driving seconds (default); haversine / euclidean: straight-line metres, an explicit choice")
     g.add_argument("--osm", default=None, metavar="FILE|NAME",
-                   help="an .osm.pbf file, or a named extract from osrm/extracts.json (default: the city preset's)")
+                   help="an .osm.pbf file, or a named extract from olistvrp/roads/extracts.json (default: the city preset's)")
     g.add_argument("--max-snap-m", type=float, default=200.0,
                    help="drop points farther than this from the road network (default 200 m)")
     g.add_argument("--algorithm", choices=ALGORITHMS, default="mld", help="OSRM algorithm (default mld)")

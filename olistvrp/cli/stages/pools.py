@@ -7,9 +7,9 @@ import sys
 from pathlib import Path
 
 from olistvrp.cli._lists import comma_list
-from olistvrp.manifest import format_funnel
+from olistvrp.instances.manifest import format_funnel
 from olistvrp.api import LOCATIONS, BuildResult, PoolOptions
-from olistvrp.splits import DEFAULT_DAYS, DEFAULT_START, WITHOUT_ITEMS_POLICIES
+from olistvrp.etl.splits import DEFAULT_DAYS, DEFAULT_START, WITHOUT_ITEMS_POLICIES
 
 _floats = comma_list(float, "numbers")
 
@@ -61,7 +61,7 @@ def summary(result: BuildResult, options: PoolOptions) -> None:
         print(f"\narea {city.name}: centre {city.lat:.5f},{city.lng:.5f}, box {city.box_km:.2f} km; "
               f"splits {made.split_rule}")
     elif options.locations == "geolocation":
-        from olistvrp.geolocation_pool import LOCATIONS_NOTE
+        from olistvrp.etl.pools.geolocation import LOCATIONS_NOTE
 
         print(format_funnel(list(made.funnel), title=f"geolocation points ({city.name})"))
         print()

@@ -1,0 +1,234 @@
+"""Reference results of a dataset: a best-known cost per instance, each backed by a
+`.sol` file whose routes were checked by `check_solution` and whose cost was
+re-computed from the instance's matrix.
+
+Layout, inside the dataset folder (or `<file stem>-best-known/` beside a file):
+
+    best-known/best-known.csv   name,cost,solver,budget_s,seed,source,sol
+    best-known/<instance>.sol   VRPLIB solution: `Route #k: ...` lines and `Cost C`
+
+Both forms are what `olistvrp report --best-known` and `olistvrp evaluate
+--best-known` read. A rerun keeps the lower cost per instance and skips
+instances already solved with the same solver, budget and seed, so killed work
+resumes. Published best-known costs (the EARLI release's CSV, for its pickle
+files) enter the table as `source=published`, without routes.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterable, Mapping, Sequence
+
+from olistvrp.core.instance import Instance, Solution, check_solution
+from olistvrp.core.io import safe_file_name, sweep_temporaries, write_bytes_atomic
+
+FOLDER = "best-known"
+TABLE = "best-known.csv"
+FIELDS = ("name", "cost", "solver", "budget_s", "seed", "source", "sol")
+# Column names a published best-known CSV may use (checked in this order).
+NAME_COLUMNS = ("name", "instance", "instance_name", "problem_name")
+INDEX_COLUMNS = ("index", "instance_id", "problem", "problem_id", "idx", "id")
+COST_COLUMNS = ("cost", "bks", "best_cost", "best_known", "best_known_cost", "objective", "obj")
+
+
+@dataclass(frozen=True)
+class Entry:
+    name: str
+    cost: float  # an integer for solved entries; published costs are kept as published
+    solver: str
+    budget_s: float
+    seed: int
+    source: str  # "solved" (routes in `sol`, checked) or "published" (cost only)
+    sol: str = ""  # file name of the .sol inside the folder, "" when there are no routes
+
+
+def reference_dir(dataset: str | Path) -> Path:
+    dataset = Path(dataset)
+    return dataset / FOLDER if dataset.is_dir() else dataset.with_name(f"{dataset.stem}-{FOLDER}")
+
+
+def dataset_best_known_file(dataset: str | Path) -> Path | None:
+    """The dataset's best-known table when `olistvrp bks` wrote one."""
+    path = reference_dir(dataset) / TABLE
+    return path if path.is_file() else None
+
+
+# -- the table -----------------------------------------------------------------------
+
+
+def read_table(path: str | Path) -> dict[str, Entry]:
+    path = Path(path)
+    if not path.exists():
+        return {}
+    rows = list(csv.DictReader(io.StringIO(path.read_text())))
+    missing = [f for f in FIELDS if rows and f not in rows[0]]
+    if missing:
+        raise ValueError(f"{path}: missing column(s) {missing}; expected {','.join(FIELDS)}")
+    table = {}
+    for line, row in enumerate(rows, 2):
+        try:
+            entry = Entry(row["name"], _number(row["cost"]), row["solver"], float(row["budget_s"]), int(row["seed"]),
+                          row["source"], row["sol"])
+        except ValueError as error:
+            raise ValueError(f"{path}: row {line}: {error}") from None
+        table[entry.name] = entry
+    return table
+
+
+def _number(value: str | float) -> float:
+    """An integral cost as int (so it prints without a decimal point), else the float."""
+    number = float(value)
+    return int(number) if number.is_integer() else number
+
+
+def table_bytes(entries: Iterable[Entry]) -> bytes:
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(FIELDS)
+    for e in sorted(entries, key=lambda e: e.name):
+        writer.writerow([e.name, _number(e.cost), e.solver, f"{e.budget_s:g}", e.seed, e.source, e.sol])
+    return out.getvalue().encode()
+
+
+def solution_text(solution: Solution, cost: int) -> str:
+    lines = [f"Route #{k + 1}: {' '.join(str(c) for c in route)}" for k, route in enumerate(solution.routes) if route]
+    return "\n".join([*lines, f"Cost {cost}", ""])
+
+
+def check_entry(instance: Instance, solution: Solution, cost: int) -> list[str]:
+    """Why a solution cannot serve as the instance's reference (empty when it can)."""
+    problems = check_solution(instance, solution)
+    if not problems and solution.cost(instance) != cost:
+        problems.append(f"stated cost {cost} != {solution.cost(instance)} re-computed from the matrix")
+    return problems
+
+
+# -- solving ---------------------------------------------------------------------------
+
+
+def _open(folder: str | Path) -> Path:
+    """The reference folder, made if new, without the temporaries of writers killed mid-write."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    sweep_temporaries(folder)
+    return folder
+
+
+def improve(
+    instances: Sequence[Instance],
+    folder: str | Path,
+    solver: str,
+    budget_s: float,
+    seed: int = 0,
+    *,
+    say: Callable[[str], None] = print,
+    progress: bool = True,
+) -> dict[str, Entry]:
+    """Solve every instance not yet solved with (solver, budget, seed); keep the best entry each;
+    write each .sol and the table atomically as it goes. Returns the table."""
+    from tqdm import tqdm
+
+    from olistvrp.solvers.base import solve
+
+    folder = _open(folder)
+    table = read_table(folder / TABLE)
+    done = _runs(folder)
+    todo = [i for i in instances if (i.name, solver, float(budget_s), int(seed)) not in done]
+    say(f"bks: {len(instances)} instances, {len(instances) - len(todo)} already solved with {solver} "
+        f"at {budget_s:g} s seed {seed}; {len(todo)} to solve into {folder}")
+    for instance in tqdm(todo, desc=f"bks {solver} {budget_s:g} s", unit="inst", disable=not progress):
+        result = solve(instance, solver, budget_s, seed=seed)
+        # A reference needs a correct solution, not a punctual one: a run past its nominal budget
+        # (a loaded machine) is flagged `over_budget` but still verifies, and counts here.
+        if result.solution is None or not result.feasible or not result.verified:
+            say(f"bks: {instance.name}: no verified feasible solution ({'; '.join(result.errors) or 'none found'})")
+            continue
+        cost = int(result.cost)
+        problems = check_entry(instance, result.solution, cost)
+        if problems:  # `solve` verifies too; a second, independent look before it becomes a reference
+            say(f"bks: {instance.name}: solution rejected: {'; '.join(problems)}")
+            continue
+        old = table.get(instance.name)
+        improved = old is None or cost < old.cost
+        if improved:
+            entry = Entry(instance.name, cost, solver, float(budget_s), int(seed), "solved",
+                          safe_file_name(instance.name, "instance name") + ".sol")
+            write_bytes_atomic(folder / entry.sol, solution_text(result.solution, cost).encode())
+            table[instance.name] = entry
+            write_bytes_atomic(folder / TABLE, table_bytes(table.values()))
+        _remember(folder, instance.name, solver, budget_s, seed, cost, improved)
+    return table
+
+
+RUNS = "runs.csv"  # every run made, also those that did not improve: what a rerun skips
+
+
+def _remember(folder: Path, name: str, solver: str, budget_s: float, seed: int, cost: int, improved: bool) -> None:
+    path = folder / RUNS
+    text = path.read_text() if path.exists() else "name,solver,budget_s,seed,cost,improved\n"
+    text += f"{name},{solver},{budget_s:g},{seed},{cost},{int(improved)}\n"
+    write_bytes_atomic(path, text.encode())
+
+
+def _runs(folder: Path) -> set[tuple[str, str, float, int]]:
+    path = folder / RUNS
+    if not path.exists():
+        return set()
+    return {(r["name"], r["solver"], float(r["budget_s"]), int(r["seed"]))
+            for r in csv.DictReader(io.StringIO(path.read_text()))}
+
+
+# -- published costs ----------------------------------------------------------------
+
+
+def read_published(csv_path: str | Path, names: Sequence[str]) -> dict[str, float]:
+    """A published best-known CSV as instance name -> cost.
+
+    Rows name their instance by a name column (matched to `names`) or by an
+    index column, or else are taken in order: row k belongs to `names[k]` (the
+    instances of the published pickle, `<file stem>-<k:04d>` as olistvrp reads them).
+    """
+    import pandas as pd
+
+    path = Path(csv_path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such best-known CSV")
+    table = pd.read_csv(path)
+    columns = {c.lower().strip(): c for c in table.columns}
+    cost_col = next((columns[c] for c in COST_COLUMNS if c in columns), None)
+    if cost_col is None:
+        raise ValueError(f"{path}: no cost column (one of {', '.join(COST_COLUMNS)}); has {list(table.columns)}")
+    cost = pd.to_numeric(table[cost_col], errors="coerce")
+    bad = cost.isna() | (cost <= 0)
+    if bad.any():
+        row = int(bad.to_numpy().nonzero()[0][0])
+        raise ValueError(f"{path}: row {row + 2}, column {cost_col!r}: {table[cost_col].iloc[row]!r} is not a positive number")
+    name_col = next((columns[c] for c in NAME_COLUMNS if c in columns), None)
+    index_col = next((columns[c] for c in INDEX_COLUMNS if c in columns), None)
+    if name_col is not None:
+        keys = [str(v) for v in table[name_col]]
+        unknown = sorted(set(keys) - set(names))
+        if unknown:
+            raise ValueError(f"{path}: column {name_col!r}: {len(unknown)} name(s) match no instance, e.g. {unknown[0]!r}")
+    else:
+        index = table[index_col].astype(int).tolist() if index_col is not None else list(range(len(table)))
+        out_of_range = [i for i in index if not 0 <= i < len(names)]
+        if out_of_range:
+            raise ValueError(f"{path}: index {out_of_range[0]} outside the {len(names)} instances given")
+        keys = [names[i] for i in index]
+    return dict(zip(keys, cost.astype(float)))
+
+
+def merge_published(folder: str | Path, published: Mapping[str, float]) -> dict[str, Entry]:
+    """Enter published costs where they beat (or fill) the table; write the table."""
+    folder = _open(folder)
+    table = read_table(folder / TABLE)
+    for name, cost in published.items():
+        old = table.get(name)
+        if old is None or cost < old.cost:
+            table[name] = Entry(name, _number(cost), "published", 0.0, 0, "published", "")
+    write_bytes_atomic(folder / TABLE, table_bytes(table.values()))
+    return table

@@ -1,0 +1,30 @@
+"""Atomic writes leave no temporary file behind a killed writer once the next run sweeps."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+from olistvrp.core.io import atomic_path, sweep_temporaries
+
+KILLED_WRITER = """
+import os, sys
+from olistvrp.core.io import atomic_path
+with atomic_path(sys.argv[1]) as tmp:
+    tmp.write_bytes(b"half")
+    os.kill(os.getpid(), 9)
+"""
+
+
+def test_a_killed_writers_temporary_is_swept_and_a_live_ones_kept(tmp_path):
+    target = tmp_path / "cost.npy"
+    run = subprocess.run([sys.executable, "-c", KILLED_WRITER, str(target)])
+    assert run.returncode == -9 and not target.exists()
+    (left,) = tmp_path.glob(".*.tmp")
+    with atomic_path(tmp_path / "other.npy") as live:  # this process's own, still being written
+        live.write_bytes(b"x")
+        assert sweep_temporaries(tmp_path) == [left]
+        assert live.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["other.npy"]
+    assert os.stat(tmp_path / "other.npy").st_mode & 0o777 == 0o644
