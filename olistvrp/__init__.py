@@ -20,9 +20,9 @@ from olistvrp.api import (  # noqa: E402
     report,
     solve,
 )
-from olistvrp.initializers import InitResult, make_result, register_initializer  # noqa: E402
 from olistvrp.core.instance import Instance, Solution, check_solution, solution_cost  # noqa: E402
 from olistvrp.core.registry import RegistryError, SolverFacts, Unavailable, UnknownName  # noqa: E402
+from olistvrp.initializers import InitResult, make_result, register_initializer  # noqa: E402
 from olistvrp.solvers import SolveResult, SolverRun, register_solver  # noqa: E402
 
 __all__ = [

@@ -18,21 +18,20 @@ import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any
 
-from olistvrp.instances.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, EXACT_METHODS
 from olistvrp.core.instance import Instance, Solution
-from olistvrp.roads import ALGORITHMS, METRICS
-from olistvrp.instances.sampling import DEFAULT_CAPACITY
 from olistvrp.etl.splits import DEFAULT_DAYS, DEFAULT_FRACTIONS, DEFAULT_START, WITHOUT_ITEMS_POLICIES
+from olistvrp.instances.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, EXACT_METHODS
+from olistvrp.instances.sampling import DEFAULT_CAPACITY
+from olistvrp.roads import ALGORITHMS, METRICS
 
 if TYPE_CHECKING:  # only for annotations: importing these costs pandas / pyarrow
-    from olistvrp.instances.card import DatasetIdentity
     from olistvrp.etl.cities import City
     from olistvrp.evaluation.grid import GridReport
-    from olistvrp.etl.pools.orders import PoolsResult
-    from olistvrp.roads.matrices import MatricesResult
+    from olistvrp.instances.card import DatasetIdentity
     from olistvrp.instances.sets import InstanceSetResult
+    from olistvrp.roads.matrices import MatricesResult
     from olistvrp.solvers.base import SolveResult
 
 PathLike = str | os.PathLike
@@ -156,20 +155,20 @@ class BuildResult:
     """
 
     out: Path
-    city: "City | None"
+    city: City | None
     seed: int = 0
     data: str | None = None
     pools: Any = None
     pools_figure: Path | None = None
-    matrices: "MatricesResult | None" = None
-    instances: "tuple[InstanceSetResult, ...] | None" = None
-    dataset: "DatasetIdentity | None" = None
+    matrices: MatricesResult | None = None
+    instances: tuple[InstanceSetResult, ...] | None = None
+    dataset: DatasetIdentity | None = None
 
 
 StageHook = Callable[[str, BuildResult], None]
 
 
-def resolve_pbf(osm: str | Path | None, city: "City") -> Path:
+def resolve_pbf(osm: str | Path | None, city: City) -> Path:
     """`osm` as a file, else as a named extract (olistvrp/roads/extracts.json), else the city preset's extract."""
     from olistvrp.roads import extracts
 
@@ -181,8 +180,15 @@ def resolve_pbf(osm: str | Path | None, city: "City") -> Path:
     return extracts.resolve(name)
 
 
-def build_pools_stage(out: Path, city: "City | None", seed: int, options: PoolOptions, *,
-                      progress: bool = True, say: Callable[[str], None] = _say) -> BuildResult:
+def build_pools_stage(
+    out: Path,
+    city: City | None,
+    seed: int,
+    options: PoolOptions,
+    *,
+    progress: bool = True,
+    say: Callable[[str], None] = _say,
+) -> BuildResult:
     """Stage `pools`: the raw tables (or your orders) -> located order pools and depots, and their figure.
 
     With your orders and no `city`, the area is the points' bounding box (the returned result's `city`)."""
@@ -195,8 +201,9 @@ def build_pools_stage(out: Path, city: "City | None", seed: int, options: PoolOp
     if options.orders is not None:
         from olistvrp.etl.pools.user import build_user_pools
 
-        made = build_user_pools(options.orders, options.depots, out, seed, city=city,
-                                split_fractions=options.split_fractions)
+        made = build_user_pools(
+            options.orders, options.depots, out, seed, city=city, split_fractions=options.split_fractions
+        )
         city = made.city  # the later stages work in the area chosen here
     else:
         raw_dir = options.raw_dir if options.raw_dir is not None else default_raw_dir()
@@ -205,38 +212,70 @@ def build_pools_stage(out: Path, city: "City | None", seed: int, options: PoolOp
         if options.locations == "geolocation":
             from olistvrp.etl.pools.geolocation import build_geolocation_pools
 
-            made = build_geolocation_pools(raw_dir, out, city, seed, geolocation_files=options.geolocation,
-                                           split_fractions=options.split_fractions, progress=progress)
+            made = build_geolocation_pools(
+                raw_dir,
+                out,
+                city,
+                seed,
+                geolocation_files=options.geolocation,
+                split_fractions=options.split_fractions,
+                progress=progress,
+            )
         else:
             from olistvrp.etl.pools.orders import build_pools
 
-            made = build_pools(raw_dir, out, city, seed, start=options.start, days=options.days,
-                               split_fractions=options.split_fractions, split_dates=options.split_dates,
-                               without_items=options.orders_without_items, progress=progress)
+            made = build_pools(
+                raw_dir,
+                out,
+                city,
+                seed,
+                start=options.start,
+                days=options.days,
+                split_fractions=options.split_fractions,
+                split_dates=options.split_dates,
+                without_items=options.orders_without_items,
+                progress=progress,
+            )
     return BuildResult(out=out, city=city, data=data, pools=made, pools_figure=plot_pools(made.out_dir))
 
 
-def build_matrices_stage(out: Path, city: "City", options: MatrixOptions, *, progress: bool = True) -> "MatricesResult":
+def build_matrices_stage(out: Path, city: City, options: MatrixOptions, *, progress: bool = True) -> MatricesResult:
     """Stage `matrices`: per split, the cost matrix over pool plus depots (OSRM or straight line)."""
     from olistvrp.roads.matrices import build_matrices
 
     pbf = resolve_pbf(options.osm, city) if options.metric == "osrm" else None
-    return build_matrices(out, metric=options.metric, pbf=pbf, max_snap_m=options.max_snap_m,
-                          algorithm=options.algorithm, tile_size=int(options.tile_size), progress=progress)
+    return build_matrices(
+        out,
+        metric=options.metric,
+        pbf=pbf,
+        max_snap_m=options.max_snap_m,
+        algorithm=options.algorithm,
+        tile_size=int(options.tile_size),
+        progress=progress,
+    )
 
 
-def build_instances_stage(out: Path, seed: int, options: InstanceOptions, *,
-                          progress: bool = True) -> tuple["InstanceSetResult", ...]:
+def build_instances_stage(
+    out: Path, seed: int, options: InstanceOptions, *, progress: bool = True
+) -> tuple[InstanceSetResult, ...]:
     """Stage `instances`: pools + matrices -> instance files per split and size (no OSRM call)."""
     from olistvrp.instances.sets import build_instance_sets
 
-    _, results = build_instance_sets(out, options.sizes, options.counts, seed, options.capacity,
-                                     exact=options.fleet_search, node_limit=options.fleet_node_limit,
-                                     time_cap_s=options.fleet_time_cap_s, progress=progress)
+    _, results = build_instance_sets(
+        out,
+        options.sizes,
+        options.counts,
+        seed,
+        options.capacity,
+        exact=options.fleet_search,
+        node_limit=options.fleet_node_limit,
+        time_cap_s=options.fleet_time_cap_s,
+        progress=progress,
+    )
     return tuple(results)
 
 
-def _recorded_city(out: Path) -> "City":
+def _recorded_city(out: Path) -> City:
     """The area a bring-your-own pools stage chose, for its later stages."""
     from olistvrp.etl.cities import City
     from olistvrp.instances.manifest import read_manifest
@@ -274,8 +313,8 @@ def build(
     `on_stage(name, result)` is called after each stage (the command prints
     its summary there).
     """
-    from olistvrp.etl.cities import resolve_city
     from olistvrp.core.paths import default_dataset_dir
+    from olistvrp.etl.cities import resolve_city
 
     _choice("stage", stage, (*STAGES, "all"))
     user = pools.orders is not None
@@ -334,7 +373,7 @@ def evaluate(
     instances: Sequence[Instance] | None = None,
     extra_meta: Mapping[str, Any] | None = None,
     say: Callable[[str], None] = _say,
-) -> "GridReport":
+) -> GridReport:
     """Run solvers x initializers x budgets x seeds on `dataset`, appending rows to `out`, as `olistvrp evaluate` does.
 
     Names are registry names, "all", or one comma-separated string. Rows
@@ -348,18 +387,20 @@ def evaluate(
     and stored for `report`. `instances` replaces loading `dataset` (which
     then only names the rows).
     """
+    from olistvrp.core.registry import load_plugins
     from olistvrp.evaluation.backends import make_backend, usable_cores
     from olistvrp.evaluation.grid import GridConfig, run_grid
     from olistvrp.evaluation.store import canonical_tags
-    from olistvrp.core.registry import load_plugins
 
     if workers < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
     if Path(out).is_dir():
         raise ValueError(f"--out {out}: is a folder; give the results file, e.g. {Path(out) / 'results.parquet'}")
     if backend == "local" and workers > usable_cores():
-        say(f"warning: --workers {workers} exceeds the {usable_cores()} usable cores; solver timings will be "
-            "unfair (more than one solver process per core)")
+        say(
+            f"warning: --workers {workers} exceeds the {usable_cores()} usable cores; solver timings will be "
+            "unfair (more than one solver process per core)"
+        )
     options = _init_options(init_options or {})
     plugins = load_plugins(tuple(str(p) for p in plugins))
     # The dataset string keys the rows: `./d` and `d` must resume each other.
@@ -371,13 +412,21 @@ def evaluate(
 
         # Read now (fail before hours of runs, not after); a .sol is checked against its instance.
         meta["best_known"] = read_best_known_checked(known, [name])
-    config = GridConfig(dataset=name, solvers=_names(solvers), initializers=_names(initializers),
-                        budgets=tuple(float(b) for b in budgets), seeds=tuple(int(s) for s in seeds),
-                        n_init_solutions=int(n_init), tags=canonical_tags(tags), limit=limit, split=split,
-                        init_options=options, plugins=plugins)
+    config = GridConfig(
+        dataset=name,
+        solvers=_names(solvers),
+        initializers=_names(initializers),
+        budgets=tuple(float(b) for b in budgets),
+        seeds=tuple(int(s) for s in seeds),
+        n_init_solutions=int(n_init),
+        tags=canonical_tags(tags),
+        limit=limit,
+        split=split,
+        init_options=options,
+        plugins=plugins,
+    )
     with make_backend(backend, workers, scheduler) as runner:
-        return run_grid(config, Path(out), runner, instances=instances, progress=progress, say=say,
-                        extra_meta=meta)
+        return run_grid(config, Path(out), runner, instances=instances, progress=progress, say=say, extra_meta=meta)
 
 
 def _init_options(given: Mapping[str, Mapping[str, Any]]) -> tuple[tuple[str, str, str], ...]:
@@ -396,7 +445,7 @@ def _init_options(given: Mapping[str, Mapping[str, Any]]) -> tuple[tuple[str, st
 
 
 def _names(value: Sequence[str] | str) -> tuple[str, ...] | str:
-    """"all", or the names: a sequence, or one string of comma-separated names."""
+    """ "all", or the names: a sequence, or one string of comma-separated names."""
     if isinstance(value, str):
         return "all" if value.strip() == "all" else tuple(v.strip() for v in value.split(",") if v.strip())
     return tuple(value)
@@ -446,11 +495,20 @@ def report(
     from olistvrp.reporting.index import write_report
 
     out = Path(out)
-    made = write_report(results, out, best_known_file=best_known, instances=[Path(p) for p in instances],
-                        osrm_url=osrm_url, focus=focus, say=say)
-    return ReportResult(index=out / "index.md",
-                        figures={k: v for k, v in made.items() if isinstance(v, Path)},
-                        skipped={k: str(v) for k, v in made.items() if not isinstance(v, Path)})
+    made = write_report(
+        results,
+        out,
+        best_known_file=best_known,
+        instances=[Path(p) for p in instances],
+        osrm_url=osrm_url,
+        focus=focus,
+        say=say,
+    )
+    return ReportResult(
+        index=out / "index.md",
+        figures={k: v for k, v in made.items() if isinstance(v, Path)},
+        skipped={k: str(v) for k, v in made.items() if not isinstance(v, Path)},
+    )
 
 
 # -- synth ---------------------------------------------------------------------------
@@ -483,9 +541,9 @@ def synth(
     Same seed, same bytes. `distortion` (barrel or pincushion) and `alpha` go
     together; `capacity` replaces the paper's rule (50 up to 150 nodes, else
     uniform 40..80)."""
-    from olistvrp.instances import synthetic
-    from olistvrp.formats.native import write_native
     from olistvrp.core.io import sha256_file
+    from olistvrp.formats.native import write_native
+    from olistvrp.instances import synthetic
     from olistvrp.instances.manifest import read_manifest, update_manifest
 
     if n < 1:
@@ -497,15 +555,28 @@ def synth(
     files = dict(read_manifest(out).get("instances", {}).get("files", {}))
     made = []
     for size in sizes:
-        params = {"generator": "olistvrp.instances.synthetic", "size": size, "n": n, "seed": seed, "split": split,
-                  "distortion": distortion, "alpha": alpha, "capacity": capacity,
-                  "capacity_rule": synthetic.capacity_rule(size) if capacity is None else f"fixed {capacity}",
-                  "cost_scale": synthetic.COST_SCALE, "cost_unit": synthetic.COST_UNIT}
+        params = {
+            "generator": "olistvrp.instances.synthetic",
+            "size": size,
+            "n": n,
+            "seed": seed,
+            "split": split,
+            "distortion": distortion,
+            "alpha": alpha,
+            "capacity": capacity,
+            "capacity_rule": synthetic.capacity_rule(size) if capacity is None else f"fixed {capacity}",
+            "cost_scale": synthetic.COST_SCALE,
+            "cost_unit": synthetic.COST_UNIT,
+        }
         insts = synthetic.generate(size, n, seed, split=split, distortion=distortion, alpha=alpha, capacity=capacity)
         path = write_native(out, insts, meta={"stage": "synth", "parameters": params})
         tight = sum(i.fleet == i.fleet_lower_bound for i in insts)
-        files[path.name] = {**params, "sha256": sha256_file(path), "index": path.with_suffix(".parquet").name,
-                            "fleet_at_lower_bound": tight}
+        files[path.name] = {
+            **params,
+            "sha256": sha256_file(path),
+            "index": path.with_suffix(".parquet").name,
+            "fleet_at_lower_bound": tight,
+        }
         made.append(SynthSet(path, len(insts), size, tight, params["capacity_rule"]))
     update_manifest(out, "instances", {"generator": "synthetic", "files": files})
     return tuple(made)
@@ -525,7 +596,7 @@ def solve(
     seed: int = 0,
     plugins: Sequence[str] = (),
     **options: Any,
-) -> "SolveResult":
+) -> SolveResult:
     """Solve one instance within a wall-clock `budget_s`; the cost is recomputed and the routes verified.
 
     With `initializer` (a registered name), its starts are computed first
@@ -543,13 +614,15 @@ def solve(
         if initial_solutions:
             raise ValueError("pass initializer or initial_solutions, not both")
         initial_solutions, init_s, extra = _starts(instance, initializer, n_init, seed, budget_s)
-    result = solve_with(instance, solver, budget_s, initial_solutions=tuple(initial_solutions), seed=seed,
-                        init_time_s=init_s, **options)
+    result = solve_with(
+        instance, solver, budget_s, initial_solutions=tuple(initial_solutions), seed=seed, init_time_s=init_s, **options
+    )
     return replace(result, extra={**dict(result.extra), **extra}) if extra else result
 
 
-def _starts(instance: Instance, initializer: str, n_init: int, seed: int,
-            budget_s: float) -> tuple[tuple[Solution, ...], float, dict[str, Any]]:
+def _starts(
+    instance: Instance, initializer: str, n_init: int, seed: int, budget_s: float
+) -> tuple[tuple[Solution, ...], float, dict[str, Any]]:
     """The grid's initializer job on one instance: (starts, seconds charged, what to record)."""
     from olistvrp.evaluation.grid import InitJob, run_init_job
 

@@ -61,9 +61,29 @@ def sample_dataset(tmp_path_factory: pytest.TempPathFactory, sample_olist_dir: P
     from olistvrp.cli import main
 
     out = tmp_path_factory.mktemp("sample-dataset") / "sample"
-    code = main(["build", "--city", "sao-paulo", "--raw-dir", str(sample_olist_dir), "--metric", "haversine",
-                 "--sizes", "12", "--n-train", "2", "--n-val", "2", "--n-test", "4", "--out", str(out),
-                 "--split-fractions", "0.4,0.3,0.3"])
+    code = main(
+        [
+            "build",
+            "--city",
+            "sao-paulo",
+            "--raw-dir",
+            str(sample_olist_dir),
+            "--metric",
+            "haversine",
+            "--sizes",
+            "12",
+            "--n-train",
+            "2",
+            "--n-val",
+            "2",
+            "--n-test",
+            "4",
+            "--out",
+            str(out),
+            "--split-fractions",
+            "0.4,0.3,0.3",
+        ]
+    )
     assert code == 0
     return out
 
@@ -80,8 +100,17 @@ def make_random_instance(size: int = 20, seed: int = 0, capacity: int = 50, asym
     demand[0] = 0
     lb = -(-int(demand.sum()) // capacity)
     return Instance(
-        name=f"rand-{size}-{seed}", cost=np.rint(dist).astype(np.int64), demand=demand, capacity=capacity,
-        fleet=lb + 2, x=xy[:, 0], y=xy[:, 1], city="synthetic", split="test", cost_unit="1e-3 unit", seed=seed,
+        name=f"rand-{size}-{seed}",
+        cost=np.rint(dist).astype(np.int64),
+        demand=demand,
+        capacity=capacity,
+        fleet=lb + 2,
+        x=xy[:, 0],
+        y=xy[:, 1],
+        city="synthetic",
+        split="test",
+        cost_unit="1e-3 unit",
+        seed=seed,
     )
 
 

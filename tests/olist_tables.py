@@ -88,12 +88,37 @@ def make_tables(seed: int = 0) -> dict[str, pd.DataFrame]:
     rows = []
     for order in orders["order_id"][: n - 10]:  # the last 10 orders have no items
         for item in range(1, 1 + int(rng.integers(1, 3))):
-            rows.append((order, item, f"p{int(rng.integers(0, 12)):02d}", f"s{int(rng.integers(0, 10)):02d}",
-                         "2017-05-01 10:00:00", 10.0, 5.0))
-    items = pd.DataFrame(rows, columns=["order_id", "order_item_id", "product_id", "seller_id",
-                                        "shipping_limit_date", "price", "freight_value"])
-    return {"orders": orders, "customers": customers, "items": items, "products": products,
-            "sellers": sellers, "geolocation": geolocation}
+            rows.append(
+                (
+                    order,
+                    item,
+                    f"p{int(rng.integers(0, 12)):02d}",
+                    f"s{int(rng.integers(0, 10)):02d}",
+                    "2017-05-01 10:00:00",
+                    10.0,
+                    5.0,
+                )
+            )
+    items = pd.DataFrame(
+        rows,
+        columns=[
+            "order_id",
+            "order_item_id",
+            "product_id",
+            "seller_id",
+            "shipping_limit_date",
+            "price",
+            "freight_value",
+        ],
+    )
+    return {
+        "orders": orders,
+        "customers": customers,
+        "items": items,
+        "products": products,
+        "sellers": sellers,
+        "geolocation": geolocation,
+    }
 
 
 def _csv(frame: pd.DataFrame) -> str:

@@ -19,18 +19,22 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_the_api_names_clash_with_no_module(tmp_path):
     # Every import form, in a fresh interpreter: the functions stay functions next to the packages.
-    code = ("import olistvrp.evaluation.grid as grid, olistvrp.reporting.index, olistvrp; "
-            "from olistvrp import build, evaluate, report, solve, load; "
-            "import types; assert not any(isinstance(f, types.ModuleType) for f in (build, evaluate, report, solve, load)); "
-            "assert olistvrp.evaluate is olistvrp.api.evaluate and olistvrp.report is olistvrp.api.report; "
-            "assert olistvrp.evaluation.grid is grid; print('ok')")
+    code = (
+        "import olistvrp.evaluation.grid as grid, olistvrp.reporting.index, olistvrp; "
+        "from olistvrp import build, evaluate, report, solve, load; "
+        "import types; assert not any(isinstance(f, types.ModuleType) for f in (build, evaluate, report, solve, load)); "
+        "assert olistvrp.evaluate is olistvrp.api.evaluate and olistvrp.report is olistvrp.api.report; "
+        "assert olistvrp.evaluation.grid is grid; print('ok')"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
 
 
 def test_importing_olistvrp_loads_no_heavy_library(tmp_path):
-    code = ("import sys, olistvrp; heavy = sorted({m.split('.')[0] for m in sys.modules} & "
-            "{'pandas', 'pyarrow', 'torch', 'matplotlib', 'pyvrp', 'scipy'}); print(heavy)")
+    code = (
+        "import sys, olistvrp; heavy = sorted({m.split('.')[0] for m in sys.modules} & "
+        "{'pandas', 'pyarrow', 'torch', 'matplotlib', 'pyvrp', 'scipy'}); print(heavy)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
 
@@ -63,8 +67,12 @@ def test_stage_options_are_checked_where_they_are_made():
 def test_build_runs_every_stage_in_order_and_reports_each(olist_dir, tmp_path):
     seen = []
     result = olistvrp.build(
-        tmp_path / "sp", city="sao-paulo", seed=0, progress=False,
-        pools=PoolOptions(raw_dir=olist_dir), matrices=MatrixOptions(metric="haversine"),
+        tmp_path / "sp",
+        city="sao-paulo",
+        seed=0,
+        progress=False,
+        pools=PoolOptions(raw_dir=olist_dir),
+        matrices=MatrixOptions(metric="haversine"),
         instances=InstanceOptions(sizes=(20,), n_train=2, n_val=1, n_test=2),
         on_stage=lambda name, partial: seen.append((name, partial.instances is None)),
     )
@@ -78,8 +86,13 @@ def test_build_runs_every_stage_in_order_and_reports_each(olist_dir, tmp_path):
     assert len(test) == 2 and all(i.size == 20 and i.split == "test" for i in test)
     # One stage again: the instances stage alone, from the pools and matrices on disk, same files.
     before = (tmp_path / "sp" / "instances-test-n20.npz").read_bytes()
-    again = olistvrp.build(tmp_path / "sp", seed=0, stage="instances", progress=False,
-                           instances=InstanceOptions(sizes=(20,), n_train=2, n_val=1, n_test=2))
+    again = olistvrp.build(
+        tmp_path / "sp",
+        seed=0,
+        stage="instances",
+        progress=False,
+        instances=InstanceOptions(sizes=(20,), n_train=2, n_val=1, n_test=2),
+    )
     assert again.pools is None and again.matrices is None and all(r.reused for r in again.instances)
     assert (tmp_path / "sp" / "instances-test-n20.npz").read_bytes() == before
 
@@ -90,15 +103,33 @@ def test_evaluate_report_solve_on_real_runs(tmp_path):
     dataset = write_native(tmp_path / "ds", instances)
     out = tmp_path / "results.parquet"
     messages = []
-    grid = olistvrp.evaluate(dataset, out, solvers="pyvrp", initializers=["random", "nn"], budgets=(0.2,),
-                             workers=1, progress=False, tags={"run": "api"}, say=messages.append)
+    grid = olistvrp.evaluate(
+        dataset,
+        out,
+        solvers="pyvrp",
+        initializers=["random", "nn"],
+        budgets=(0.2,),
+        workers=1,
+        progress=False,
+        tags={"run": "api"},
+        say=messages.append,
+    )
     assert grid.rows_written == 4 and grid.failed_jobs == 0
     df, _ = read_results(out)
     assert sorted(df["initializer"]) == ["nn", "nn", "random", "random"] and df["verified"].all()
     assert set(df["tags"]) == {'{"run":"api"}'} and any("grid:" in m for m in messages)
     # A rerun of the same grid resumes: nothing to do.
-    again = olistvrp.evaluate(dataset, out, solvers=["pyvrp"], initializers="random,nn", budgets=[0.2], workers=1,
-                              progress=False, tags={"run": "api"}, say=messages.append)
+    again = olistvrp.evaluate(
+        dataset,
+        out,
+        solvers=["pyvrp"],
+        initializers="random,nn",
+        budgets=[0.2],
+        workers=1,
+        progress=False,
+        tags={"run": "api"},
+        say=messages.append,
+    )
     assert again.rows_written == 0 and again.rows_skipped == 4
 
     made = olistvrp.report(out, tmp_path / "report", say=messages.append)

@@ -16,8 +16,13 @@ pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="make is no
 
 def _data_variable(folder: Path, **env: str) -> str | None:
     base = {k: v for k, v in os.environ.items() if k != "OLISTVRP_DATA"}
-    printed = subprocess.run(["make", "-p", "-n", "-f", str(folder / "Makefile"), "demo"], cwd=folder,
-                             env={**base, **env}, capture_output=True, text=True).stdout
+    printed = subprocess.run(
+        ["make", "-p", "-n", "-f", str(folder / "Makefile"), "demo"],
+        cwd=folder,
+        env={**base, **env},
+        capture_output=True,
+        text=True,
+    ).stdout
     lines = [line for line in printed.splitlines() if line.startswith("OLISTVRP_DATA ")]
     return lines[0].split("=", 1)[1].strip() if lines else None
 

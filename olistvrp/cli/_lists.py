@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
-from typing import Callable
+from collections.abc import Callable
 
 
-def comma_list(cast: Callable[[str], float], what: str, *, minimum: float | None = None,
-               positive: bool = False) -> Callable[[str], tuple]:
+def comma_list(
+    cast: Callable[[str], float], what: str, *, minimum: float | None = None, positive: bool = False
+) -> Callable[[str], tuple]:
     """A parser of one or more `cast` values separated by commas, each >= `minimum` (or > 0)."""
 
     def parse(text: str) -> tuple:

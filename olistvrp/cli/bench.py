@@ -13,7 +13,9 @@ import pkgutil
 def add_parser(sub: argparse._SubParsersAction) -> None:
     import olistvrp.perf as bench
 
-    p = sub.add_parser("bench", help="performance benchmarks (etl, matrix, sampling_speed, solvers, init, earli_inference, ...)")
+    p = sub.add_parser(
+        "bench", help="performance benchmarks (etl, matrix, sampling_speed, solvers, init, earli_inference, ...)"
+    )
     bench_sub = p.add_subparsers(dest="bench", metavar="NAME", required=True)
     for info in sorted(pkgutil.iter_modules(bench.__path__), key=lambda m: m.name):
         if info.name.startswith("_"):

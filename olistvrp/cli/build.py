@@ -16,14 +16,26 @@ from olistvrp.cli.stages import STAGES, stage_module
 def add_parser(sub: argparse._SubParsersAction) -> None:
     stages = [stage_module(name) for name in STAGES]  # import first: a broken stage fails cleanly
     p = sub.add_parser("build", help="build a city benchmark: pools, road matrices, instances")
-    p.add_argument("--city", default=None,
-                   help="city preset (sao-paulo, rio, porto-alegre) or a name for --center (default sao-paulo; "
-                   "with --orders the area is the points' bounding box unless --city/--center/--box-km is given)")
+    p.add_argument(
+        "--city",
+        default=None,
+        help="city preset (sao-paulo, rio, porto-alegre) or a name for --center (default sao-paulo; "
+        "with --orders the area is the points' bounding box unless --city/--center/--box-km is given)",
+    )
     p.add_argument("--center", type=_values.center, default=None, help="custom centre LAT,LNG")
-    p.add_argument("--box-km", type=_values.positive_km, default=None, help="side of the square area in km (default 100: L-inf 50 km)")
-    p.add_argument("--out", type=Path, default=None,
-                   help="dataset folder (default datasets/<city>/, datasets/<city>-geo/ with --locations geolocation, "
-                   "datasets/<orders file stem>/ with --orders)")
+    p.add_argument(
+        "--box-km",
+        type=_values.positive_km,
+        default=None,
+        help="side of the square area in km (default 100: L-inf 50 km)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="dataset folder (default datasets/<city>/, datasets/<city>-geo/ with --locations geolocation, "
+        "datasets/<orders file stem>/ with --orders)",
+    )
     p.add_argument("--seed", type=_values.seed, default=0, help="seed for every random draw of the build")
     p.add_argument("--stage", choices=[*STAGES, "all"], default="all", help="run one stage, or all in order")
     for module in stages:
@@ -33,17 +45,26 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from olistvrp.api import build
-    from olistvrp.instances.card import CARD
     from olistvrp.cli import CommandError
+    from olistvrp.instances.card import CARD
     from olistvrp.roads import RoadsError
 
     stages = {name: stage_module(name) for name in STAGES}
     options = {name: module.options(args) for name, module in stages.items()}
     try:
-        made = build(args.out, city=args.city, center=args.center, box_km=args.box_km, seed=args.seed,
-                     stage=args.stage, pools=options["pools"], matrices=options["matrices"],
-                     instances=options["instances"], on_stage=print_stage(options),
-                     say=lambda message: print(message, flush=True))
+        made = build(
+            args.out,
+            city=args.city,
+            center=args.center,
+            box_km=args.box_km,
+            seed=args.seed,
+            stage=args.stage,
+            pools=options["pools"],
+            matrices=options["matrices"],
+            instances=options["instances"],
+            on_stage=print_stage(options),
+            say=lambda message: print(message, flush=True),
+        )
     except RoadsError as error:
         raise CommandError(str(error)) from None
     if made.dataset is not None:

@@ -33,21 +33,38 @@ EXTRA_GEOLOCATION = Path("olist-full-partial") / "olist_geolocation_first_per_zi
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="build Sao Paulo (centro, OSRM), evaluate a small grid, write reports/index.md")
     p.add_argument("--out", type=Path, default=Path("reports"), help="report folder (default reports/)")
-    p.add_argument("--dataset-dir", type=Path, default=Path("datasets") / "demo-sao-paulo-geo",
-                   help="where the demo dataset is built (default datasets/demo-sao-paulo-geo)")
+    p.add_argument(
+        "--dataset-dir",
+        type=Path,
+        default=Path("datasets") / "demo-sao-paulo-geo",
+        help="where the demo dataset is built (default datasets/demo-sao-paulo-geo)",
+    )
     p.add_argument("--results", type=Path, default=None, help="results parquet (default <out>/results.parquet)")
     p.add_argument("--solvers", type=parse_names, default="all", help="default: every available solver")
     p.add_argument("--initializers", type=parse_names, default="all", help="default: every available initializer")
-    p.add_argument("--budgets", type=parse_budgets, default=(0.1, 0.2, 0.5, 1.0), help="seconds (default 0.1,0.2,0.5,1)")
+    p.add_argument(
+        "--budgets", type=parse_budgets, default=(0.1, 0.2, 0.5, 1.0), help="seconds (default 0.1,0.2,0.5,1)"
+    )
     p.add_argument("--instances", type=int, default=8, help="test instances to evaluate (default 8)")
     p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--seed", type=int, default=0, help="build seed (default 0); the grid uses seed 1")
-    p.add_argument("--synth-solvers", type=parse_names, default="none",
-                   help="solvers of an extra grid on the synthetic N=100 set, e.g. pyvrp,hgs (default none: skipped)")
-    p.add_argument("--synth-budgets", type=parse_budgets, default=(0.25, 0.5, 1.0, 2.0),
-                   help="seconds for the synthetic N=100 grid (default 0.25,0.5,1,2)")
-    p.add_argument("--synthetic", action="store_true",
-                   help="use synthetic instances (olistvrp synth) instead of building the city, e.g. without the data")
+    p.add_argument(
+        "--synth-solvers",
+        type=parse_names,
+        default="none",
+        help="solvers of an extra grid on the synthetic N=100 set, e.g. pyvrp,hgs (default none: skipped)",
+    )
+    p.add_argument(
+        "--synth-budgets",
+        type=parse_budgets,
+        default=(0.25, 0.5, 1.0, 2.0),
+        help="seconds for the synthetic N=100 grid (default 0.25,0.5,1,2)",
+    )
+    p.add_argument(
+        "--synthetic",
+        action="store_true",
+        help="use synthetic instances (olistvrp synth) instead of building the city, e.g. without the data",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
@@ -73,16 +90,29 @@ def build_city(folder: Path, n_test: int, seed: int, progress: bool = True) -> P
     root = data_root()
     extra = () if root is None or not (root / EXTRA_GEOLOCATION).is_file() else (root / EXTRA_GEOLOCATION,)
     options = {
-        "pools": PoolOptions(raw_dir=data.olist_dir, locations="geolocation", geolocation=extra,
-                             split_fractions=SPLIT_FRACTIONS),
+        "pools": PoolOptions(
+            raw_dir=data.olist_dir, locations="geolocation", geolocation=extra, split_fractions=SPLIT_FRACTIONS
+        ),
         "matrices": MatrixOptions(metric="osrm", osm=pbf),
         "instances": InstanceOptions(sizes=(SIZE,), n_train=n_test, n_val=n_test, n_test=n_test),
     }
-    print(f"  olistvrp.build({str(folder)!r}, city='sao-paulo', seed={seed}, " + ", ".join(
-        f"{name}={value}" for name, value in options.items()) + ")", flush=True)
-    build(folder, city="sao-paulo", seed=seed, pools=options["pools"], matrices=options["matrices"],
-          instances=options["instances"], progress=progress, on_stage=print_stage(options),
-          say=lambda message: print(message, flush=True))
+    print(
+        f"  olistvrp.build({str(folder)!r}, city='sao-paulo', seed={seed}, "
+        + ", ".join(f"{name}={value}" for name, value in options.items())
+        + ")",
+        flush=True,
+    )
+    build(
+        folder,
+        city="sao-paulo",
+        seed=seed,
+        pools=options["pools"],
+        matrices=options["matrices"],
+        instances=options["instances"],
+        progress=progress,
+        on_stage=print_stage(options),
+        say=lambda message: print(message, flush=True),
+    )
     if not target.exists():
         raise CommandError(f"the build finished but {target} is missing")
     return target
@@ -104,9 +134,19 @@ def _grid(args: argparse.Namespace, results: Path, dataset: Path, solvers, budge
     from olistvrp.api import evaluate
     from olistvrp.cli.evaluate import summary
 
-    report = evaluate(dataset, results, solvers=solvers, initializers=args.initializers, budgets=budgets, seeds=(1,),
-                      workers=args.workers, n_init=8, limit=args.instances, progress=not args.no_progress,
-                      extra_meta={"demo": {"synthetic": synthetic}})
+    report = evaluate(
+        dataset,
+        results,
+        solvers=solvers,
+        initializers=args.initializers,
+        budgets=budgets,
+        seeds=(1,),
+        workers=args.workers,
+        n_init=8,
+        limit=args.instances,
+        progress=not args.no_progress,
+        extra_meta={"demo": {"synthetic": synthetic}},
+    )
     print(summary(report, results))
 
 
@@ -120,13 +160,19 @@ def run(args: argparse.Namespace) -> int:
         t = _step(1, f"synthetic instances (--synthetic: NOT the city benchmark) into {folder}")
         dataset = build_synthetic(folder, args.instances, args.seed)
     else:
-        t = _step(1, f"build Sao Paulo (geolocation points on the centro extract, OSRM driving seconds, N={SIZE}) "
-                     f"into {args.dataset_dir}")
+        t = _step(
+            1,
+            f"build Sao Paulo (geolocation points on the centro extract, OSRM driving seconds, N={SIZE}) "
+            f"into {args.dataset_dir}",
+        )
         dataset = build_city(args.dataset_dir, args.instances, args.seed, progress=not args.no_progress)
     print(f"  done in {time.perf_counter() - t:.1f} s: {dataset}")
 
-    t = _step(2, f"evaluate solvers={args.solvers} initializers={args.initializers} budgets={list(args.budgets)} "
-                 f"on {args.instances} test instances -> {results}")
+    t = _step(
+        2,
+        f"evaluate solvers={args.solvers} initializers={args.initializers} budgets={list(args.budgets)} "
+        f"on {args.instances} test instances -> {results}",
+    )
     _grid(args, results, dataset, args.solvers, args.budgets, bool(args.synthetic))
     print(f"  done in {time.perf_counter() - t:.1f} s")
 
@@ -134,8 +180,11 @@ def run(args: argparse.Namespace) -> int:
         _step(3, "synthetic N=100 grid skipped (--synth-solvers none)")
     else:
         folder = args.dataset_dir.with_name(f"demo-synthetic-n{SYNTH_SIZE}")
-        t = _step(3, f"synthetic N={SYNTH_SIZE} (the paper's set; the shipped EARLI model's size): "
-                     f"solvers={args.synth_solvers} budgets={list(args.synth_budgets)} -> {results}")
+        t = _step(
+            3,
+            f"synthetic N={SYNTH_SIZE} (the paper's set; the shipped EARLI model's size): "
+            f"solvers={args.synth_solvers} budgets={list(args.synth_budgets)} -> {results}",
+        )
         synth = build_synthetic(folder, args.instances, args.seed + 1, size=SYNTH_SIZE)
         _grid(args, results, synth, args.synth_solvers, args.synth_budgets, True)
         print(f"  done in {time.perf_counter() - t:.1f} s")

@@ -70,7 +70,9 @@ def parse_init_option(text: str) -> tuple[str, str, str]:
     target, sep, value = text.partition("=")
     name, dot, key = target.partition(".")
     if not sep or not dot or not name.strip() or not key.strip():
-        raise argparse.ArgumentTypeError(f"an initializer option is NAME.KEY=VALUE (e.g. earli.checkpoint=m.pt), got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"an initializer option is NAME.KEY=VALUE (e.g. earli.checkpoint=m.pt), got {text!r}"
+        )
     return name.strip(), key.strip(), value.strip()
 
 
@@ -86,42 +88,106 @@ def init_options(args: argparse.Namespace) -> dict[str, dict[str, str]]:
 
 def add_grid_arguments(p: argparse.ArgumentParser) -> None:
     """Grid options, shared with `olistvrp demo` and `olistvrp bench harness`."""
-    p.add_argument("--solvers", type=parse_names, default="all", help="comma list (pyvrp,hgs,ortools,deepaco,...) or all")
-    p.add_argument("--initializers", type=parse_names, default="all", help="comma list (random,nn,tnt,qbl,earli,savings,sweep) or all; 'none' = no injection")
-    p.add_argument("--budgets", type=parse_budgets, default=(0.5, 1.0, 2.0, 5.0, 10.0), help="time budgets in seconds (default 0.5,1,2,5,10)")
+    p.add_argument(
+        "--solvers", type=parse_names, default="all", help="comma list (pyvrp,hgs,ortools,deepaco,...) or all"
+    )
+    p.add_argument(
+        "--initializers",
+        type=parse_names,
+        default="all",
+        help="comma list (random,nn,tnt,qbl,earli,savings,sweep) or all; 'none' = no injection",
+    )
+    p.add_argument(
+        "--budgets",
+        type=parse_budgets,
+        default=(0.5, 1.0, 2.0, 5.0, 10.0),
+        help="time budgets in seconds (default 0.5,1,2,5,10)",
+    )
     p.add_argument("--seeds", type=parse_seeds, default=(1,), help="seed values: 1, or 0,1,2, or 0-4 (default 1)")
     p.add_argument("--workers", type=int, default=2, help="local worker processes, at most one per core (default 2)")
     p.add_argument("--backend", choices=("local", "dask"), default="local", help="where runs execute (default local)")
-    p.add_argument("--scheduler", default=None, help="Dask scheduler address for --backend dask, e.g. tcp://127.0.0.1:8786")
-    p.add_argument("--n-init", type=int, default=8, help="initial solutions asked of each initializer (default 8, the paper's)")
-    p.add_argument("--checkpoint", type=Path, default=None,
-                   help="EARLI model checkpoint for the earli initializer (same as --init-option earli.checkpoint=PATH)")
-    p.add_argument("--init-option", type=parse_init_option, action="append", default=[], metavar="NAME.KEY=VALUE",
-                   help="keyword option of one initializer, e.g. earli.checkpoint=PATH or earli.device=cuda; repeatable")
-    p.add_argument("--plugin", action="append", default=[], metavar="MODULE",
-                   help="import MODULE (a module name or a .py file) first, here and in every worker: the initializers "
-                   "and solvers it registers can be named (docs/plugins.md); repeatable")
+    p.add_argument(
+        "--scheduler", default=None, help="Dask scheduler address for --backend dask, e.g. tcp://127.0.0.1:8786"
+    )
+    p.add_argument(
+        "--n-init", type=int, default=8, help="initial solutions asked of each initializer (default 8, the paper's)"
+    )
+    p.add_argument(
+        "--checkpoint",
+        type=Path,
+        default=None,
+        help="EARLI model checkpoint for the earli initializer (same as --init-option earli.checkpoint=PATH)",
+    )
+    p.add_argument(
+        "--init-option",
+        type=parse_init_option,
+        action="append",
+        default=[],
+        metavar="NAME.KEY=VALUE",
+        help="keyword option of one initializer, e.g. earli.checkpoint=PATH or earli.device=cuda; repeatable",
+    )
+    p.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="import MODULE (a module name or a .py file) first, here and in every worker: the initializers "
+        "and solvers it registers can be named (docs/plugins.md); repeatable",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("evaluate", help="run solvers x initializers x budgets x seeds on a dataset, appending results")
-    p.add_argument("--dataset", required=True, type=Path, help="native dataset file/folder, folder of .vrp files, or a published pickle")
+    p.add_argument(
+        "--dataset",
+        required=True,
+        type=Path,
+        help="native dataset file/folder, folder of .vrp files, or a published pickle",
+    )
     add_grid_arguments(p)
-    p.add_argument("--out", type=Path, default=Path("results.parquet"), help="results parquet (default results.parquet); reruns skip stored rows")
-    p.add_argument("--split", default="test", help="which split of a built dataset to evaluate: train, val, test (default) or all")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results.parquet"),
+        help="results parquet (default results.parquet); reruns skip stored rows",
+    )
+    p.add_argument(
+        "--split", default="test", help="which split of a built dataset to evaluate: train, val, test (default) or all"
+    )
     p.add_argument("--limit", type=int, default=None, help="use only the first N instances (of the split)")
-    p.add_argument("--best-known", type=Path, default=None, help="CSV name,cost or CVRPLIB .sol file/folder; stored in the results' metadata for `olistvrp report`")
-    p.add_argument("--tag", type=parse_tag, action="append", default=[], metavar="KEY=VALUE",
-                   help="label every row (part of the row key), e.g. train_size=40 or reg=capacity; repeatable")
+    p.add_argument(
+        "--best-known",
+        type=Path,
+        default=None,
+        help="CSV name,cost or CVRPLIB .sol file/folder; stored in the results' metadata for `olistvrp report`",
+    )
+    p.add_argument(
+        "--tag",
+        type=parse_tag,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="label every row (part of the row key), e.g. train_size=40 or reg=capacity; repeatable",
+    )
     p.set_defaults(func=run)
 
 
 def grid_options(args: argparse.Namespace) -> dict:
     """The grid options of `add_grid_arguments` as keyword arguments of olistvrp.api.evaluate."""
-    return {"solvers": args.solvers, "initializers": args.initializers, "budgets": args.budgets, "seeds": args.seeds,
-            "workers": args.workers, "backend": args.backend, "scheduler": args.scheduler, "n_init": args.n_init,
-            "init_options": init_options(args), "plugins": args.plugin, "progress": not args.no_progress}
+    return {
+        "solvers": args.solvers,
+        "initializers": args.initializers,
+        "budgets": args.budgets,
+        "seeds": args.seeds,
+        "workers": args.workers,
+        "backend": args.backend,
+        "scheduler": args.scheduler,
+        "n_init": args.n_init,
+        "init_options": init_options(args),
+        "plugins": args.plugin,
+        "progress": not args.no_progress,
+    }
 
 
 def _warn(message: str) -> None:
@@ -146,8 +212,16 @@ def summary(report, out: Path) -> str:
 def run(args: argparse.Namespace) -> int:
     from olistvrp.api import evaluate
 
-    report = evaluate(args.dataset, args.out, split=args.split, limit=args.limit, best_known=args.best_known,
-                      tags=dict(args.tag), say=_warn, **grid_options(args))
+    report = evaluate(
+        args.dataset,
+        args.out,
+        split=args.split,
+        limit=args.limit,
+        best_known=args.best_known,
+        tags=dict(args.tag),
+        say=_warn,
+        **grid_options(args),
+    )
     print(summary(report, args.out))
     return exit_status(args, report.dataset or os.path.normpath(str(args.dataset)))
 
@@ -158,15 +232,20 @@ def exit_status(args: argparse.Namespace, dataset: str) -> int:
     from olistvrp.evaluation.store import ResultStore, canonical_tags
 
     failed = ResultStore(Path(args.out)).failed_rows(dataset)
-    failed = failed[failed["budget_s"].isin([float(b) for b in args.budgets]) & failed["seed"].isin(list(args.seeds))
-                    & (failed["tags"] == canonical_tags(dict(getattr(args, "tag", []) or [])))]
+    failed = failed[
+        failed["budget_s"].isin([float(b) for b in args.budgets])
+        & failed["seed"].isin(list(args.seeds))
+        & (failed["tags"] == canonical_tags(dict(getattr(args, "tag", []) or [])))
+    ]
     for column, names in (("solver", args.solvers), ("initializer", args.initializers)):
         if names != "all":
             failed = failed[failed[column].isin(list(names))]
     if failed.empty:
         return 0
     first = failed.iloc[0]
-    print(f"olistvrp evaluate: {len(failed)} stored row(s) of {dataset} failed, e.g. {first['solver']}/"
-          f"{first['initializer']} on {first['instance']}: {first['errors']}; rerun the same command to retry them",
-          file=sys.stderr)
+    print(
+        f"olistvrp evaluate: {len(failed)} stored row(s) of {dataset} failed, e.g. {first['solver']}/"
+        f"{first['initializer']} on {first['instance']}: {first['errors']}; rerun the same command to retry them",
+        file=sys.stderr,
+    )
     return 1

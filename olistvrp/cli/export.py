@@ -8,9 +8,13 @@ from pathlib import Path
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("export", help="convert a dataset to vrplib (.vrp per instance), pickle, or native files")
-    p.add_argument("--format", choices=("vrplib", "pickle", "native"), required=True,
-                   help="vrplib: one <name>.vrp per instance (EXPLICIT FULL_MATRIX); pickle: the published "
-                   "EARLI dict (one file per split and size); native: instances-<split>-n<size>.npz")
+    p.add_argument(
+        "--format",
+        choices=("vrplib", "pickle", "native"),
+        required=True,
+        help="vrplib: one <name>.vrp per instance (EXPLICIT FULL_MATRIX); pickle: the published "
+        "EARLI dict (one file per split and size); native: instances-<split>-n<size>.npz",
+    )
     p.add_argument("dataset", type=Path, help="anything `olistvrp.load` reads: native file or folder, .vrp, .pkl")
     p.add_argument("out", type=Path, help="output folder (for pickle with a single size also a .pkl file)")
     p.set_defaults(func=run)
@@ -41,8 +45,10 @@ def run(args: argparse.Namespace) -> int:
             targets = {key: args.out / f"{safe_file_name(key[0], 'split')}-n{key[1]}.pkl" for key in groups}
         for key, path in targets.items():
             write_pickle(path, groups[key])
-            print(f"{path}: {len(groups[key])} instances of {key[1]} nodes (fleet budgets and names are not "
-                  "part of this format; they are rebuilt on read)")
+            print(
+                f"{path}: {len(groups[key])} instances of {key[1]} nodes (fleet budgets and names are not "
+                "part of this format; they are rebuilt on read)"
+            )
     else:
         for key, group in groups.items():
             path = write_native(args.out, group, meta={"stage": "export", "source": str(args.dataset)})

@@ -27,9 +27,14 @@ OFFLINE_HINT = (
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("fetch", help="download the Kaggle Olist tables (kagglehub or plain HTTP) into the cache")
-    p.add_argument("--dest", type=Path, default=None, help="target folder (default: the cache's olist/, see olistvrp.core.paths)")
-    p.add_argument("--url", default=None,
-                   help=f"download this zip over plain HTTP instead of kagglehub (default when no Kaggle credentials: {KAGGLE_URL})")
+    p.add_argument(
+        "--dest", type=Path, default=None, help="target folder (default: the cache's olist/, see olistvrp.core.paths)"
+    )
+    p.add_argument(
+        "--url",
+        default=None,
+        help=f"download this zip over plain HTTP instead of kagglehub (default when no Kaggle credentials: {KAGGLE_URL})",
+    )
     p.add_argument("--sha256", default=None, help="expected sha256 of the zip (checked before it is unpacked)")
     p.add_argument("--timeout", type=float, default=5.0, help="connect timeout in seconds (default 5)")
     p.add_argument("--force", action="store_true", help="download again even if the tables are there")
@@ -92,21 +97,28 @@ def run(args: argparse.Namespace) -> int:
             folder = Path(kagglehub.dataset_download(KAGGLE_HANDLE, force_download=args.force))
             _copy_tables(folder, dest)
         except Exception as error:  # kagglehub raises many kinds; fall back visibly
-            print(f"olistvrp fetch: kagglehub failed ({error.__class__.__name__}: {error}); "
-                  f"falling back to plain HTTP from {KAGGLE_URL}", file=sys.stderr)
+            print(
+                f"olistvrp fetch: kagglehub failed ({error.__class__.__name__}: {error}); "
+                f"falling back to plain HTTP from {KAGGLE_URL}",
+                file=sys.stderr,
+            )
             use_kaggle = False
     if not use_kaggle:
         url = args.url or KAGGLE_URL
         print(f"downloading {url} (plain HTTP)", file=sys.stderr)
         try:
-            archive = download(url, dest / ZIP_NAME, sha256=args.sha256, timeout=(args.timeout, 60.0), overwrite=args.force)
+            archive = download(
+                url, dest / ZIP_NAME, sha256=args.sha256, timeout=(args.timeout, 60.0), overwrite=args.force
+            )
         except DownloadError as error:
             raise CommandError(f"{error}\n{OFFLINE_HINT}") from None
         unpack(archive, dest)
     try:
         find_sources(dest)
     except FileNotFoundError as error:
-        raise CommandError(f"the download did not hold the expected tables ({', '.join(TABLE_FILES.values())}): {error}") from None
+        raise CommandError(
+            f"the download did not hold the expected tables ({', '.join(TABLE_FILES.values())}): {error}"
+        ) from None
     print(f"the Olist tables are in {dest}")
     print(f"build a city with: olistvrp build --city sao-paulo --raw-dir {dest}")
     return 0

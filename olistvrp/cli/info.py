@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -17,8 +18,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("info", help="sizes, capacity, demands, fleet bound tightness, costs and asymmetry of a dataset")
     p.add_argument("dataset", type=Path, help="anything `olistvrp.load` reads: native file or folder, .vrp, .pkl")
     p.add_argument("--json", action="store_true", help="print the statistics as JSON")
-    p.add_argument("--plot", type=Path, default=None, metavar="PNG",
-                   help="also save a figure: demand histogram and the first instance of each group")
+    p.add_argument(
+        "--plot",
+        type=Path,
+        default=None,
+        metavar="PNG",
+        help="also save a figure: demand histogram and the first instance of each group",
+    )
     p.set_defaults(func=run)
 
 
@@ -42,7 +48,7 @@ def group_stats(instances: Sequence[Instance]) -> dict[str, Any]:
         top, low = max(top, int(off.max())), min(low, int(off.min()))
         sample.append(off[:: max(1, off.size // per)])
     median = float(np.median(np.concatenate(sample)))
-    exact_median = all(len(x) == i.size * (i.size - 1) for x, i in zip(sample, instances))
+    exact_median = all(len(x) == i.size * (i.size - 1) for x, i in zip(sample, instances, strict=False))
     asym = [float(np.abs(i.cost - i.cost.T).mean() / max(i.cost.mean(), 1e-12)) for i in instances]
     methods: dict[str, int] = {}
     for i in instances:
@@ -54,14 +60,28 @@ def group_stats(instances: Sequence[Instance]) -> dict[str, Any]:
         "city": sorted({i.city for i in instances}),
         "cost_unit": sorted({i.cost_unit for i in instances}),
         "capacity": {"min": int(caps.min()), "mean": float(caps.mean()), "max": int(caps.max())},
-        "demand": {"min": int(demands.min()), "mean": float(demands.mean()), "median": float(np.median(demands)),
-                   "max": int(demands.max()), "max_over_capacity": float(max(i.demand.max() / i.capacity for i in instances))},
-        "fleet": {"mean": float(fleet.mean()), "lower_bound_mean": float(bound.mean()),
-                  "at_lower_bound": int((fleet == bound).sum()),
-                  "tightness": float((fleet == bound).mean()),
-                  "mean_fill": float(fill.mean()), "methods": methods},
-        "cost": {"mean": total / count, "median": median, "median_exact": exact_median, "max": float(top),
-                 "min_off_diagonal": float(low)},
+        "demand": {
+            "min": int(demands.min()),
+            "mean": float(demands.mean()),
+            "median": float(np.median(demands)),
+            "max": int(demands.max()),
+            "max_over_capacity": float(max(i.demand.max() / i.capacity for i in instances)),
+        },
+        "fleet": {
+            "mean": float(fleet.mean()),
+            "lower_bound_mean": float(bound.mean()),
+            "at_lower_bound": int((fleet == bound).sum()),
+            "tightness": float((fleet == bound).mean()),
+            "mean_fill": float(fill.mean()),
+            "methods": methods,
+        },
+        "cost": {
+            "mean": total / count,
+            "median": median,
+            "median_exact": exact_median,
+            "max": float(top),
+            "min_off_diagonal": float(low),
+        },
         "asymmetry": {"mean_abs_c_minus_ct_over_mean_c": float(np.mean(asym))},
     }
 
@@ -76,18 +96,26 @@ def dataset_stats(instances: Sequence[Instance]) -> dict[str, dict[str, Any]]:
 def _print(stats: dict[str, dict[str, Any]]) -> None:
     for key, s in stats.items():
         c, d, f, k = s["capacity"], s["demand"], s["fleet"], s["cost"]
-        print(f"{key}: {s['instances']} instances of {s['size']} nodes ({', '.join(s['city'])}; cost unit "
-              f"{', '.join(s['cost_unit'])})")
+        print(
+            f"{key}: {s['instances']} instances of {s['size']} nodes ({', '.join(s['city'])}; cost unit "
+            f"{', '.join(s['cost_unit'])})"
+        )
         print(f"  capacity      {c['min']:,} .. {c['max']:,} (mean {c['mean']:,.1f})")
-        print(f"  demand        {d['min']:,} .. {d['max']:,}, mean {d['mean']:,.1f}, median {d['median']:,.1f}, "
-              f"largest {100 * d['max_over_capacity']:.0f}% of capacity")
-        print(f"  fleet         mean {f['mean']:.2f} (lower bound mean {f['lower_bound_mean']:.2f}); "
-              f"fleet = lower bound in {f['at_lower_bound']}/{s['instances']} ({100 * f['tightness']:.1f}%); "
-              f"mean fill {100 * f['mean_fill']:.1f}%")
+        print(
+            f"  demand        {d['min']:,} .. {d['max']:,}, mean {d['mean']:,.1f}, median {d['median']:,.1f}, "
+            f"largest {100 * d['max_over_capacity']:.0f}% of capacity"
+        )
+        print(
+            f"  fleet         mean {f['mean']:.2f} (lower bound mean {f['lower_bound_mean']:.2f}); "
+            f"fleet = lower bound in {f['at_lower_bound']}/{s['instances']} ({100 * f['tightness']:.1f}%); "
+            f"mean fill {100 * f['mean_fill']:.1f}%"
+        )
         print("  fleet methods " + "; ".join(f"{m}: {n}" for m, n in sorted(f["methods"].items())))
         median = f"median {k['median']:,.1f}" + ("" if k["median_exact"] else " (of a strided sample)")
-        print(f"  cost          mean {k['mean']:,.1f}, {median}, max {k['max']:,.0f}, "
-              f"min off-diagonal {k['min_off_diagonal']:,.0f}")
+        print(
+            f"  cost          mean {k['mean']:,.1f}, {median}, max {k['max']:,.0f}, "
+            f"min off-diagonal {k['min_off_diagonal']:,.0f}"
+        )
         print(f"  asymmetry     mean |C - C^T| / mean C = {s['asymmetry']['mean_abs_c_minus_ct_over_mean_c']:.3f}")
 
 

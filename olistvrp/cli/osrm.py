@@ -30,8 +30,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _graph_options(p: argparse.ArgumentParser, required: bool) -> None:
-    p.add_argument("--pbf", required=required, default=None, metavar="FILE|NAME",
-                   help="an .osm.pbf file or a named extract from olistvrp/roads/extracts.json" + ("" if required else " (default sao-paulo-centro)"))
+    p.add_argument(
+        "--pbf",
+        required=required,
+        default=None,
+        metavar="FILE|NAME",
+        help="an .osm.pbf file or a named extract from olistvrp/roads/extracts.json"
+        + ("" if required else " (default sao-paulo-centro)"),
+    )
     p.add_argument("--algorithm", choices=ALGORITHMS, default="mld", help="default mld")
     p.add_argument("--profile", default="car", help="an OSRM profile shipped in the wheel (default car)")
 
@@ -45,6 +51,7 @@ def _errors(fn):
             return fn(args)
         except RoadsError as error:
             raise CommandError(str(error)) from None
+
     return wrapped
 
 
@@ -74,7 +81,9 @@ def run_prepare(args: argparse.Namespace) -> int:
     osrm.install(quiet=False)
     start = time.perf_counter()
     prepared = osrm.prepare(_pbf(args.pbf), algorithm=args.algorithm, profile=args.profile)
-    print(f"prepared {prepared.pbf_name} ({args.algorithm}, {args.profile}) in {time.perf_counter() - start:.2f} s: {prepared.base}")
+    print(
+        f"prepared {prepared.pbf_name} ({args.algorithm}, {args.profile}) in {time.perf_counter() - start:.2f} s: {prepared.base}"
+    )
     return 0
 
 

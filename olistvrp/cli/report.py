@@ -9,25 +9,52 @@ from pathlib import Path
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("report", help="regenerate figures, CSV tables and index.md from a results parquet")
     p.add_argument("results", type=Path, help="results parquet written by olistvrp evaluate (or its .parts journal)")
-    p.add_argument("--out", type=Path, default=Path("reports"),
-                   help="report folder (default reports/); written in a staging folder and moved into place")
-    p.add_argument("--best-known", type=Path, default=None,
-                   help="external best-known costs (CSV name,cost or CVRPLIB .sol file/folder), merged with the results' own")
-    p.add_argument("--instances", type=Path, action="append", default=[],
-                   help="dataset holding the instances of the --best-known .sol files, to check their routes "
-                        "(repeatable; default: the datasets named in the results)")
-    p.add_argument("--osrm-url", default=None,
-                   help="osrm-routed to draw Figure 8 along road geometry (cached in OUT/route-geometry.json); "
-                        "without it or a cache, straight lines")
-    p.add_argument("--focus", default="earli",
-                   help="initializer set against every other start, paired per instance (default earli)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("reports"),
+        help="report folder (default reports/); written in a staging folder and moved into place",
+    )
+    p.add_argument(
+        "--best-known",
+        type=Path,
+        default=None,
+        help="external best-known costs (CSV name,cost or CVRPLIB .sol file/folder), merged with the results' own",
+    )
+    p.add_argument(
+        "--instances",
+        type=Path,
+        action="append",
+        default=[],
+        help="dataset holding the instances of the --best-known .sol files, to check their routes "
+        "(repeatable; default: the datasets named in the results)",
+    )
+    p.add_argument(
+        "--osrm-url",
+        default=None,
+        help="osrm-routed to draw Figure 8 along road geometry (cached in OUT/route-geometry.json); "
+        "without it or a cache, straight lines",
+    )
+    p.add_argument(
+        "--focus",
+        default="earli",
+        help="initializer set against every other start, paired per instance (default earli)",
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from olistvrp.api import report
 
-    made = report(args.results, args.out, best_known=args.best_known, instances=args.instances,
-                  osrm_url=args.osrm_url, focus=args.focus)
-    print(f"wrote {made.index}: {len(made.figures)} figures (PNG, PDF, SVG), {len(made.skipped)} skipped for lack of data")
+    made = report(
+        args.results,
+        args.out,
+        best_known=args.best_known,
+        instances=args.instances,
+        osrm_url=args.osrm_url,
+        focus=args.focus,
+    )
+    print(
+        f"wrote {made.index}: {len(made.figures)} figures (PNG, PDF, SVG), {len(made.skipped)} skipped for lack of data"
+    )
     return 0

@@ -13,25 +13,46 @@ _sizes = comma_list(int, "integers")
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("synth", help="generate synthetic instances (uniform unit square, Euclidean; paper settings)")
-    p.add_argument("--size", type=_sizes, required=True, metavar="N[,N2,...]",
-                   help="nodes per instance including the depot (the paper's N=100 has 99 customers)")
+    p.add_argument(
+        "--size",
+        type=_sizes,
+        required=True,
+        metavar="N[,N2,...]",
+        help="nodes per instance including the depot (the paper's N=100 has 99 customers)",
+    )
     p.add_argument("--n", type=int, required=True, help="instances per size")
     p.add_argument("--seed", type=int, required=True, help="seed of the set (same seed: byte-identical files)")
     p.add_argument("--out", type=Path, required=True, help="output folder (instances-<split>-n<size>.npz + .parquet)")
     p.add_argument("--split", default="test", help="split label of the set (default test)")
-    p.add_argument("--distortion", choices=KINDS, default=None, help="warp the customer coordinates (paper section 2.2)")
+    p.add_argument(
+        "--distortion", choices=KINDS, default=None, help="warp the customer coordinates (paper section 2.2)"
+    )
     p.add_argument("--alpha", type=float, default=None, help="distortion strength (needs --distortion)")
-    p.add_argument("--capacity", type=int, default=None,
-                   help="fixed capacity instead of the paper's rule (50 up to 150 nodes, else uniform 40..80)")
+    p.add_argument(
+        "--capacity",
+        type=int,
+        default=None,
+        help="fixed capacity instead of the paper's rule (50 up to 150 nodes, else uniform 40..80)",
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from olistvrp.api import synth
 
-    for made in synth(args.out, args.size, args.n, args.seed, split=args.split, distortion=args.distortion,
-                      alpha=args.alpha, capacity=args.capacity):
-        print(f"{made.path}: {made.n} instances of {made.size} nodes, capacity {made.capacity_rule}, "
-              f"fleet = lower bound in {made.fleet_at_lower_bound}/{made.n}"
-              + (f", {args.distortion} alpha {args.alpha:g}" if args.distortion else ""))
+    for made in synth(
+        args.out,
+        args.size,
+        args.n,
+        args.seed,
+        split=args.split,
+        distortion=args.distortion,
+        alpha=args.alpha,
+        capacity=args.capacity,
+    ):
+        print(
+            f"{made.path}: {made.n} instances of {made.size} nodes, capacity {made.capacity_rule}, "
+            f"fleet = lower bound in {made.fleet_at_lower_bound}/{made.n}"
+            + (f", {args.distortion} alpha {args.alpha:g}" if args.distortion else "")
+        )
     return 0

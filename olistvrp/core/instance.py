@@ -16,9 +16,10 @@ Conventions (shared by all of olistvrp):
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from types import MappingProxyType
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -86,9 +87,7 @@ class Instance:
             raise ValueError(f"Instance.capacity must be positive, got {capacity}")
         if demand.max() > capacity:
             node = int(demand.argmax())
-            raise ValueError(
-                f"impossible demand: node {node} needs {demand[node]} > capacity {capacity}"
-            )
+            raise ValueError(f"impossible demand: node {node} needs {demand[node]} > capacity {capacity}")
         if int(self.fleet) <= 0:
             raise ValueError(f"Instance.fleet must be positive, got {self.fleet}")
         set_(self, "cost", cost)
@@ -120,19 +119,21 @@ class Instance:
         """ceil(sum of demands / capacity): no solution uses fewer routes."""
         return int(-(-int(self.demand.sum()) // self.capacity))
 
-    def check_fleet(self) -> "Instance":
+    def check_fleet(self) -> Instance:
         """`self` when its fleet can serve every customer, else a ValueError. Readers of dataset files call
         it (a stored fleet below the bound is damage); code may build such instances on purpose."""
         if self.fleet < self.fleet_lower_bound:
-            raise ValueError(f"fleet {self.fleet} is below ceil(sum of demands / capacity) = {self.fleet_lower_bound}: "
-                             "no solution can serve every customer")
+            raise ValueError(
+                f"fleet {self.fleet} is below ceil(sum of demands / capacity) = {self.fleet_lower_bound}: "
+                "no solution can serve every customer"
+            )
         return self
 
     @property
     def coords(self) -> np.ndarray:
         return np.stack([self.x, self.y], axis=1)
 
-    def replace(self, **changes: Any) -> "Instance":
+    def replace(self, **changes: Any) -> Instance:
         return replace(self, **changes)
 
     def __reduce__(self) -> tuple:
@@ -171,9 +172,11 @@ def instance_differences(a: Instance, b: Instance, *, atol: float = 1e-9) -> lis
             diffs.append(name)
     for name in ("x", "y", "lat", "lng"):
         va, vb = getattr(a, name), getattr(b, name)
-        if (va is None) != (vb is None):
-            diffs.append(name)
-        elif va is not None and not np.allclose(va, vb, atol=atol, rtol=0, equal_nan=True):
+        if (
+            (va is None) != (vb is None)
+            or va is not None
+            and not np.allclose(va, vb, atol=atol, rtol=0, equal_nan=True)
+        ):
             diffs.append(name)
     if dict(a.provenance) != dict(b.provenance):
         diffs.append("provenance")
@@ -191,7 +194,7 @@ class Solution:
         object.__setattr__(self, "routes", tuple(r for r in routes if r))
 
     @classmethod
-    def from_giant_tour(cls, tour: Iterable[int]) -> "Solution":
+    def from_giant_tour(cls, tour: Iterable[int]) -> Solution:
         """From a node sequence where 0 separates routes, e.g. [0, 3, 1, 0, 2, 0]."""
         routes: list[list[int]] = [[]]
         for node in tour:
@@ -236,9 +239,7 @@ def solution_cost(instance: Instance, routes: Sequence[Sequence[int]]) -> int:
     return total
 
 
-def check_solution(
-    instance: Instance, solution: Solution, *, respect_fleet: bool = True
-) -> list[str]:
+def check_solution(instance: Instance, solution: Solution, *, respect_fleet: bool = True) -> list[str]:
     """Every way in which `solution` is not a feasible CVRP solution of `instance`.
 
     Independent of any solver: each customer exactly once, indices valid,

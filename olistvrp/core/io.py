@@ -8,8 +8,9 @@ import json
 import os
 import re
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 
 @contextlib.contextmanager
@@ -52,7 +53,7 @@ def sweep_temporaries(folder: str | os.PathLike, *, recursive: bool = False) -> 
     if not folder.is_dir():
         return []
     removed = []
-    for path in (folder.rglob(".*.tmp") if recursive else folder.glob(".*.tmp")):
+    for path in folder.rglob(".*.tmp") if recursive else folder.glob(".*.tmp"):
         match = _TMP_NAME.match(path.name)
         if match and int(match.group(1)) != os.getpid() and not pid_alive(int(match.group(1))):
             path.unlink(missing_ok=True)
@@ -68,9 +69,8 @@ def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
 def write_npy_atomic(path: str | os.PathLike, array: Any) -> None:
     import numpy as np
 
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as handle:
-            np.save(handle, array)
+    with atomic_path(path) as tmp, open(tmp, "wb") as handle:
+        np.save(handle, array)
 
 
 def write_json_atomic(path: str | os.PathLike, payload: Any) -> None:
@@ -89,8 +89,10 @@ def safe_file_name(name: str, what: str = "name") -> str:
     write outside the folder or hide the file, so such names are refused."""
     text = str(name)
     if not text or text in {".", ".."} or text.startswith(".") or _UNSAFE_NAME.search(text) or len(text) > 200:
-        raise ValueError(f"{what} {text!r} cannot be a file name (empty, over 200 characters, a leading dot, "
-                         "a path separator or a control character); rename it in the input")
+        raise ValueError(
+            f"{what} {text!r} cannot be a file name (empty, over 200 characters, a leading dot, "
+            "a path separator or a control character); rename it in the input"
+        )
     return text
 
 

@@ -66,7 +66,9 @@ def describe(facts: dict[str, Any]) -> str:
     """One line, e.g. 'AMD EPYC 7B13, 2 of 2 cores, load 1.62 / 0.80 / 0.33, torch threads: 2'."""
     load = facts.get("load_average_1_5_15")
     torch = facts.get("torch_threads")
-    return (f"{facts.get('cpu_model', 'unknown')}, {facts.get('usable_cores', '?')} of {facts.get('logical_cores', '?')} cores, "
-            f"load {' / '.join(f'{x:.2f}' for x in load) if load else 'unknown'}, "
-            f"torch threads: {torch if torch is not None else 'no torch'}"
-            + (f", OMP_NUM_THREADS={facts['omp_num_threads']}" if facts.get("omp_num_threads") else ""))
+    return (
+        f"{facts.get('cpu_model', 'unknown')}, {facts.get('usable_cores', '?')} of {facts.get('logical_cores', '?')} cores, "
+        f"load {' / '.join(f'{x:.2f}' for x in load) if load else 'unknown'}, "
+        f"torch threads: {torch if torch is not None else 'no torch'}"
+        + (f", OMP_NUM_THREADS={facts['omp_num_threads']}" if facts.get("omp_num_threads") else "")
+    )

@@ -38,7 +38,8 @@ def has_olist_tables(folder: Path) -> bool:
     if not folder.is_dir():
         return False
     return any((folder / f"{_ORDERS_STEM}{suffix}").is_file() for suffix in (".csv", ".csv.gz")) or any(
-        folder.glob("*.zip"))
+        folder.glob("*.zip")
+    )
 
 
 @dataclass(frozen=True)
@@ -63,8 +64,10 @@ class DataSource:
     def describe(self) -> str:
         text = f"data: {self.kind} ({self.olist_dir})"
         if self.is_sample:
-            text += ("; a small real subset: Olist orders of central Sao Paulo (CC BY-NC-SA 4.0) and the "
-                     "OpenStreetMap centro extract (ODbL), see olistvrp/sample_data/README.md")
+            text += (
+                "; a small real subset: Olist orders of central Sao Paulo (CC BY-NC-SA 4.0) and the "
+                "OpenStreetMap centro extract (ODbL), see olistvrp/sample_data/README.md"
+            )
         return text + (f"; {self.note}" if self.note else "")
 
 

@@ -4,15 +4,19 @@ give the same bytes), as PNG and as vector PDF and SVG."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from olistvrp.core.io import atomic_path
 
 # Per format: the metadata keys matplotlib would otherwise fill with its
 # version and the current time.
-_NO_STAMP = {"png": {"Software": None}, "pdf": {"Creator": None, "Producer": None, "CreationDate": None},
-             "svg": {"Creator": None, "Date": None}}
+_NO_STAMP = {
+    "png": {"Software": None},
+    "pdf": {"Creator": None, "Producer": None, "CreationDate": None},
+    "svg": {"Creator": None, "Date": None},
+}
 VECTOR_FORMATS = ("png", "pdf", "svg")
 
 
@@ -40,7 +44,9 @@ def save_figure(fig: Any, path: str | Path, dpi: int = 110, close: bool = True) 
     return path
 
 
-def save_figure_formats(fig: Any, stem: str | Path, formats: Sequence[str] = VECTOR_FORMATS, dpi: int = 200) -> list[Path]:
+def save_figure_formats(
+    fig: Any, stem: str | Path, formats: Sequence[str] = VECTOR_FORMATS, dpi: int = 200
+) -> list[Path]:
     """Write `fig` as `stem.<format>` for every format (PNG plus vector PDF and SVG by default), then close it."""
     stem = Path(stem)
     paths = [save_figure(fig, stem.with_name(f"{stem.name}.{fmt}"), dpi=dpi, close=False) for fmt in formats]

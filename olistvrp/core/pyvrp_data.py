@@ -16,7 +16,7 @@ def problem_data(instance: Instance, n_vehicles: int | None = None, *, durations
     durations are zero (they play no part in a CVRP objective either way).
     """
     cost = np.ascontiguousarray(instance.cost, dtype=np.int64)
-    locations = [pyvrp.Location(float(x), float(y)) for x, y in zip(instance.x, instance.y)]
+    locations = [pyvrp.Location(float(x), float(y)) for x, y in zip(instance.x, instance.y, strict=False)]
     clients = [pyvrp.Client(location=i, delivery=[int(instance.demand[i])]) for i in range(1, instance.size)]
     vehicles = instance.fleet if n_vehicles is None else int(n_vehicles)
     vehicle = pyvrp.VehicleType(num_available=vehicles, capacity=[int(instance.capacity)])

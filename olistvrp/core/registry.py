@@ -133,8 +133,14 @@ class Registry(MutableMapping[str, str]):
     `registry[name] = "module:callable"` registers (or replaces) an entry.
     """
 
-    def __init__(self, kind: str, entries: Mapping[str, str | Entry] | None = None, *,
-                 group: str | None = None, default_facts: Any = None) -> None:
+    def __init__(
+        self,
+        kind: str,
+        entries: Mapping[str, str | Entry] | None = None,
+        *,
+        group: str | None = None,
+        default_facts: Any = None,
+    ) -> None:
         self.kind = kind
         self.group = group
         self.default_facts = default_facts
@@ -142,13 +148,23 @@ class Registry(MutableMapping[str, str]):
         self._loaded: dict[str, tuple[Any, str | None]] = {}
         self._entry_points_read = group is None
         for name, entry in (entries or {}).items():
-            self.register(name, entry.target if isinstance(entry, Entry) else entry,
-                          entry.facts if isinstance(entry, Entry) else None)
+            self.register(
+                name,
+                entry.target if isinstance(entry, Entry) else entry,
+                entry.facts if isinstance(entry, Entry) else None,
+            )
 
     # -- registering -------------------------------------------------------------
 
-    def register(self, name: str, target: str | Callable[..., Any], facts: Any = None, *,
-                 replace: bool = False, source: str = "built-in") -> Entry:
+    def register(
+        self,
+        name: str,
+        target: str | Callable[..., Any],
+        facts: Any = None,
+        *,
+        replace: bool = False,
+        source: str = "built-in",
+    ) -> Entry:
         """Add `name`; a name already registered to another target needs `replace=True`
         (registering the same target again, as a re-imported plugin does, changes nothing)."""
         if not isinstance(name, str) or not name.strip() or "," in name or name != name.strip():
@@ -163,8 +179,10 @@ class Registry(MutableMapping[str, str]):
         if same and facts is None:
             entry = Entry(name, target, old.facts, old.source)
         if old is not None and not replace and not (same and old.facts == entry.facts):
-            raise RegistryError(f"{self.kind} {name!r} is already registered ({old.label}, {old.source}); "
-                                f"pass replace=True to replace it with {entry.label}")
+            raise RegistryError(
+                f"{self.kind} {name!r} is already registered ({old.label}, {old.source}); "
+                f"pass replace=True to replace it with {entry.label}"
+            )
         self._entries[name] = entry
         self._loaded.pop(name, None)
         return entry
@@ -178,8 +196,11 @@ class Registry(MutableMapping[str, str]):
             dist = getattr(point.dist, "name", None) or "an installed package"
             if point.name in self._entries:
                 old = self._entries[point.name]
-                warnings.warn(f"entry point {point.name!r} = {point.value!r} of {dist} (group {self.group}) is "
-                              f"ignored: that {self.kind} name is taken by {old.label} ({old.source})", stacklevel=3)
+                warnings.warn(
+                    f"entry point {point.name!r} = {point.value!r} of {dist} (group {self.group}) is "
+                    f"ignored: that {self.kind} name is taken by {old.label} ({old.source})",
+                    stacklevel=3,
+                )
                 continue
             try:
                 self.register(point.name, point.value, source=f"entry point of {dist}")
@@ -225,8 +246,11 @@ class Registry(MutableMapping[str, str]):
         status = {}
         for name in list(self._entries):
             obj, reason = self._try_load(name)
-            status[name] = None if obj is not None else f"{self.kind} {name!r} ({self._entries[name].label}) " \
-                                                        f"is unavailable: {reason}"
+            status[name] = (
+                None
+                if obj is not None
+                else f"{self.kind} {name!r} ({self._entries[name].label}) is unavailable: {reason}"
+            )
         return status
 
     def available(self) -> tuple[str, ...]:
@@ -237,7 +261,9 @@ class Registry(MutableMapping[str, str]):
         """Registered names that cannot be used here -> why."""
         return {name: reason for name, reason in self.status().items() if reason is not None}
 
-    def resolve(self, requested: Sequence[str] | str, *, also: Sequence[str] = ()) -> tuple[tuple[str, ...], dict[str, str]]:
+    def resolve(
+        self, requested: Sequence[str] | str, *, also: Sequence[str] = ()
+    ) -> tuple[tuple[str, ...], dict[str, str]]:
         """(usable names, {unavailable name: why}) for `requested` ("all" = every registered name).
 
         Unknown names raise; names in `also` (such as "none") pass through as they are.

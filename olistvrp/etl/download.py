@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Mapping
 
 import requests
 from tqdm import tqdm
@@ -64,7 +64,9 @@ def download(
             total = _range_total(response.headers.get("Content-Range", ""))
             if total != have:
                 part.unlink()
-                return download(url, dest, sha256, timeout=timeout, headers=headers, progress=progress, overwrite=overwrite)
+                return download(
+                    url, dest, sha256, timeout=timeout, headers=headers, progress=progress, overwrite=overwrite
+                )
         elif response.status_code not in (200, 206):
             raise DownloadError(f"{url}: HTTP {response.status_code} {response.reason}")
         else:
@@ -73,8 +75,16 @@ def download(
                 have = 0  # the server ignored the Range header: start again
             length = response.headers.get("Content-Length")
             total = have + int(length) if length and length.isdigit() else None
-            bar = tqdm(total=total, initial=have, unit="B", unit_scale=True, desc=dest.name,
-                       disable=not progress, file=sys.stderr, leave=False)
+            bar = tqdm(
+                total=total,
+                initial=have,
+                unit="B",
+                unit_scale=True,
+                desc=dest.name,
+                disable=not progress,
+                file=sys.stderr,
+                leave=False,
+            )
             try:
                 with open(part, "ab" if append else "wb") as handle:
                     for block in response.iter_content(CHUNK):
@@ -89,9 +99,7 @@ def download(
             finally:
                 bar.close()
             if total is not None and part.stat().st_size != total:
-                raise DownloadError(
-                    f"{url}: got {part.stat().st_size} of {total} bytes; run again to resume"
-                )
+                raise DownloadError(f"{url}: got {part.stat().st_size} of {total} bytes; run again to resume")
     if expected is not None:
         actual = sha256_file(part)
         if actual != expected:

@@ -14,9 +14,10 @@ from __future__ import annotations
 import contextlib
 import gzip
 import zipfile
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Iterator, Mapping
+from typing import IO
 
 import numpy as np
 import pandas as pd
@@ -55,7 +56,13 @@ _DIMENSIONS = ("product_length_cm", "product_height_cm", "product_width_cm")
 SPECS: dict[str, TableSpec] = {
     "orders": TableSpec(
         "olist_orders_dataset",
-        required=("order_id", "customer_id", "order_status", "order_purchase_timestamp", "order_estimated_delivery_date"),
+        required=(
+            "order_id",
+            "customer_id",
+            "order_status",
+            "order_purchase_timestamp",
+            "order_estimated_delivery_date",
+        ),
         optional=_ORDER_TIMES[1:4],
         key=("order_id",),
         not_null=("order_id", "customer_id", "order_estimated_delivery_date"),
@@ -201,7 +208,7 @@ class _LineNumbers:
     only without them. Counted from the file on the first error (the Kaggle tables have no
     quoted newlines); without a source, rows count from line 2."""
 
-    def __init__(self, source: "TableSource | None" = None) -> None:
+    def __init__(self, source: TableSource | None = None) -> None:
         self.source, self._lines = source, None
 
     def __call__(self, rows: np.ndarray) -> list[int]:
@@ -215,12 +222,18 @@ class _LineNumbers:
         return [int(self._lines[i]) if i < len(self._lines) else int(i) + 2 for i in rows]
 
 
-def table_error(label: str, column: str, what: str, values: pa.ChunkedArray | pa.Array, mask: np.ndarray,
-                lines: _LineNumbers | None = None) -> RawTableError:
+def table_error(
+    label: str,
+    column: str,
+    what: str,
+    values: pa.ChunkedArray | pa.Array,
+    mask: np.ndarray,
+    lines: _LineNumbers | None = None,
+) -> RawTableError:
     rows = np.flatnonzero(mask)
     shown = values.take(pa.array(rows[:SHOW_ROWS])).to_pylist()
     numbers = (lines or _LineNumbers())(rows[:SHOW_ROWS])
-    quoted = ", ".join(f"line {n}: {v!r}" for n, v in zip(numbers, shown))
+    quoted = ", ".join(f"line {n}: {v!r}" for n, v in zip(numbers, shown, strict=False))
     more = f" (and {rows.size - SHOW_ROWS} more)" if rows.size > SHOW_ROWS else ""
     return RawTableError(label, f"{rows.size} {what}: {quoted}{more}", column, tuple(numbers))
 
@@ -229,8 +242,16 @@ def _mask(array: pa.ChunkedArray | pa.Array) -> np.ndarray:
     return np.asarray(pc.fill_null(array, False).to_numpy(zero_copy_only=False), dtype=bool)
 
 
-_CSV_ERRORS = (OSError, EOFError, UnicodeDecodeError, pa.ArrowInvalid, pd.errors.ParserError,
-               pd.errors.EmptyDataError, zipfile.BadZipFile, gzip.BadGzipFile)
+_CSV_ERRORS = (
+    OSError,
+    EOFError,
+    UnicodeDecodeError,
+    pa.ArrowInvalid,
+    pd.errors.ParserError,
+    pd.errors.EmptyDataError,
+    zipfile.BadZipFile,
+    gzip.BadGzipFile,
+)
 
 
 def read_csv_text(source: TableSource, spec: TableSpec) -> pa.Table:
@@ -251,8 +272,10 @@ def read_csv_text(source: TableSource, spec: TableSpec) -> pa.Table:
         )
     use = [c for c in (*spec.required, *spec.optional) if c in columns]
     options = pacsv.ConvertOptions(
-        include_columns=use, column_types={c: pa.string() for c in use},
-        strings_can_be_null=True, null_values=[""],
+        include_columns=use,
+        column_types={c: pa.string() for c in use},
+        strings_can_be_null=True,
+        null_values=[""],
     )
     try:
         with source.open() as handle:
@@ -282,9 +305,14 @@ def validate_table(table: pa.Table, spec: TableSpec, label: str, lines: _LineNum
             # A timezone would make the column tz-aware (or mixed): the tables are local time without one.
             zoned = _mask(pc.match_substring_regex(text, r"(Z|[+-]\d\d:?\d\d)\s*$")) & ~null
             if zoned.any():
-                raise table_error(label, column,
-                                  "timestamp(s) with a timezone (the tables hold local time without one)",
-                                  text, zoned, lines)
+                raise table_error(
+                    label,
+                    column,
+                    "timestamp(s) with a timezone (the tables hold local time without one)",
+                    text,
+                    zoned,
+                    lines,
+                )
             parsed = pd.to_datetime(pd.Series(text.to_numpy(zero_copy_only=False)), format="ISO8601", errors="coerce")
             bad = parsed.isna().to_numpy() & ~null
             if bad.any():
@@ -325,8 +353,15 @@ def read_table(source: TableSource, spec: TableSpec) -> pd.DataFrame:
     return validate_table(read_csv_text(source, spec), spec, source.label, _LineNumbers(source))
 
 
-def _check_reference(child: pd.DataFrame, column: str, parent: pd.DataFrame, parent_column: str, label: str,
-                     parent_label: str, lines: _LineNumbers | None = None) -> None:
+def _check_reference(
+    child: pd.DataFrame,
+    column: str,
+    parent: pd.DataFrame,
+    parent_column: str,
+    label: str,
+    parent_label: str,
+    lines: _LineNumbers | None = None,
+) -> None:
     # pyarrow's is_in: pandas' isin on arrow strings converts every value to a Python object.
     values = pa.array(child[column])
     unknown = ~_mask(pc.is_in(values, value_set=pa.array(parent[parent_column]).unique()))
@@ -340,14 +375,42 @@ def read_raw(raw_dir: str | Path) -> RawTables:
     frames = {name: read_table(sources[name], spec) for name, spec in SPECS.items()}
     lab = {name: source.label for name, source in sources.items()}
     # Broken references would silently drop orders or items later: refuse them here.
-    _check_reference(frames["orders"], "customer_id", frames["customers"], "customer_id", lab["orders"], lab["customers"],
-                     _LineNumbers(sources["orders"]))
-    _check_reference(frames["items"], "order_id", frames["orders"], "order_id", lab["items"], lab["orders"],
-                     _LineNumbers(sources["items"]))
-    _check_reference(frames["items"], "product_id", frames["products"], "product_id", lab["items"], lab["products"],
-                     _LineNumbers(sources["items"]))
-    _check_reference(frames["items"], "seller_id", frames["sellers"], "seller_id", lab["items"], lab["sellers"],
-                     _LineNumbers(sources["items"]))
+    _check_reference(
+        frames["orders"],
+        "customer_id",
+        frames["customers"],
+        "customer_id",
+        lab["orders"],
+        lab["customers"],
+        _LineNumbers(sources["orders"]),
+    )
+    _check_reference(
+        frames["items"],
+        "order_id",
+        frames["orders"],
+        "order_id",
+        lab["items"],
+        lab["orders"],
+        _LineNumbers(sources["items"]),
+    )
+    _check_reference(
+        frames["items"],
+        "product_id",
+        frames["products"],
+        "product_id",
+        lab["items"],
+        lab["products"],
+        _LineNumbers(sources["items"]),
+    )
+    _check_reference(
+        frames["items"],
+        "seller_id",
+        frames["sellers"],
+        "seller_id",
+        lab["items"],
+        lab["sellers"],
+        _LineNumbers(sources["items"]),
+    )
     return RawTables(
         **frames,
         files={name: source.path for name, source in sources.items()},

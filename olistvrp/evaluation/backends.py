@@ -15,9 +15,10 @@ import os
 import time
 import traceback
 from collections import deque
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
-from typing import Any, Callable, Iterator, Mapping
+from typing import Any
 
 # One solver process per core: keep numeric libraries single-threaded in workers.
 THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")}
@@ -61,7 +62,7 @@ def _worker_main(conn: Connection, warm: tuple[str, ...]) -> None:
     import queue
     import threading
 
-    inbox: "queue.SimpleQueue" = queue.SimpleQueue()
+    inbox: queue.SimpleQueue = queue.SimpleQueue()
 
     def reader() -> None:
         while True:
@@ -232,7 +233,7 @@ class LocalBackend:
             self._stop(worker)
         self._pool.clear()
 
-    def __enter__(self) -> "LocalBackend":
+    def __enter__(self) -> LocalBackend:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -286,7 +287,7 @@ class DaskBackend:
             self._client.close()
             self._client = None
 
-    def __enter__(self) -> "DaskBackend":
+    def __enter__(self) -> DaskBackend:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -22,17 +22,18 @@ import os
 import platform
 import sys
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from olistvrp import __version__
-from olistvrp.instances.card import dataset_key
 from olistvrp.core.instance import Instance, Solution, check_solution
-from olistvrp.evaluation.backends import JobFailed
 from olistvrp.core.machine import machine_facts
+from olistvrp.evaluation.backends import JobFailed
+from olistvrp.instances.card import dataset_key
 
 NO_INIT = "none"
 INIT_JOB = "olistvrp.evaluation.grid:run_init_job"
@@ -105,7 +106,7 @@ class InitOutcome:
         return record
 
     @classmethod
-    def from_record(cls, record: Mapping[str, Any]) -> "InitOutcome":
+    def from_record(cls, record: Mapping[str, Any]) -> InitOutcome:
         known = {f.name for f in fields(cls)}
         values = {k: v for k, v in record.items() if k in known}
         values["routes"] = tuple(tuple(tuple(int(c) for c in r) for r in s) for s in record.get("routes") or ())
@@ -169,8 +170,8 @@ def run_init_job(job: InitJob) -> InitOutcome:
     Initializers return their raw candidates; the outcome records how many
     there were and how many kept within the fleet before gating, the gated
     starts, the one fallback message, and the model checkpoint (earli)."""
-    from olistvrp.initializers import get_initializer, verify_result
     from olistvrp.core.registry import load_plugins
+    from olistvrp.initializers import get_initializer, verify_result
 
     load_plugins(job.plugins)
     start, cpu_start = time.perf_counter(), time.process_time()
@@ -185,16 +186,26 @@ def run_init_job(job: InitJob) -> InitOutcome:
             from olistvrp.initializers.gating import gate
 
             result = gate(instance, raw)
-        outcome = InitOutcome(routes=tuple(s.routes for s in result.solutions), wall_s=float(result.wall_s),
-                              fallback=result.fallback, n_candidates=raw.n_solutions,
-                              candidates_meet_fleet=int(sum(raw.meets_fleet)),
-                              checkpoint=raw.extra.get("checkpoint_name"),
-                              checkpoint_sha256=raw.extra.get("checkpoint_sha256"),
-                              profile=_profile(raw.extra.get("start_profile")))
+        outcome = InitOutcome(
+            routes=tuple(s.routes for s in result.solutions),
+            wall_s=float(result.wall_s),
+            fallback=result.fallback,
+            n_candidates=raw.n_solutions,
+            candidates_meet_fleet=int(sum(raw.meets_fleet)),
+            checkpoint=raw.extra.get("checkpoint_name"),
+            checkpoint_sha256=raw.extra.get("checkpoint_sha256"),
+            profile=_profile(raw.extra.get("start_profile")),
+        )
     except Exception as error:  # recorded on every row of this start; the solver is not run
         outcome = InitOutcome(error=f"initializer {name!r} failed: {type(error).__name__}: {error}")
-    return replace(outcome, call_s=time.perf_counter() - t0, call_cpu_s=time.process_time() - c0,
-                   job_s=time.perf_counter() - start, job_cpu_s=time.process_time() - cpu_start, span=_span(start))
+    return replace(
+        outcome,
+        call_s=time.perf_counter() - t0,
+        call_cpu_s=time.process_time() - c0,
+        job_s=time.perf_counter() - start,
+        job_cpu_s=time.process_time() - cpu_start,
+        span=_span(start),
+    )
 
 
 def _profile(profile: Mapping[str, Any] | None) -> str | None:
@@ -223,9 +234,18 @@ def trace_answer(trace: Sequence[Sequence[float]], limit_s: float) -> float | No
 
 def _init_columns(init: InitOutcome | None, instance: Instance, starts: Sequence[Solution]) -> dict[str, Any]:
     if init is None:
-        return {"init_s": 0.0, "init_n_solutions": 0, "init_meets_fleet": 0, "init_best_cost": None,
-                "init_best_routes": None, "fallback": None, "init_n_candidates": 0, "init_checkpoint": None,
-                "init_checkpoint_sha256": None, "init_profile": None}
+        return {
+            "init_s": 0.0,
+            "init_n_solutions": 0,
+            "init_meets_fleet": 0,
+            "init_best_cost": None,
+            "init_best_routes": None,
+            "fallback": None,
+            "init_n_candidates": 0,
+            "init_checkpoint": None,
+            "init_checkpoint_sha256": None,
+            "init_profile": None,
+        }
     best_cost, best = min(((s.cost(instance), s) for s in starts), key=lambda cs: cs[0], default=(None, None))
     return {
         "init_s": float(init.wall_s),
@@ -241,21 +261,38 @@ def _init_columns(init: InitOutcome | None, instance: Instance, starts: Sequence
     }
 
 
-def _blank_rows(job: SolveJob, instance: Instance, budgets: Sequence[float],
-                starts: Sequence[Solution]) -> list[dict[str, Any]]:
+def _blank_rows(
+    job: SolveJob, instance: Instance, budgets: Sequence[float], starts: Sequence[Solution]
+) -> list[dict[str, Any]]:
     """One row per budget; the start's columns are computed once for all of them."""
     init_columns = _init_columns(job.init, instance, starts)
     return [_blank_row(job, instance, budget, init_columns) for budget in budgets]
 
 
-def _blank_row(job: SolveJob, instance: Instance, budget: float,
-               init_columns: Mapping[str, Any]) -> dict[str, Any]:
+def _blank_row(job: SolveJob, instance: Instance, budget: float, init_columns: Mapping[str, Any]) -> dict[str, Any]:
     row = instance_columns(job.dataset, instance)
-    row.update(solver=job.solver, initializer=job.initializer, budget_s=float(budget), seed=int(job.seed),
-               tags=job.tags, cost=None, feasible=False, n_routes=None, verified=False, trace_derived=False,
-               run_budget_s=float(max(job.budgets)), errors="[]", notes="[]", routes=None, trace="[]", solver_s=0.0,
-               over_budget=False,
-               wall_s=0.0, solver_version=None, versions=versions())
+    row.update(
+        solver=job.solver,
+        initializer=job.initializer,
+        budget_s=float(budget),
+        seed=int(job.seed),
+        tags=job.tags,
+        cost=None,
+        feasible=False,
+        n_routes=None,
+        verified=False,
+        trace_derived=False,
+        run_budget_s=float(max(job.budgets)),
+        errors="[]",
+        notes="[]",
+        routes=None,
+        trace="[]",
+        solver_s=0.0,
+        over_budget=False,
+        wall_s=0.0,
+        solver_version=None,
+        versions=versions(),
+    )
     row.update(init_columns)
     return row
 
@@ -277,19 +314,21 @@ def run_solve_job(job: SolveJob) -> SolveOutcome:
     if init and init.error:
         for row in rows:
             row["errors"] = json.dumps([init.error])
-        return SolveOutcome(tuple(rows), 0.0, 0.0, time.perf_counter() - start, time.process_time() - cpu_start,
-                            _span(start))
+        return SolveOutcome(
+            tuple(rows), 0.0, 0.0, time.perf_counter() - start, time.process_time() - cpu_start, _span(start)
+        )
     result = None
     error = None
     t0, c0 = time.perf_counter(), time.process_time()
     try:
         # solve() charges init_s itself and answers from the best start when no time is left.
-        result = solve(instance, job.solver, run_budget, initial_solutions=initial, seed=int(job.seed),
-                       init_time_s=init_s)
+        result = solve(
+            instance, job.solver, run_budget, initial_solutions=initial, seed=int(job.seed), init_time_s=init_s
+        )
     except Exception as exc:  # one failed run is a row with its error, not a dead grid
         error = f"solver {job.solver!r} raised {type(exc).__name__}: {exc}"
     call_s, call_cpu_s = time.perf_counter() - t0, time.process_time() - c0
-    for row, budget in zip(rows, budgets):
+    for row, budget in zip(rows, budgets, strict=False):
         if error is not None:
             row["errors"] = json.dumps([error])
         elif budget == run_budget:
@@ -340,7 +379,9 @@ def _answer_from_trace(row: dict, result: Any, budget: float, init_s: float) -> 
     )
 
 
-def _answer_from_start(row: dict, instance: Instance, initial: Sequence[Solution], init_s: float, budget: float) -> None:
+def _answer_from_start(
+    row: dict, instance: Instance, initial: Sequence[Solution], init_s: float, budget: float
+) -> None:
     """The initializer used the whole budget: the answer is its best start (if any), solver not run."""
     note = f"no time left for the solver: the initializer took {init_s:.3f} s of the {budget:g} s budget"
     from olistvrp.solvers.base import budget_tolerance_s
@@ -351,9 +392,14 @@ def _answer_from_start(row: dict, instance: Instance, initial: Sequence[Solution
         row["notes"] = json.dumps([note + "; no feasible start either"])
         return
     best = min(starts, key=lambda s: s.cost(instance))
-    row.update(cost=best.cost(instance), feasible=True, n_routes=best.n_routes, verified=True,
-               notes=json.dumps([note + "; the answer is the best initial solution"]),
-               routes=json.dumps([list(r) for r in best.routes]))
+    row.update(
+        cost=best.cost(instance),
+        feasible=True,
+        n_routes=best.n_routes,
+        verified=True,
+        notes=json.dumps([note + "; the answer is the best initial solution"]),
+        routes=json.dumps([list(r) for r in best.routes]),
+    )
 
 
 def failed_rows(job: SolveJob, message: str) -> list[dict[str, Any]]:
@@ -473,15 +519,18 @@ def plan(
             for initializer in inits:
                 for seed in config.seeds:
                     missing = [
-                        b for b in sorted(config.budgets)
-                        if (config.dataset, instance.name, solver, initializer, float(b), int(seed), config.tags) not in done
+                        b
+                        for b in sorted(config.budgets)
+                        if (config.dataset, instance.name, solver, initializer, float(b), int(seed), config.tags)
+                        not in done
                     ]
                     if not missing:
                         continue
                     groups = [tuple(missing)] if trace_ok(solver) else [(b,) for b in missing]
                     for budgets in groups:
-                        job_id = json.dumps([config.dataset, instance.name, solver, initializer, int(seed),
-                                             config.tags, list(budgets)])
+                        job_id = json.dumps(
+                            [config.dataset, instance.name, solver, initializer, int(seed), config.tags, list(budgets)]
+                        )
                         init_id = None
                         if initializer != NO_INIT:
                             start_use = start_use_for(config, initializer, solver)
@@ -489,12 +538,33 @@ def plan(
                             options = config.options_for(initializer)
                             if start_use is not None:
                                 options["start_use"] = start_use
-                            init_keys[init_id] = InitJob(init_id, config.dataset, instance, initializer, int(seed),
-                                                         config.n_init_solutions, float(max(config.budgets)),
-                                                         _deadline_s(config.budgets), options, config.plugins)
-                        solve_jobs.append(SolveJob(job_id, config.dataset, instance, solver, initializer, int(seed),
-                                                   config.tags, tuple(budgets), _deadline_s(budgets), config.plugins,
-                                                   init_id))
+                            init_keys[init_id] = InitJob(
+                                init_id,
+                                config.dataset,
+                                instance,
+                                initializer,
+                                int(seed),
+                                config.n_init_solutions,
+                                float(max(config.budgets)),
+                                _deadline_s(config.budgets),
+                                options,
+                                config.plugins,
+                            )
+                        solve_jobs.append(
+                            SolveJob(
+                                job_id,
+                                config.dataset,
+                                instance,
+                                solver,
+                                initializer,
+                                int(seed),
+                                config.tags,
+                                tuple(budgets),
+                                _deadline_s(budgets),
+                                config.plugins,
+                                init_id,
+                            )
+                        )
     # Longest first: the pool ends together instead of waiting on one long run.
     solve_jobs.sort(key=lambda j: -max(j.budgets))
     return solve_jobs, list(init_keys.values())
@@ -564,9 +634,8 @@ def run_grid(
     The solvers and initializers are the config's, unless `solver_names` / `initializer_names` are given."""
     from tqdm import tqdm
 
-    from olistvrp.evaluation.store import ResultStore, row_key
-
     from olistvrp.core.registry import load_plugins
+    from olistvrp.evaluation.store import ResultStore, row_key
 
     started = time.perf_counter()
     plugins = load_plugins(config.plugins)  # before the names are resolved: they may register some
@@ -575,43 +644,71 @@ def run_grid(
         instances = load_instances(config.dataset, config.limit, config.split)
     solvers, report.skipped_solvers = resolve_solvers(config.solvers if solver_names is None else solver_names)
     initializers, report.skipped_initializers = resolve_initializers(
-        config.initializers if initializer_names is None else initializer_names)
+        config.initializers if initializer_names is None else initializer_names
+    )
     for name, why in report.skipped_solvers.items():
         say(f"skipping solver {name}: {why}")
     for name, why in report.skipped_initializers.items():
         say(f"skipping initializer {name}: {why}")
     if not solvers:
-        raise ValueError("no usable solver among those requested" + (f" (skipped: {', '.join(report.skipped_solvers)})" if report.skipped_solvers else ""))
+        raise ValueError(
+            "no usable solver among those requested"
+            + (f" (skipped: {', '.join(report.skipped_solvers)})" if report.skipped_solvers else "")
+        )
     if not initializers and not all(complete_pipeline(s) for s in solvers):
         raise ValueError("no usable initializer among those requested")
     # Rows name a built dataset by its id@version (olistvrp.instances.card), not by the path typed.
-    config = GridConfig(**{**asdict(config), "solvers": solvers, "initializers": initializers, "plugins": plugins,
-                           "dataset": dataset_key(config.dataset, instances)})
+    config = GridConfig(
+        **{
+            **asdict(config),
+            "solvers": solvers,
+            "initializers": initializers,
+            "plugins": plugins,
+            "dataset": dataset_key(config.dataset, instances),
+        }
+    )
     report.dataset = config.dataset
 
     store = ResultStore(Path(out))
     done = store.done_keys()
     solve_jobs, init_jobs = plan(config, instances, solvers, initializers, done)
-    total_rows = len(instances) * len(config.seeds) * len(config.budgets) * sum(
-        1 if complete_pipeline(s) else len(initializers) for s in solvers
+    total_rows = (
+        len(instances)
+        * len(config.seeds)
+        * len(config.budgets)
+        * sum(1 if complete_pipeline(s) else len(initializers) for s in solvers)
     )
     pending_rows = sum(len(j.budgets) for j in solve_jobs)
     report.rows_skipped = total_rows - pending_rows
-    store.save_meta({
-        **dict(extra_meta or {}),
-        "instances": {f"{config.dataset}::{inst.name}": instance_geometry(inst) for inst in instances},
-        "skipped_solvers": report.skipped_solvers,
-        "skipped_initializers": report.skipped_initializers,
-        "runs": [{"dataset": config.dataset, "solvers": list(solvers), "initializers": list(initializers),
-                  "budgets": list(config.budgets), "seeds": list(config.seeds), "tags": config.tags,
-                  "n_init_solutions": config.n_init_solutions, "limit": config.limit, "split": config.split,
-                  "init_options": [list(o) for o in config.init_options],
-                  "trace_answered": sorted(s for s in solvers if answers_budgets(s)),
-                  "machine": machine_facts()}],
-    })
-    say(f"grid: {len(instances)} instances x {len(solvers)} solvers x {len(initializers)} initializers x "
+    store.save_meta(
+        {
+            **dict(extra_meta or {}),
+            "instances": {f"{config.dataset}::{inst.name}": instance_geometry(inst) for inst in instances},
+            "skipped_solvers": report.skipped_solvers,
+            "skipped_initializers": report.skipped_initializers,
+            "runs": [
+                {
+                    "dataset": config.dataset,
+                    "solvers": list(solvers),
+                    "initializers": list(initializers),
+                    "budgets": list(config.budgets),
+                    "seeds": list(config.seeds),
+                    "tags": config.tags,
+                    "n_init_solutions": config.n_init_solutions,
+                    "limit": config.limit,
+                    "split": config.split,
+                    "init_options": [list(o) for o in config.init_options],
+                    "trace_answered": sorted(s for s in solvers if answers_budgets(s)),
+                    "machine": machine_facts(),
+                }
+            ],
+        }
+    )
+    say(
+        f"grid: {len(instances)} instances x {len(solvers)} solvers x {len(initializers)} initializers x "
         f"{len(config.budgets)} budgets x {len(config.seeds)} seeds = {total_rows} rows; "
-        f"{report.rows_skipped} already stored, {len(solve_jobs)} solver runs to do on {report.workers} {backend.name} worker(s)")
+        f"{report.rows_skipped} already stored, {len(solve_jobs)} solver runs to do on {report.workers} {backend.name} worker(s)"
+    )
 
     inits = {key: InitOutcome.from_record(record) for key, record in store.load_inits().items()}
     todo = [j for j in init_jobs if j.id not in inits]
@@ -638,8 +735,15 @@ def run_grid(
     report.jobs = len(solve_jobs)
     # Progress in budget-seconds, so the ETA weighs a 10 s run ten times a 1 s one.
     weights = [int(round(1000 * max(j.budgets))) for j in solve_jobs]
-    bar = tqdm(total=sum(weights), desc="solver runs", file=sys.stderr, disable=not progress,
-               bar_format="{l_bar}{bar}| {percentage:.0f}% of " + f"{sum(weights) / 1000:.1f}" + " budget-s [{elapsed}<{remaining}]")
+    bar = tqdm(
+        total=sum(weights),
+        desc="solver runs",
+        file=sys.stderr,
+        disable=not progress,
+        bar_format="{l_bar}{bar}| {percentage:.0f}% of "
+        + f"{sum(weights) / 1000:.1f}"
+        + " budget-s [{elapsed}<{remaining}]",
+    )
     for index, result in backend.imap_unordered(SOLVE_JOB, solve_jobs):
         job = solve_jobs[index]
         if isinstance(result, JobFailed):

@@ -23,8 +23,8 @@ Definitions (the paper's, section 4.6):
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -41,7 +41,7 @@ def method_label(solver: str, initializer: str) -> str:
 
 def with_methods(df: pd.DataFrame) -> pd.DataFrame:
     df = df.copy()
-    df["method"] = [method_label(s, i) for s, i in zip(df["solver"], df["initializer"])]
+    df["method"] = [method_label(s, i) for s, i in zip(df["solver"], df["initializer"], strict=False)]
     return df
 
 
@@ -107,7 +107,7 @@ def read_best_known(path: str | Path, instances: Mapping[str, Instance] | None =
     if bad.size:
         row = int(bad[0])
         raise ValueError(f"{path}: row {row + 2}, column 'cost': {table['cost'].iloc[row]!r} is not a positive number")
-    return dict(zip(table["name"].astype(str), cost.astype(float)))
+    return dict(zip(table["name"].astype(str), cost.astype(float), strict=False))
 
 
 def checked_solution_cost(path: Path, instance: Instance | None) -> int:
@@ -115,8 +115,10 @@ def checked_solution_cost(path: Path, instance: Instance | None) -> int:
     from olistvrp.formats.cvrplib import read_cvrplib_solution
 
     if instance is None:
-        raise ValueError(f"{path}: best-known solution of instance {path.stem!r} cannot be checked: the instance is "
-                         "not among the loaded ones (give the dataset that holds it, e.g. `olistvrp report --instances DATASET`)")
+        raise ValueError(
+            f"{path}: best-known solution of instance {path.stem!r} cannot be checked: the instance is "
+            "not among the loaded ones (give the dataset that holds it, e.g. `olistvrp report --instances DATASET`)"
+        )
     solution, stated = read_cvrplib_solution(path)
     problems = check_solution(instance, solution, respect_fleet=False)
     if problems:
@@ -196,13 +198,13 @@ def mean_gaps(
         common = set(ok_units.index[ok_units.to_numpy()])
         total = len(ok_units)
         for method_key, rows in methods:
-            rows = rows[[u in common for u in zip(*(rows[c] for c in UNIT))]]
+            rows = rows[[u in common for u in zip(*(rows[c] for c in UNIT), strict=False)]]
             values = rows.groupby(UNIT)[value].mean().to_numpy()
             lo, hi = bootstrap_ci(values, seed=seed, n_resamples=n_resamples)
             records.append(
                 {
-                    **dict(zip(scope, _as_tuple(scope_key))),
-                    **dict(zip(by, _as_tuple(method_key))),
+                    **dict(zip(scope, _as_tuple(scope_key), strict=False)),
+                    **dict(zip(by, _as_tuple(method_key), strict=False)),
                     "mean_gap": float(values.mean()) if values.size else float("nan"),
                     "ci_lo": lo,
                     "ci_hi": hi,
@@ -210,7 +212,9 @@ def mean_gaps(
                     "excluded": int(total - len(common)),
                 }
             )
-    return pd.DataFrame.from_records(records, columns=[*scope, *by, "mean_gap", "ci_lo", "ci_hi", "n_instances", "excluded"])
+    return pd.DataFrame.from_records(
+        records, columns=[*scope, *by, "mean_gap", "ci_lo", "ci_hi", "n_instances", "excluded"]
+    )
 
 
 def _as_tuple(key) -> tuple:
@@ -251,13 +255,17 @@ def win_ratios(
     for key, group in candidates.groupby([*scope, "initializer"], sort=True):
         key = _as_tuple(key)
         scope_key, initializer = key[:-1], key[-1]
-        joined = group.merge(base.rename(columns={"feasible": "feasible_base", "cost": "cost_base"}), on=pair_on, how="inner")
+        joined = group.merge(
+            base.rename(columns={"feasible": "feasible_base", "cost": "cost_base"}), on=pair_on, how="inner"
+        )
         if joined.empty:
             continue
         outcome = np.array(
             [
                 hierarchical_outcome(bool(fa), ca, bool(fb), cb)
-                for fa, ca, fb, cb in zip(joined["feasible"], joined["cost"], joined["feasible_base"], joined["cost_base"])
+                for fa, ca, fb, cb in zip(
+                    joined["feasible"], joined["cost"], joined["feasible_base"], joined["cost_base"], strict=False
+                )
             ],
             dtype=np.int64,
         )
@@ -266,7 +274,7 @@ def win_ratios(
         lo, hi = bootstrap_ci((decisive > 0).astype(float), seed=seed, n_resamples=n_resamples)
         records.append(
             {
-                **dict(zip(scope, _as_tuple(scope_key))),
+                **dict(zip(scope, _as_tuple(scope_key), strict=False)),
                 "initializer": initializer,
                 "wins": wins,
                 "losses": losses,
@@ -290,7 +298,15 @@ def feasibility(
     for key, group in df.groupby(list(scope), sort=True):
         values = group["feasible"].astype(float).to_numpy()
         lo, hi = bootstrap_ci(values, seed=seed, n_resamples=n_resamples)
-        records.append({**dict(zip(scope, _as_tuple(key))), "feasible_rate": float(values.mean()), "ci_lo": lo, "ci_hi": hi, "n_runs": int(values.size)})
+        records.append(
+            {
+                **dict(zip(scope, _as_tuple(key), strict=False)),
+                "feasible_rate": float(values.mean()),
+                "ci_lo": lo,
+                "ci_hi": hi,
+                "n_runs": int(values.size),
+            }
+        )
     return pd.DataFrame.from_records(records, columns=[*scope, "feasible_rate", "ci_lo", "ci_hi", "n_runs"])
 
 
@@ -301,8 +317,14 @@ def cost_reduction(df: pd.DataFrame, *, baseline: str = BASELINE, scope: Sequenc
     base = df.loc[(df["initializer"] == baseline) & df["feasible"].astype(bool), [*keys, "cost"]]
     other = df[df["initializer"].ne(baseline) & df["initializer"].ne("none") & df["feasible"].astype(bool)]
     joined = other.merge(base.rename(columns={"cost": "cost_base"}), on=keys, how="inner")
-    joined["reduction"] = (joined["cost_base"].astype(float) - joined["cost"].astype(float)) / joined["cost_base"].astype(float)
-    out = joined.groupby([*scope, "solver", "budget_s", "initializer", *UNIT], sort=True)["reduction"].mean().reset_index()
+    joined["reduction"] = (joined["cost_base"].astype(float) - joined["cost"].astype(float)) / joined[
+        "cost_base"
+    ].astype(float)
+    out = (
+        joined.groupby([*scope, "solver", "budget_s", "initializer", *UNIT], sort=True)["reduction"]
+        .mean()
+        .reset_index()
+    )
     return out
 
 
@@ -321,8 +343,19 @@ def paired_differences(
     which asks whether the focus start reaches in b seconds what the solver alone reaches in b'.
     Only instances where both runs kept within their budget with a feasible solution count."""
     scope = list(scope)
-    columns = [*scope, "budget_s", "against", "against_budget_s", "mean_diff", "ci_lo", "ci_hi",
-               "n_instances", "better", "worse", "level"]
+    columns = [
+        *scope,
+        "budget_s",
+        "against",
+        "against_budget_s",
+        "mean_diff",
+        "ci_lo",
+        "ci_hi",
+        "n_instances",
+        "better",
+        "worse",
+        "level",
+    ]
     per = df.groupby([*scope, "initializer", "budget_s", *UNIT], sort=True)["gap"].mean()
     records = []
     for key, group in per.groupby(level=list(range(len(scope))), sort=True) if scope else [((), per)]:
@@ -343,10 +376,21 @@ def paired_differences(
                         continue
                     diff = (both.iloc[:, 0] - both.iloc[:, 1]).to_numpy(dtype=np.float64)
                     lo, hi = bootstrap_ci(diff, seed=seed, n_resamples=n_resamples)
-                    records.append({**dict(zip(scope, _as_tuple(key))), "budget_s": budget, "against": other,
-                                    "against_budget_s": b, "mean_diff": float(diff.mean()), "ci_lo": lo, "ci_hi": hi,
-                                    "n_instances": int(diff.size), "better": int((diff < 0).sum()),
-                                    "worse": int((diff > 0).sum()), "level": int((diff == 0).sum())})
+                    records.append(
+                        {
+                            **dict(zip(scope, _as_tuple(key), strict=False)),
+                            "budget_s": budget,
+                            "against": other,
+                            "against_budget_s": b,
+                            "mean_diff": float(diff.mean()),
+                            "ci_lo": lo,
+                            "ci_hi": hi,
+                            "n_instances": int(diff.size),
+                            "better": int((diff < 0).sum()),
+                            "worse": int((diff > 0).sum()),
+                            "level": int((diff == 0).sum()),
+                        }
+                    )
     return pd.DataFrame.from_records(records, columns=columns)
 
 
@@ -386,7 +430,9 @@ def add_primal_integrals(df: pd.DataFrame) -> pd.DataFrame:
     unknown), or no best-known cost exists for the instance.
     """
     values = []
-    for trace, budget, best, feasible in zip(df["trace"], df["budget_s"], df["best_cost"], df["feasible"]):
+    for trace, budget, best, feasible in zip(
+        df["trace"], df["budget_s"], df["best_cost"], df["feasible"], strict=False
+    ):
         times, costs = incumbent_curve(trace, float(budget))
         if pd.isna(best) or (costs.size == 0 and bool(feasible)):
             values.append(float("nan"))
@@ -399,7 +445,7 @@ def time_to_target(df: pd.DataFrame, target_gap: float) -> pd.Series:
     """Seconds until each run's incumbent came within `target_gap` of the
     best-known cost (inf when it never did within its budget)."""
     found = []
-    for trace, budget, best in zip(df["trace"], df["budget_s"], df["best_cost"]):
+    for trace, budget, best in zip(df["trace"], df["budget_s"], df["best_cost"], strict=False):
         times, costs = incumbent_curve(trace, float(budget))
         hit = np.flatnonzero(costs <= (1 + target_gap) * best) if not pd.isna(best) else np.array([], dtype=int)
         found.append(float(times[hit[0]]) if hit.size else float("inf"))

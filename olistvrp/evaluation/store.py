@@ -25,9 +25,10 @@ import re
 import shutil
 import threading
 import time
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import pandas as pd
 import pyarrow as pa
@@ -93,8 +94,10 @@ META_KEY = b"olistvrp.evaluate"
 
 # Errors the harness writes when a run did not finish (grid.py, backends.py):
 # such rows are stored for the record but retried by the next run.
-_FAILED_ERROR = re.compile(r"^(solver '[^']*' raised |initializer '[^']*'( failed)?: |job raised |job ran past its "
-                           r"deadline|worker process died)")
+_FAILED_ERROR = re.compile(
+    r"^(solver '[^']*' raised |initializer '[^']*'( failed)?: |job raised |job ran past its "
+    r"deadline|worker process died)"
+)
 
 
 def is_failed(errors: str | None) -> bool:
@@ -207,7 +210,9 @@ class ResultStore:
             for path in sorted(self.parts.glob("init-*.json")):
                 record = _read_json(path, "initializer record")
                 if not isinstance(record.get("id"), str):
-                    raise ValueError(f"{path}: damaged initializer record (no id); delete it and rerun to redo that part")
+                    raise ValueError(
+                        f"{path}: damaged initializer record (no id); delete it and rerun to redo that part"
+                    )
                 if not record.get("error"):
                     found[record.pop("id")] = record
         return found
@@ -302,8 +307,9 @@ class ResultStore:
                         os.replace(path, trash / path.name)
                 with contextlib.suppress(OSError):
                     self.parts.rmdir()  # only when empty: nothing was appended meanwhile
-                threading.Thread(target=shutil.rmtree, args=(trash,), kwargs={"ignore_errors": True},
-                                 name="olistvrp-journal-cleanup").start()
+                threading.Thread(
+                    target=shutil.rmtree, args=(trash,), kwargs={"ignore_errors": True}, name="olistvrp-journal-cleanup"
+                ).start()
         self._written.clear()
         return table.to_pandas()
 

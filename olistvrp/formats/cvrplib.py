@@ -17,8 +17,7 @@ import vrplib
 from olistvrp.core.instance import Instance, Solution
 
 
-def read_vrplib_file(path: str | Path, what: str, *, solution: bool = False,
-                     compute_edge_weights: bool = True) -> dict:
+def read_vrplib_file(path: str | Path, what: str, *, solution: bool = False, compute_edge_weights: bool = True) -> dict:
     """vrplib's dict for a .vrp (or, with `solution`, a .sol) file; errors name the file."""
     path = Path(path)
     if not path.exists():
@@ -64,12 +63,15 @@ def _checked_demand(path: Path, values, capacity: int, n: int) -> np.ndarray:
         if demand[node] <= 0:
             raise ValueError(f"{path}: DEMAND_SECTION node {node + 1}: demand {demand[node]} is not positive")
         if demand[node] > capacity:
-            raise ValueError(f"{path}: DEMAND_SECTION node {node + 1}: demand {demand[node]} exceeds CAPACITY {capacity}")
+            raise ValueError(
+                f"{path}: DEMAND_SECTION node {node + 1}: demand {demand[node]} exceeds CAPACITY {capacity}"
+            )
     return demand
 
 
-def _instance(path: Path, data: dict, name: str, match, cost: np.ndarray, demand: np.ndarray, coords: np.ndarray,
-              rounded: bool) -> Instance:
+def _instance(
+    path: Path, data: dict, name: str, match, cost: np.ndarray, demand: np.ndarray, coords: np.ndarray, rounded: bool
+) -> Instance:
     return Instance(
         name=name,
         cost=cost,

@@ -19,23 +19,31 @@ from __future__ import annotations
 
 import io
 import pickle
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
-from olistvrp.instances.fleet import fleet_budget
 from olistvrp.core.instance import Instance
 from olistvrp.core.io import write_bytes_atomic
+from olistvrp.instances.fleet import fleet_budget
 
 KEYS = ("positions", "distance_matrix", "demands", "capacities")
 _ALLOWED = {
-    ("numpy", "ndarray"), ("numpy", "dtype"),
-    ("numpy.core.multiarray", "_reconstruct"), ("numpy._core.multiarray", "_reconstruct"),
-    ("numpy.core.multiarray", "scalar"), ("numpy._core.multiarray", "scalar"),
-    ("numpy.core.numeric", "_frombuffer"), ("numpy._core.numeric", "_frombuffer"),
-    ("builtins", "dict"), ("builtins", "list"), ("builtins", "tuple"),
-    ("collections", "OrderedDict"), ("_codecs", "encode"),
+    ("numpy", "ndarray"),
+    ("numpy", "dtype"),
+    ("numpy.core.multiarray", "_reconstruct"),
+    ("numpy._core.multiarray", "_reconstruct"),
+    ("numpy.core.multiarray", "scalar"),
+    ("numpy._core.multiarray", "scalar"),
+    ("numpy.core.numeric", "_frombuffer"),
+    ("numpy._core.numeric", "_frombuffer"),
+    ("builtins", "dict"),
+    ("builtins", "list"),
+    ("builtins", "tuple"),
+    ("collections", "OrderedDict"),
+    ("_codecs", "encode"),
 }
 
 
@@ -97,17 +105,27 @@ def read_pickle(path: str | Path, *, exact_fleet: bool | str = "bnb") -> list[In
     for i in range(p):
         fb = fleet_budget(dem[i].astype(np.int64), int(cap[i]), exact=exact_fleet)
         prov = {
-            "format": "earli-pickle", "source": path.name, "index": i,
+            "format": "earli-pickle",
+            "source": path.name,
+            "index": i,
             "rebuilt_on_read": "name, fleet (olistvrp.instances.fleet rule), city, split, cost_unit, seed, lat/lng unknown",
             **fb.provenance(),
         }
         if rounded_cost:
             prov["cost_rounding"] = "float distance_matrix rounded to the nearest integer"
         try:
-            out.append(Instance(
-                name=f"{path.stem}-{i:04d}", cost=dist[i], demand=dem[i], capacity=int(cap[i]),
-                fleet=fb.fleet, x=pos[i, :, 0], y=pos[i, :, 1], provenance=prov,
-            ))
+            out.append(
+                Instance(
+                    name=f"{path.stem}-{i:04d}",
+                    cost=dist[i],
+                    demand=dem[i],
+                    capacity=int(cap[i]),
+                    fleet=fb.fleet,
+                    x=pos[i, :, 0],
+                    y=pos[i, :, 1],
+                    provenance=prov,
+                )
+            )
         except ValueError as error:
             raise ValueError(f"{path}: instance {i}: {error}") from None
     return out

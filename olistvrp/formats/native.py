@@ -24,8 +24,9 @@ import json
 import os
 import sys
 import zipfile
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -71,8 +72,17 @@ class NativeWriter:
                 writer.add(chunk)
     """
 
-    def __init__(self, folder: str | Path, stem: str, *, n: int, size: int, cost_dtype: Any = np.int32,
-                 meta: dict[str, Any] | None = None, compresslevel: int = 1) -> None:
+    def __init__(
+        self,
+        folder: str | Path,
+        stem: str,
+        *,
+        n: int,
+        size: int,
+        cost_dtype: Any = np.int32,
+        meta: dict[str, Any] | None = None,
+        compresslevel: int = 1,
+    ) -> None:
         if n < 1:
             raise ValueError("no instances to write")
         self.folder, self.stem, self.n, self.size = Path(folder), stem, int(n), int(size)
@@ -83,14 +93,18 @@ class NativeWriter:
         self.records: list[dict[str, Any]] = []
         self._names: set[str] = set()
 
-    def __enter__(self) -> "NativeWriter":
+    def __enter__(self) -> NativeWriter:
         self._stack = contextlib.ExitStack()
         self._tmp = self._stack.enter_context(atomic_path(self.path))
         self._zip = self._stack.enter_context(
-            zipfile.ZipFile(self._tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=self.compresslevel))
+            zipfile.ZipFile(self._tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=self.compresslevel)
+        )
         self._cost = self._zip.open(_zip_info("cost.npy"), "w", force_zip64=True)
-        header = {"descr": np.lib.format.dtype_to_descr(self.cost_dtype), "fortran_order": False,
-                  "shape": (self.n, self.size, self.size)}
+        header = {
+            "descr": np.lib.format.dtype_to_descr(self.cost_dtype),
+            "fortran_order": False,
+            "shape": (self.n, self.size, self.size),
+        }
         np.lib.format.write_array_header_2_0(self._cost, header)
         return self
 
@@ -107,12 +121,24 @@ class NativeWriter:
                 raise ValueError(f"{inst.name}: a cost of {int(inst.cost.max())} does not fit {self.cost_dtype}")
             self._names.add(inst.name)
             self._cost.write(np.ascontiguousarray(inst.cost, dtype=self.cost_dtype).tobytes())
-            self.records.append({
-                "name": inst.name, "demand": inst.demand, "capacity": inst.capacity, "fleet": inst.fleet,
-                "fleet_lower_bound": inst.fleet_lower_bound, "x": inst.x, "y": inst.y, "lat": inst.lat,
-                "lng": inst.lng, "city": inst.city, "split": inst.split, "cost_unit": inst.cost_unit,
-                "seed": inst.seed, "provenance": json.dumps(dict(inst.provenance), sort_keys=True),
-            })
+            self.records.append(
+                {
+                    "name": inst.name,
+                    "demand": inst.demand,
+                    "capacity": inst.capacity,
+                    "fleet": inst.fleet,
+                    "fleet_lower_bound": inst.fleet_lower_bound,
+                    "x": inst.x,
+                    "y": inst.y,
+                    "lat": inst.lat,
+                    "lng": inst.lng,
+                    "city": inst.city,
+                    "split": inst.split,
+                    "cost_unit": inst.cost_unit,
+                    "seed": inst.seed,
+                    "provenance": json.dumps(dict(inst.provenance), sort_keys=True),
+                }
+            )
 
     def __exit__(self, exc_type, exc, tb) -> None:
         try:
@@ -154,7 +180,9 @@ class NativeWriter:
             "seed": np.array([rec["seed"] if rec["seed"] is not None else 0 for rec in r], dtype=np.int64),
             "has_seed": np.array([rec["seed"] is not None for rec in r], dtype=bool),
             "provenance": np.array([rec["provenance"] for rec in r], dtype=str),
-            "meta": np.array(json.dumps({"format": FORMAT, "version": VERSION, **self.meta}, sort_keys=True, default=str)),
+            "meta": np.array(
+                json.dumps({"format": FORMAT, "version": VERSION, **self.meta}, sort_keys=True, default=str)
+            ),
         }
         if has_coords == {True}:
             arrays["lat"] = np.stack([rec["lat"] for rec in r])
@@ -165,18 +193,20 @@ class NativeWriter:
         import pandas as pd
 
         r = self.records
-        return pd.DataFrame({
-            "name": [rec["name"] for rec in r],
-            "split": [rec["split"] for rec in r],
-            "size": np.full(len(r), self.size, dtype=np.int64),
-            "capacity": np.array([rec["capacity"] for rec in r], dtype=np.int64),
-            "fleet": np.array([rec["fleet"] for rec in r], dtype=np.int64),
-            "fleet_lower_bound": np.array([rec["fleet_lower_bound"] for rec in r], dtype=np.int64),
-            "seed": pd.array([rec["seed"] for rec in r], dtype="Int64"),
-            "provenance": [rec["provenance"] for rec in r],
-            "file": self.path.name,
-            "row": np.arange(len(r), dtype=np.int64),
-        })
+        return pd.DataFrame(
+            {
+                "name": [rec["name"] for rec in r],
+                "split": [rec["split"] for rec in r],
+                "size": np.full(len(r), self.size, dtype=np.int64),
+                "capacity": np.array([rec["capacity"] for rec in r], dtype=np.int64),
+                "fleet": np.array([rec["fleet"] for rec in r], dtype=np.int64),
+                "fleet_lower_bound": np.array([rec["fleet_lower_bound"] for rec in r], dtype=np.int64),
+                "seed": pd.array([rec["seed"] for rec in r], dtype="Int64"),
+                "provenance": [rec["provenance"] for rec in r],
+                "file": self.path.name,
+                "row": np.arange(len(r), dtype=np.int64),
+            }
+        )
 
 
 def write_native(
@@ -199,8 +229,15 @@ def write_native(
         if len(splits) != 1:
             raise ValueError(f"one native file holds one split; got {sorted(splits)}")
         stem = native_stem(splits.pop(), instances[0].size)
-    with NativeWriter(folder, stem, n=len(instances), size=instances[0].size, cost_dtype=_cost_dtype(instances),
-                      meta=meta, compresslevel=compresslevel) as writer:
+    with NativeWriter(
+        folder,
+        stem,
+        n=len(instances),
+        size=instances[0].size,
+        cost_dtype=_cost_dtype(instances),
+        meta=meta,
+        compresslevel=compresslevel,
+    ) as writer:
         writer.add(instances)
     return writer.path
 
@@ -217,8 +254,22 @@ def _read_npz(path: Path) -> list[Instance]:
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as error:
         raise ValueError(f"{path}: not a readable native instance file ({error})") from None
     with data:
-        required = {"cost", "demand", "capacity", "fleet", "x", "y", "name", "city", "split",
-                    "cost_unit", "seed", "has_seed", "provenance", "meta"}
+        required = {
+            "cost",
+            "demand",
+            "capacity",
+            "fleet",
+            "x",
+            "y",
+            "name",
+            "city",
+            "split",
+            "cost_unit",
+            "seed",
+            "has_seed",
+            "provenance",
+            "meta",
+        }
         missing = required - set(data.files)
         if missing:
             raise ValueError(f"{path}: missing entries {sorted(e + '.npy' for e in missing)}")
@@ -237,16 +288,24 @@ def _read_npz(path: Path) -> list[Instance]:
     out = []
     for i in range(len(arrays["name"])):
         try:
-            out.append(Instance(
-                name=str(arrays["name"][i]), cost=arrays["cost"][i], demand=arrays["demand"][i],
-                capacity=int(arrays["capacity"][i]), fleet=int(arrays["fleet"][i]),
-                x=arrays["x"][i], y=arrays["y"][i],
-                lat=None if lat is None else lat[i], lng=None if lng is None else lng[i],
-                city=str(arrays["city"][i]), split=str(arrays["split"][i]),
-                cost_unit=str(arrays["cost_unit"][i]),
-                seed=int(arrays["seed"][i]) if bool(arrays["has_seed"][i]) else None,
-                provenance=json.loads(str(arrays["provenance"][i])),
-            ).check_fleet())
+            out.append(
+                Instance(
+                    name=str(arrays["name"][i]),
+                    cost=arrays["cost"][i],
+                    demand=arrays["demand"][i],
+                    capacity=int(arrays["capacity"][i]),
+                    fleet=int(arrays["fleet"][i]),
+                    x=arrays["x"][i],
+                    y=arrays["y"][i],
+                    lat=None if lat is None else lat[i],
+                    lng=None if lng is None else lng[i],
+                    city=str(arrays["city"][i]),
+                    split=str(arrays["split"][i]),
+                    cost_unit=str(arrays["cost_unit"][i]),
+                    seed=int(arrays["seed"][i]) if bool(arrays["has_seed"][i]) else None,
+                    provenance=json.loads(str(arrays["provenance"][i])),
+                ).check_fleet()
+            )
         except (ValueError, TypeError) as error:  # json.JSONDecodeError is a ValueError
             raise ValueError(f"{path}: instance row {i} ({arrays['name'][i]}): {error}") from None
     return out
@@ -257,14 +316,29 @@ def _entry(data: Any, key: str, path: Path) -> np.ndarray:
     try:
         return data[key]
     except Exception as error:  # zlib.error, BadZipFile, EOFError, ValueError: all mean damage here
-        raise ValueError(f"{path}: damaged entry {key}.npy ({type(error).__name__}: {error}); rebuild or "
-                         "re-download this file") from None
+        raise ValueError(
+            f"{path}: damaged entry {key}.npy ({type(error).__name__}: {error}); rebuild or re-download this file"
+        ) from None
 
 
 # The leading dimensions every entry must have, in units of (B instances, N nodes).
-_SHAPES = {"cost": ("B", "N", "N"), "demand": ("B", "N"), "x": ("B", "N"), "y": ("B", "N"), "lat": ("B", "N"),
-           "lng": ("B", "N"), "capacity": ("B",), "fleet": ("B",), "name": ("B",), "city": ("B",),
-           "split": ("B",), "cost_unit": ("B",), "seed": ("B",), "has_seed": ("B",), "provenance": ("B",)}
+_SHAPES = {
+    "cost": ("B", "N", "N"),
+    "demand": ("B", "N"),
+    "x": ("B", "N"),
+    "y": ("B", "N"),
+    "lat": ("B", "N"),
+    "lng": ("B", "N"),
+    "capacity": ("B",),
+    "fleet": ("B",),
+    "name": ("B",),
+    "city": ("B",),
+    "split": ("B",),
+    "cost_unit": ("B",),
+    "seed": ("B",),
+    "has_seed": ("B",),
+    "provenance": ("B",),
+}
 
 
 def _check_shapes(arrays: dict[str, np.ndarray], path: Path) -> None:
@@ -274,8 +348,10 @@ def _check_shapes(arrays: dict[str, np.ndarray], path: Path) -> None:
         if key in arrays:
             want = tuple(dims[d] for d in expected)
             if arrays[key].shape != want:
-                raise ValueError(f"{path}: entry {key}.npy has shape {arrays[key].shape}, expected {want} "
-                                 f"({dims['B']} instances of {dims['N']} nodes)")
+                raise ValueError(
+                    f"{path}: entry {key}.npy has shape {arrays[key].shape}, expected {want} "
+                    f"({dims['B']} instances of {dims['N']} nodes)"
+                )
 
 
 def native_files(folder: str | Path) -> list[Path]:

@@ -17,15 +17,16 @@ treats any line containing them as structure.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import vrplib
 
-from olistvrp.formats.cvrplib import read_vrplib_file
 from olistvrp.core.instance import Instance
 from olistvrp.core.io import atomic_path, safe_file_name
+from olistvrp.formats.cvrplib import read_vrplib_file
 
 MARKER = "OLISTVRP_FORMAT"
 VERSION = 1
@@ -64,12 +65,14 @@ def write_vrplib(path: str | Path, instance: Instance) -> Path:
         "OLISTVRP_PROVENANCE": _json(dict(instance.provenance)),
         "EDGE_WEIGHT_SECTION": instance.cost.tolist(),
         # float() gives Python's shortest round-trip repr, so coordinates come back exactly.
-        "NODE_COORD_SECTION": [[float(a), float(b)] for a, b in zip(instance.x, instance.y)],
+        "NODE_COORD_SECTION": [[float(a), float(b)] for a, b in zip(instance.x, instance.y, strict=False)],
         "DEMAND_SECTION": instance.demand.tolist(),
         "DEPOT_SECTION": [1, -1],
     }
     if instance.lat is not None and instance.lng is not None:
-        data["OLISTVRP_LATLNG_SECTION"] = [[float(a), float(b)] for a, b in zip(instance.lat, instance.lng)]
+        data["OLISTVRP_LATLNG_SECTION"] = [
+            [float(a), float(b)] for a, b in zip(instance.lat, instance.lng, strict=False)
+        ]
     with atomic_path(path) as tmp:
         vrplib.write_instance(tmp, data)
     return path
@@ -86,7 +89,7 @@ def write_vrplib_folder(folder: str | Path, instances: Sequence[Instance]) -> li
 
 def is_olistvrp_export(path: str | Path) -> bool:
     """True when the file's specification part has our OLISTVRP_FORMAT key."""
-    with open(path, "r", errors="replace") as handle:
+    with open(path, errors="replace") as handle:
         for line in handle:
             if "_SECTION" in line:
                 return False
@@ -111,7 +114,9 @@ def read_vrplib(path: str | Path) -> Instance:
         raise ValueError(f"{path}: written by a newer olistvrp ({MARKER} {data[MARKER.lower()]})")
     for key in ("edge_weight", "demand", "capacity", "vehicles", "node_coord"):
         if key not in data:
-            raise ValueError(f"{path}: missing {key.upper()}{'_SECTION' if key in ('edge_weight', 'demand', 'node_coord') else ''}")
+            raise ValueError(
+                f"{path}: missing {key.upper()}{'_SECTION' if key in ('edge_weight', 'demand', 'node_coord') else ''}"
+            )
     cost = np.asarray(data["edge_weight"])
     n = int(data.get("dimension", len(cost)))
     if cost.shape != (n, n):
@@ -122,11 +127,18 @@ def read_vrplib(path: str | Path) -> Instance:
     try:
         return Instance(
             name=str(_spec_json(data, "olistvrp_name", path)),
-            cost=cost, demand=np.asarray(data["demand"]), capacity=int(data["capacity"]),
-            fleet=int(data["vehicles"]), x=coords[:, 0], y=coords[:, 1],
-            lat=None if latlng is None else latlng[:, 0], lng=None if latlng is None else latlng[:, 1],
-            city=str(_spec_json(data, "olistvrp_city", path)), split=str(_spec_json(data, "olistvrp_split", path)),
-            cost_unit=str(_spec_json(data, "olistvrp_cost_unit", path)), seed=_spec_json(data, "olistvrp_seed", path),
+            cost=cost,
+            demand=np.asarray(data["demand"]),
+            capacity=int(data["capacity"]),
+            fleet=int(data["vehicles"]),
+            x=coords[:, 0],
+            y=coords[:, 1],
+            lat=None if latlng is None else latlng[:, 0],
+            lng=None if latlng is None else latlng[:, 1],
+            city=str(_spec_json(data, "olistvrp_city", path)),
+            split=str(_spec_json(data, "olistvrp_split", path)),
+            cost_unit=str(_spec_json(data, "olistvrp_cost_unit", path)),
+            seed=_spec_json(data, "olistvrp_seed", path),
             provenance=_spec_json(data, "olistvrp_provenance", path),
         ).check_fleet()
     except (ValueError, IndexError) as error:

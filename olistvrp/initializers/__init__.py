@@ -56,7 +56,7 @@ class InitResult:
 
     def feasible_for_fleet(self) -> tuple[Solution, ...]:
         """The solutions that keep within the fleet budget, in the stored order."""
-        return tuple(s for s, ok in zip(self.solutions, self.meets_fleet) if ok)
+        return tuple(s for s, ok in zip(self.solutions, self.meets_fleet, strict=False) if ok)
 
     def record(self, instance: Instance) -> dict[str, Any]:
         """A JSON-able summary for stored results (costs re-computed from the matrix)."""
@@ -76,7 +76,7 @@ class InitResult:
 def make_result(
     name: str,
     instance: Instance,
-    solutions: "tuple[Solution, ...] | list[Solution]",
+    solutions: tuple[Solution, ...] | list[Solution],
     wall_s: float,
     *,
     fallback: str | None = None,
@@ -95,9 +95,7 @@ def make_result(
 
 
 class Initializer(Protocol):
-    def __call__(
-        self, instance: Instance, n_solutions: int, seed: int, time_cap_s: float | None
-    ) -> InitResult: ...
+    def __call__(self, instance: Instance, n_solutions: int, seed: int, time_cap_s: float | None) -> InitResult: ...
 
 
 # name -> "module:callable"; imported lazily by get_initializer.
@@ -120,15 +118,15 @@ REGISTRY = Registry("initializer", _BUILT_IN, group="olistvrp.initializers", def
 InitializerUnavailable = Unavailable
 
 
-def register_initializer(name: str, target: str | Initializer, *, fits_solver: bool = False,
-                         replace: bool = False) -> None:
+def register_initializer(
+    name: str, target: str | Initializer, *, fits_solver: bool = False, replace: bool = False
+) -> None:
     """Register an initializer `(instance, n_solutions, seed, time_cap_s) -> InitResult` as `name`,
     given as `"module:callable"` or as the callable itself (from a plugin module, which worker
     processes import too). `fits_solver`: it also takes `start_use=` ("best" or "population",
     see `SolverFacts`) and the harness calls it once per start use. A name already taken needs
     `replace=True`."""
-    REGISTRY.register(name, target, InitializerFacts(bool(fits_solver)), replace=replace,
-                      source="register_initializer")
+    REGISTRY.register(name, target, InitializerFacts(bool(fits_solver)), replace=replace, source="register_initializer")
 
 
 def fits_solver(name: str) -> bool:
@@ -176,7 +174,7 @@ def run_initializer(
 
 def verify_result(instance: Instance, result: InitResult) -> None:
     """Raise ValueError if any solution is not capacity-feasible or a fleet flag is wrong."""
-    for i, (solution, meets) in enumerate(zip(result.solutions, result.meets_fleet)):
+    for i, (solution, meets) in enumerate(zip(result.solutions, result.meets_fleet, strict=False)):
         problems = check_solution(instance, solution, respect_fleet=False)
         if problems:
             raise ValueError(

@@ -41,12 +41,15 @@ def _arcs(routes: list[list[int]]) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
         heads.extend(nodes[1:])
         owner.extend([r] * (len(nodes) - 1))
         position.extend(range(len(nodes) - 1))
-    return (np.array(tails, dtype=np.int64), np.array(heads, dtype=np.int64),
-            np.array(owner, dtype=np.int64), np.array(position, dtype=np.int64))
+    return (
+        np.array(tails, dtype=np.int64),
+        np.array(heads, dtype=np.int64),
+        np.array(owner, dtype=np.int64),
+        np.array(position, dtype=np.int64),
+    )
 
 
-def _reinsert(instance: Instance, routes: list[list[int]], loads: list[int], customers: list[int],
-              rule: str) -> bool:
+def _reinsert(instance: Instance, routes: list[list[int]], loads: list[int], customers: list[int], rule: str) -> bool:
     """Insert `customers` (in the given order) into `routes` in place; False if one fits nowhere."""
     cost, demand, capacity = instance.cost, instance.demand, instance.capacity
     for c in customers:
@@ -130,8 +133,7 @@ def repair_fleet(instance: Instance, solution: Solution) -> tuple[Solution, dict
     `cost_after`.
     """
     before = solution.n_routes
-    info: dict = {"needed": before > instance.fleet, "succeeded": None, "routes_before": before,
-                  "routes_after": before}
+    info: dict = {"needed": before > instance.fleet, "succeeded": None, "routes_before": before, "routes_after": before}
     if not info["needed"]:
         return solution, info
     routes = [list(r) for r in solution.routes]
@@ -144,8 +146,7 @@ def repair_fleet(instance: Instance, solution: Solution) -> tuple[Solution, dict
     if not info["succeeded"]:
         return solution, info
     repaired = Solution(tuple(tuple(r) for r in routes))
-    info.update(routes_after=repaired.n_routes, cost_before=solution.cost(instance),
-                cost_after=repaired.cost(instance))
+    info.update(routes_after=repaired.n_routes, cost_before=solution.cost(instance), cost_after=repaired.cost(instance))
     return repaired, info
 
 

@@ -14,9 +14,8 @@ from __future__ import annotations
 
 import time
 
-from olistvrp.initializers import InitResult
 from olistvrp.core.instance import Instance, Solution
-
+from olistvrp.initializers import InitResult
 from olistvrp.initializers.nearest import nearest_neighbour
 
 
@@ -50,10 +49,7 @@ def gate(instance: Instance, result: InitResult) -> InitResult:
     wall = result.wall_s + nn_s
     if nn.n_routes <= fleet:
         return _with(result, (nn,), wall, f"nn: {why}; the greedy nearest neighbour keeps within it", info)
-    fallback = (
-        f"none (solver's own start): {why}, and the greedy nearest neighbour uses "
-        f"{nn.n_routes} routes"
-    )
+    fallback = f"none (solver's own start): {why}, and the greedy nearest neighbour uses {nn.n_routes} routes"
     return _with(result, (), wall, fallback, info)
 
 

@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
-from olistvrp.initializers import InitResult, check_arguments, make_result
 from olistvrp.core.instance import Instance, Solution
+from olistvrp.initializers import InitResult, check_arguments, make_result
 
 # Larger than any route cost, far from int64 overflow when compared.
 _BLOCKED = np.int64(1) << np.int64(60)
@@ -71,9 +71,7 @@ def nearest_neighbour(
     return Solution(tuple(tuple(r) for r in routes))
 
 
-def _next_customer(
-    row: np.ndarray, demand: np.ndarray, remaining: int, rng: np.random.Generator | None, k: int
-) -> int:
+def _next_customer(row: np.ndarray, demand: np.ndarray, remaining: int, rng: np.random.Generator | None, k: int) -> int:
     """The nearest (or one of the k nearest) unvisited customer that fits; -1 if none does."""
     if k == 1:
         nxt = int(row.argmin())
@@ -112,8 +110,12 @@ def nn_population(
     draws in all; a time cap stops the draws (the greedy one is always made).
     """
     start = time.perf_counter()
-    info: dict = {"variant": _variant_name(random_first, k), "attempts": 0, "duplicates_dropped": 0,
-                  "time_capped": False}
+    info: dict = {
+        "variant": _variant_name(random_first, k),
+        "attempts": 0,
+        "duplicates_dropped": 0,
+        "time_capped": False,
+    }
     if n_solutions == 0:
         return [], info
     greedy = nearest_neighbour(instance)
@@ -152,9 +154,7 @@ def _variant_name(random_first: bool, k: int) -> str:
     return ", ".join(parts)
 
 
-def nn_initializer(
-    instance: Instance, n_solutions: int, seed: int, time_cap_s: float | None = None
-) -> InitResult:
+def nn_initializer(instance: Instance, n_solutions: int, seed: int, time_cap_s: float | None = None) -> InitResult:
     """Registry entry `nn`: the greedy solution plus randomised ones (random first customer per route)."""
     check_arguments("nn", n_solutions, time_cap_s)
     start = time.perf_counter()

@@ -20,8 +20,8 @@ import time
 
 import numpy as np
 
-from olistvrp.initializers import InitResult, check_arguments, make_result
 from olistvrp.core.instance import Instance, Solution
+from olistvrp.initializers import InitResult, check_arguments, make_result
 
 
 def tent_map(keys: np.ndarray) -> np.ndarray:
@@ -107,15 +107,19 @@ def to_solution(seq: np.ndarray, route: np.ndarray) -> Solution:
     return Solution(tuple(tuple(part.tolist()) for part in np.split(seq, cuts)))
 
 
-def random_keys_solutions(
-    instance: Instance, n_solutions: int, seed: int, method: str
-) -> tuple[list[Solution], dict]:
+def random_keys_solutions(instance: Instance, n_solutions: int, seed: int, method: str) -> tuple[list[Solution], dict]:
     """The n cheapest solutions of the joint set (n random key vectors and their n mapped ones)."""
     if method not in ("tnt", "qbl"):
         raise ValueError(f"random keys method must be 'tnt' or 'qbl', got {method!r}")
     m = instance.n_customers
-    info: dict = {"method": method, "joint": 2 * n_solutions, "from_mapped": 0,
-                  "routes_before_fill": [], "routes_after_fill": [], "joint_costs": []}
+    info: dict = {
+        "method": method,
+        "joint": 2 * n_solutions,
+        "from_mapped": 0,
+        "routes_before_fill": [],
+        "routes_after_fill": [],
+        "joint_costs": [],
+    }
     if n_solutions == 0:
         return [], info
     rng = np.random.default_rng(seed)

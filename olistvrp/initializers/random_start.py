@@ -10,13 +10,11 @@ from __future__ import annotations
 
 import time
 
-from olistvrp.initializers import InitResult, check_arguments
 from olistvrp.core.instance import Instance
+from olistvrp.initializers import InitResult, check_arguments
 
 
-def random_initializer(
-    instance: Instance, n_solutions: int, seed: int, time_cap_s: float | None = None
-) -> InitResult:
+def random_initializer(instance: Instance, n_solutions: int, seed: int, time_cap_s: float | None = None) -> InitResult:
     """Registry entry `random`: no solutions; the solver builds its own (seeded by the solver's seed)."""
     start = time.perf_counter()
     check_arguments("random", n_solutions, time_cap_s)

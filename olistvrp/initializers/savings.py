@@ -30,9 +30,9 @@ import time
 
 import numpy as np
 
-from olistvrp.initializers.fleet_repair import fleet_aware_candidates
-from olistvrp.initializers import InitResult, check_arguments, make_result
 from olistvrp.core.instance import Instance, Solution
+from olistvrp.initializers import InitResult, check_arguments, make_result
+from olistvrp.initializers.fleet_repair import fleet_aware_candidates
 
 # Tuned on synthetic N=500 (best of 8 vs the plain one): wider lambda ranges or
 # noise above about 1 % give worse candidates; the small noise only breaks ties.
@@ -53,7 +53,7 @@ def _join(pairs: np.ndarray, state: dict, capacity: int) -> None:
     m = state["m"]
     succ, pred, head, tail, load = state["succ"], state["pred"], state["head"], state["tail"], state["load"]
     rows, cols = np.divmod(pairs, m)
-    for i, j in zip((rows + 1).tolist(), (cols + 1).tolist()):
+    for i, j in zip((rows + 1).tolist(), (cols + 1).tolist(), strict=False):
         if succ[i] or pred[j]:
             continue  # i no longer ends a route, or j no longer starts one
         a = head[i]
@@ -83,8 +83,14 @@ def parallel_savings(s: np.ndarray, demand: np.ndarray, capacity: int, block: in
     m = s.shape[0]
     n = m + 1
     block = block or max(64, 8 * m)
-    state = {"m": m, "succ": [0] * n, "pred": [0] * n, "head": list(range(n)), "tail": list(range(n)),
-             "load": demand.tolist()}  # head[e]: first customer of the route ending at e; tail[b]: last
+    state = {
+        "m": m,
+        "succ": [0] * n,
+        "pred": [0] * n,
+        "head": list(range(n)),
+        "tail": list(range(n)),
+        "load": demand.tolist(),
+    }  # head[e]: first customer of the route ending at e; tail[b]: last
     flat = s.ravel()
     pairs = np.flatnonzero(flat > 0)  # ascending: the (i, j) tie order
     values = flat[pairs]
@@ -149,9 +155,7 @@ def savings_population(
     return solutions, {"variant": "parallel savings on the directed matrix", **info}
 
 
-def savings_initializer(
-    instance: Instance, n_solutions: int, seed: int, time_cap_s: float | None = None
-) -> InitResult:
+def savings_initializer(instance: Instance, n_solutions: int, seed: int, time_cap_s: float | None = None) -> InitResult:
     """Registry entry `savings`: parallel Clarke-Wright plus randomised variants, fleet-repaired."""
     check_arguments("savings", n_solutions, time_cap_s)
     start = time.perf_counter()

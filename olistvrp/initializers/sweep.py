@@ -23,10 +23,10 @@ import time
 
 import numpy as np
 
+from olistvrp.core.instance import Instance, Solution
+from olistvrp.initializers import InitResult, check_arguments, make_result
 from olistvrp.initializers.fleet_repair import fleet_aware_candidates
 from olistvrp.initializers.random_keys import cut_routes
-from olistvrp.initializers import InitResult, check_arguments, make_result
-from olistvrp.core.instance import Instance, Solution
 
 
 def polar_angles(instance: Instance) -> np.ndarray:
@@ -86,9 +86,7 @@ def sweep_population(
     return solutions, {"variant": "sweep, capacity cuts, nearest-neighbour order per route", **info}
 
 
-def sweep_initializer(
-    instance: Instance, n_solutions: int, seed: int, time_cap_s: float | None = None
-) -> InitResult:
+def sweep_initializer(instance: Instance, n_solutions: int, seed: int, time_cap_s: float | None = None) -> InitResult:
     """Registry entry `sweep`: K start angles (alternating directions), fleet-repaired."""
     check_arguments("sweep", n_solutions, time_cap_s)
     begin = time.perf_counter()

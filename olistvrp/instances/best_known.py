@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable, Mapping, Sequence
 
 from olistvrp.core.instance import Instance, Solution, check_solution
 from olistvrp.core.io import safe_file_name, sweep_temporaries, write_bytes_atomic
@@ -70,8 +70,15 @@ def read_table(path: str | Path) -> dict[str, Entry]:
     table = {}
     for line, row in enumerate(rows, 2):
         try:
-            entry = Entry(row["name"], _number(row["cost"]), row["solver"], float(row["budget_s"]), int(row["seed"]),
-                          row["source"], row["sol"])
+            entry = Entry(
+                row["name"],
+                _number(row["cost"]),
+                row["solver"],
+                float(row["budget_s"]),
+                int(row["seed"]),
+                row["source"],
+                row["sol"],
+            )
         except ValueError as error:
             raise ValueError(f"{path}: row {line}: {error}") from None
         table[entry.name] = entry
@@ -137,8 +144,10 @@ def improve(
     table = read_table(folder / TABLE)
     done = _runs(folder)
     todo = [i for i in instances if (i.name, solver, float(budget_s), int(seed)) not in done]
-    say(f"bks: {len(instances)} instances, {len(instances) - len(todo)} already solved with {solver} "
-        f"at {budget_s:g} s seed {seed}; {len(todo)} to solve into {folder}")
+    say(
+        f"bks: {len(instances)} instances, {len(instances) - len(todo)} already solved with {solver} "
+        f"at {budget_s:g} s seed {seed}; {len(todo)} to solve into {folder}"
+    )
     for instance in tqdm(todo, desc=f"bks {solver} {budget_s:g} s", unit="inst", disable=not progress):
         result = solve(instance, solver, budget_s, seed=seed)
         # A reference needs a correct solution, not a punctual one: a run past its nominal budget
@@ -154,8 +163,15 @@ def improve(
         old = table.get(instance.name)
         improved = old is None or cost < old.cost
         if improved:
-            entry = Entry(instance.name, cost, solver, float(budget_s), int(seed), "solved",
-                          safe_file_name(instance.name, "instance name") + ".sol")
+            entry = Entry(
+                instance.name,
+                cost,
+                solver,
+                float(budget_s),
+                int(seed),
+                "solved",
+                safe_file_name(instance.name, "instance name") + ".sol",
+            )
             write_bytes_atomic(folder / entry.sol, solution_text(result.solution, cost).encode())
             table[instance.name] = entry
             write_bytes_atomic(folder / TABLE, table_bytes(table.values()))
@@ -177,8 +193,10 @@ def _runs(folder: Path) -> set[tuple[str, str, float, int]]:
     path = folder / RUNS
     if not path.exists():
         return set()
-    return {(r["name"], r["solver"], float(r["budget_s"]), int(r["seed"]))
-            for r in csv.DictReader(io.StringIO(path.read_text()))}
+    return {
+        (r["name"], r["solver"], float(r["budget_s"]), int(r["seed"]))
+        for r in csv.DictReader(io.StringIO(path.read_text()))
+    }
 
 
 # -- published costs ----------------------------------------------------------------
@@ -205,21 +223,25 @@ def read_published(csv_path: str | Path, names: Sequence[str]) -> dict[str, floa
     bad = cost.isna() | (cost <= 0)
     if bad.any():
         row = int(bad.to_numpy().nonzero()[0][0])
-        raise ValueError(f"{path}: row {row + 2}, column {cost_col!r}: {table[cost_col].iloc[row]!r} is not a positive number")
+        raise ValueError(
+            f"{path}: row {row + 2}, column {cost_col!r}: {table[cost_col].iloc[row]!r} is not a positive number"
+        )
     name_col = next((columns[c] for c in NAME_COLUMNS if c in columns), None)
     index_col = next((columns[c] for c in INDEX_COLUMNS if c in columns), None)
     if name_col is not None:
         keys = [str(v) for v in table[name_col]]
         unknown = sorted(set(keys) - set(names))
         if unknown:
-            raise ValueError(f"{path}: column {name_col!r}: {len(unknown)} name(s) match no instance, e.g. {unknown[0]!r}")
+            raise ValueError(
+                f"{path}: column {name_col!r}: {len(unknown)} name(s) match no instance, e.g. {unknown[0]!r}"
+            )
     else:
         index = table[index_col].astype(int).tolist() if index_col is not None else list(range(len(table)))
         out_of_range = [i for i in index if not 0 <= i < len(names)]
         if out_of_range:
             raise ValueError(f"{path}: index {out_of_range[0]} outside the {len(names)} instances given")
         keys = [names[i] for i in index]
-    return dict(zip(keys, cost.astype(float)))
+    return dict(zip(keys, cost.astype(float), strict=False))
 
 
 def merge_published(folder: str | Path, published: Mapping[str, float]) -> dict[str, Entry]:

@@ -211,7 +211,10 @@ def _milp_pack(demand: np.ndarray, capacity: int, k: int, node_limit: int, time_
     ]
     start = time.perf_counter()
     res = milp(
-        c=np.zeros(nv), constraints=constraints, integrality=np.ones(nv), bounds=Bounds(0, 1),
+        c=np.zeros(nv),
+        constraints=constraints,
+        integrality=np.ones(nv),
+        bounds=Bounds(0, 1),
         options={"node_limit": int(node_limit), "time_limit": float(time_cap_s), "presolve": True},
     )
     if res.status == 0 and res.x is not None:
@@ -277,9 +280,14 @@ def fleet_budget(
 
 
 def fleet_budgets(
-    demand: np.ndarray, capacity: np.ndarray, *, exact: bool | str = "bnb",
-    node_limit: int = DEFAULT_NODE_LIMIT, time_cap_s: float = DEFAULT_TIME_CAP_S,
-    progress: bool = False, desc: str = "fleet budgets",
+    demand: np.ndarray,
+    capacity: np.ndarray,
+    *,
+    exact: bool | str = "bnb",
+    node_limit: int = DEFAULT_NODE_LIMIT,
+    time_cap_s: float = DEFAULT_TIME_CAP_S,
+    progress: bool = False,
+    desc: str = "fleet budgets",
 ) -> list[FleetBudget]:
     """Fleet budgets for a batch (B, N) of demands; FFD runs vectorised over the batch."""
     import sys
@@ -291,7 +299,13 @@ def fleet_budgets(
     bins, assignment = first_fit_decreasing_batch(demand, capacity)
     rows = tqdm(range(demand.shape[0]), desc=desc, file=sys.stderr, disable=not progress, leave=False)
     return [
-        fleet_budget(demand[b], int(capacity[b]), exact=exact, node_limit=node_limit, time_cap_s=time_cap_s,
-                     _ffd=(int(bins[b]), assignment[b]))
+        fleet_budget(
+            demand[b],
+            int(capacity[b]),
+            exact=exact,
+            node_limit=node_limit,
+            time_cap_s=time_cap_s,
+            _ffd=(int(bins[b]), assignment[b]),
+        )
         for b in rows
     ]

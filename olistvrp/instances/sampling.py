@@ -8,14 +8,15 @@ with numpy fancy indexing, fast enough for RL training to never wait on I/O;
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
-from olistvrp.instances.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, fleet_budgets
 from olistvrp.core.instance import Instance
+from olistvrp.instances.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, fleet_budgets
 
 DEFAULT_CAPACITY = 160_000  # millilitres (160 L, the paper's vehicle)
 
@@ -49,21 +50,23 @@ class SampledBatch:
     def size(self) -> int:
         return int(self.nodes.shape[1])
 
-    def take(self, indices: Sequence[int] | np.ndarray) -> "SampledBatch":
+    def take(self, indices: Sequence[int] | np.ndarray) -> SampledBatch:
         """The batch of the given rows, in that order (repeats allowed); provenance kept."""
         idx = np.asarray(indices, dtype=np.int64).reshape(-1)
         rows = {name: None if getattr(self, name) is None else getattr(self, name)[idx] for name in _ROW_ARRAYS}
         return replace(self, **rows, meta=dict(self.meta))
 
     @classmethod
-    def concat(cls, parts: Sequence["SampledBatch"]) -> "SampledBatch":
+    def concat(cls, parts: Sequence[SampledBatch]) -> SampledBatch:
         """The rows of `parts` (same size, same optional arrays) as one batch; provenance of the first."""
-        rows = {name: None if getattr(parts[0], name) is None else np.concatenate([getattr(p, name) for p in parts])
-                for name in _ROW_ARRAYS}
+        rows = {
+            name: None if getattr(parts[0], name) is None else np.concatenate([getattr(p, name) for p in parts])
+            for name in _ROW_ARRAYS
+        }
         return replace(parts[0], **rows, meta=dict(parts[0].meta))
 
     @classmethod
-    def from_instances(cls, instances: Sequence[Instance]) -> "SampledBatch":
+    def from_instances(cls, instances: Sequence[Instance]) -> SampledBatch:
         """Same-size instances stacked as a batch (rows `nodes` are their own node
         indices), e.g. to run the policy on instances read from files."""
         sizes = {inst.size for inst in instances}
@@ -101,15 +104,21 @@ class SampledBatch:
         if len(names) != b:
             raise ValueError(f"{len(names)} names for {b} instances")
         if fleet is None:
-            budgets = fleet_budgets(self.demand, self.capacity, exact=exact_fleet, node_limit=node_limit,
-                                    time_cap_s=time_cap_s, progress=progress,
-                                    desc=f"fleet budgets {self.split} n{n}")
+            budgets = fleet_budgets(
+                self.demand,
+                self.capacity,
+                exact=exact_fleet,
+                node_limit=node_limit,
+                time_cap_s=time_cap_s,
+                progress=progress,
+                desc=f"fleet budgets {self.split} n{n}",
+            )
             fleets = [fb.fleet for fb in budgets]
             fleet_prov = [fb.provenance() for fb in budgets]
         else:
             fleets = [int(k) for k in fleet]
             bounds = -(-self.demand.sum(axis=1) // self.capacity)
-            if len(fleets) != b or any(k < lb for k, lb in zip(fleets, bounds)):
+            if len(fleets) != b or any(k < lb for k, lb in zip(fleets, bounds, strict=False)):
                 raise ValueError("given fleets must be one per instance and at least ceil(sum d / Q) each")
             fleet_prov = [{"fleet_method": "given", "fleet_lower_bound": int(lb)} for lb in bounds]
         out = []
@@ -123,15 +132,29 @@ class SampledBatch:
             if extra_provenance is not None:
                 prov.update(extra_provenance[i])
             try:
-                out.append(Instance(
-                    name=str(names[i]), cost=self.cost[i], demand=self.demand[i], capacity=int(self.capacity[i]),
-                    fleet=fleets[i], x=self.xy[i, :, 0], y=self.xy[i, :, 1],
-                    lat=None if self.lat is None else self.lat[i], lng=None if self.lng is None else self.lng[i],
-                    city=self.city, split=self.split, cost_unit=self.cost_unit, seed=seed, provenance=prov,
-                ))
+                out.append(
+                    Instance(
+                        name=str(names[i]),
+                        cost=self.cost[i],
+                        demand=self.demand[i],
+                        capacity=int(self.capacity[i]),
+                        fleet=fleets[i],
+                        x=self.xy[i, :, 0],
+                        y=self.xy[i, :, 1],
+                        lat=None if self.lat is None else self.lat[i],
+                        lng=None if self.lng is None else self.lng[i],
+                        city=self.city,
+                        split=self.split,
+                        cost_unit=self.cost_unit,
+                        seed=seed,
+                        provenance=prov,
+                    )
+                )
             except ValueError as error:
-                raise ValueError(f"{self.dataset} {self.split}: instance {names[i]} (pool rows "
-                                 f"{self.nodes[i, :5].tolist()}...): {error}") from None
+                raise ValueError(
+                    f"{self.dataset} {self.split}: instance {names[i]} (pool rows "
+                    f"{self.nodes[i, :5].tolist()}...): {error}"
+                ) from None
         return out
 
 
@@ -144,9 +167,10 @@ def _check_matrix_inputs(folder: Path, matrices: dict[str, Any], split: str) -> 
     for name in (f"pool-{split}.parquet", "depots.parquet"):
         path = folder / name
         if name in recorded and path.exists() and sha256_file(path) != recorded[name]:
-            raise ValueError(f"{path}: changed since the matrices were built from it (pools rebuilt?); rerun "
-                             "`olistvrp build --stage matrices` before the instances stage")
-
+            raise ValueError(
+                f"{path}: changed since the matrices were built from it (pools rebuilt?); rerun "
+                "`olistvrp build --stage matrices` before the instances stage"
+            )
 
 
 class PoolSampler:
@@ -171,7 +195,9 @@ class PoolSampler:
     ) -> None:
         m = len(demand)
         if cost.ndim != 2 or cost.shape != (m, m):
-            raise ValueError(f"{source}: cost matrix has shape {cost.shape}, expected ({m}, {m}) to match the node table")
+            raise ValueError(
+                f"{source}: cost matrix has shape {cost.shape}, expected ({m}, {m}) to match the node table"
+            )
         self.cost = cost  # may be a read-only memmap; only ever indexed
         self.demand = np.asarray(demand, dtype=np.int64)
         self.xy = np.asarray(xy, dtype=np.float64).reshape(m, 2)
@@ -203,8 +229,9 @@ class PoolSampler:
             raise ValueError(f"{source}: row {row}, column demand: a depot must have demand 0, got {self.demand[row]}")
 
     @classmethod
-    def from_dataset(cls, folder: str | Path, split: str, capacity: int = DEFAULT_CAPACITY,
-                     *, mmap: bool = True) -> "PoolSampler":
+    def from_dataset(
+        cls, folder: str | Path, split: str, capacity: int = DEFAULT_CAPACITY, *, mmap: bool = True
+    ) -> PoolSampler:
         """Read `nodes-<split>.parquet` and `cost-<split>.npy` of the matrices stage."""
         import pandas as pd
 
@@ -222,7 +249,9 @@ class PoolSampler:
         bad_kind = ~nodes["kind"].isin(["customer", "depot"])
         if bad_kind.any():
             row = int(np.flatnonzero(bad_kind.to_numpy())[0])
-            raise ValueError(f"{nodes_path}: row {row}, column kind: {nodes['kind'].iloc[row]!r} is neither customer nor depot")
+            raise ValueError(
+                f"{nodes_path}: row {row}, column kind: {nodes['kind'].iloc[row]!r} is neither customer nor depot"
+            )
         for col in ("lat", "lng", "x", "y"):
             bad = ~np.isfinite(nodes[col].to_numpy(dtype=np.float64))
             if bad.any():
@@ -237,12 +266,18 @@ class PoolSampler:
         _check_matrix_inputs(folder, matrices, split)
         city = (manifest.get("pools", {}).get("parameters", {}).get("city") or {}).get("name", folder.name)
         return cls(
-            cost, nodes["demand"].to_numpy(dtype=np.int64), nodes[["x", "y"]].to_numpy(dtype=np.float64),
-            (nodes["kind"] == "depot").to_numpy(), capacity,
-            lat=nodes["lat"].to_numpy(dtype=np.float64), lng=nodes["lng"].to_numpy(dtype=np.float64),
+            cost,
+            nodes["demand"].to_numpy(dtype=np.int64),
+            nodes[["x", "y"]].to_numpy(dtype=np.float64),
+            (nodes["kind"] == "depot").to_numpy(),
+            capacity,
+            lat=nodes["lat"].to_numpy(dtype=np.float64),
+            lng=nodes["lng"].to_numpy(dtype=np.float64),
             ids=nodes["id"].astype(str).to_numpy(dtype=object),
-            city=str(city), split=split,
-            cost_unit=str(matrices.get("cost_unit", "unknown")), dataset=str(city),
+            city=str(city),
+            split=split,
+            cost_unit=str(matrices.get("cost_unit", "unknown")),
+            dataset=str(city),
             source=f"{nodes_path} / {cost_path.name}",
         )
 
@@ -278,12 +313,18 @@ class PoolSampler:
         demand = self.demand[nodes]
         xy = self.xy[nodes]
         return SampledBatch(
-            nodes=nodes, cost=cost, demand=demand, xy=xy,
+            nodes=nodes,
+            cost=cost,
+            demand=demand,
+            xy=xy,
             capacity=np.full(b, self.capacity, dtype=np.int64),
             lat=None if self.lat is None else self.lat[nodes],
             lng=None if self.lng is None else self.lng[nodes],
             ids=None if self.ids is None else self.ids[nodes],
-            city=self.city, split=self.split, cost_unit=self.cost_unit, dataset=self.dataset,
+            city=self.city,
+            split=self.split,
+            cost_unit=self.cost_unit,
+            dataset=self.dataset,
             meta=dict(meta or {}),
         )
 

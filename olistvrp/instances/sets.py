@@ -10,15 +10,16 @@ killed build resumes.
 from __future__ import annotations
 
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
+from olistvrp.etl.splits import SPLITS
 from olistvrp.instances.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S
 from olistvrp.instances.sampling import DEFAULT_CAPACITY, PoolSampler
-from olistvrp.etl.splits import SPLITS
 
 CHUNK = 64  # instances sampled, budgeted and written at a time by the instances stage
 
@@ -78,12 +79,10 @@ def build_instance_sets(
 
     import pandas as pd
 
-    from olistvrp.instances.card import identity_for_build
+    from olistvrp.core.io import sha256_file, sweep_temporaries
     from olistvrp.formats.native import NativeWriter, native_stem, read_native_meta
-    from olistvrp.core.io import sha256_file
+    from olistvrp.instances.card import identity_for_build
     from olistvrp.instances.manifest import read_manifest, update_manifest
-
-    from olistvrp.core.io import sweep_temporaries
 
     folder = Path(folder)
     sweep_temporaries(folder)  # a killed earlier run's half-written files
@@ -101,7 +100,8 @@ def build_instance_sets(
             raise ValueError(
                 f"size {largest} needs {largest - 1} distinct customers but the {split} pool has only "
                 f"{samplers[split].n_customers} (pool size {samplers[split].n_customers}, "
-                f"nodes-{split}.parquet); use smaller --sizes")
+                f"nodes-{split}.parquet); use smaller --sizes"
+            )
     inputs = {}
     for split in splits:
         for name in (f"nodes-{split}.parquet", f"cost-{split}.npy"):
@@ -116,9 +116,17 @@ def build_instance_sets(
         for size in sizes:
             n = int(counts[split])
             params = {
-                "split": split, "size": size, "n": n, "seed": int(seed), "capacity": int(capacity),
-                "fleet_search": exact, "fleet_node_limit": int(node_limit), "fleet_time_cap_s": float(time_cap_s),
-                "inputs": {k: v for k, v in inputs.items() if k.endswith(f"-{split}.parquet") or k.endswith(f"-{split}.npy")},
+                "split": split,
+                "size": size,
+                "n": n,
+                "seed": int(seed),
+                "capacity": int(capacity),
+                "fleet_search": exact,
+                "fleet_node_limit": int(node_limit),
+                "fleet_time_cap_s": float(time_cap_s),
+                "inputs": {
+                    k: v for k, v in inputs.items() if k.endswith(f"-{split}.parquet") or k.endswith(f"-{split}.npy")
+                },
                 "sampling": "N-1 customers without replacement, 1 depot uniformly; stream SeedSequence([seed, split, size])",
                 "chunk": CHUNK,
                 "dataset": identity.key,
@@ -132,29 +140,56 @@ def build_instance_sets(
                 except Exception:  # unreadable meta (damage of any kind): rebuilt below
                     reused = False
                 if reused and not _intact(path, previous.get(path.name, {}).get("sha256")):
-                    print(f"instances: {path} is damaged (its bytes differ from the recorded hash or fail their "
-                          "CRC check); rebuilding it", file=sys.stderr)
+                    print(
+                        f"instances: {path} is damaged (its bytes differ from the recorded hash or fail their "
+                        "CRC check); rebuilding it",
+                        file=sys.stderr,
+                    )
                     reused = False
             if reused:
-                index = pd.read_parquet(folder / f"{stem}.parquet", columns=["fleet", "fleet_lower_bound", "provenance"])
-                fleet_info = [(int(f), int(lb), json.loads(p).get("fleet_method", "unknown"))
-                              for f, lb, p in zip(index["fleet"], index["fleet_lower_bound"], index["provenance"])]
+                index = pd.read_parquet(
+                    folder / f"{stem}.parquet", columns=["fleet", "fleet_lower_bound", "provenance"]
+                )
+                fleet_info = [
+                    (int(f), int(lb), json.loads(p).get("fleet_method", "unknown"))
+                    for f, lb, p in zip(index["fleet"], index["fleet_lower_bound"], index["provenance"], strict=False)
+                ]
             else:
                 rng = split_rng(seed, split, size)
                 fleet_info = []
                 meta = {"stage": "instances", "parameters": params}
-                with NativeWriter(folder, stem, n=n, size=size, cost_dtype=np.int32 if sampler.cost.dtype.itemsize <= 4
-                                  else np.int64, meta=meta) as writer:
+                with NativeWriter(
+                    folder,
+                    stem,
+                    n=n,
+                    size=size,
+                    cost_dtype=np.int32 if sampler.cost.dtype.itemsize <= 4 else np.int64,
+                    meta=meta,
+                ) as writer:
                     # Fixed-size chunks: memory stays at CHUNK instances whatever n is, and the
                     # draws (hence the files) do not depend on anything but seed, split and size.
                     for start in range(0, n, CHUNK):
                         count = min(CHUNK, n - start)
                         batch = sampler.sample(count, size, rng)
                         names = [f"{sampler.dataset}-{split}-n{size}-{i:04d}" for i in range(start, start + count)]
-                        extra = [{"seed": int(seed), "index": i, "dataset_id": identity.id,
-                                  "dataset_version": identity.version} for i in range(start, start + count)]
-                        insts = batch.instances(names=names, seed=int(seed), exact_fleet=exact, node_limit=node_limit,
-                                                time_cap_s=time_cap_s, extra_provenance=extra, progress=progress)
+                        extra = [
+                            {
+                                "seed": int(seed),
+                                "index": i,
+                                "dataset_id": identity.id,
+                                "dataset_version": identity.version,
+                            }
+                            for i in range(start, start + count)
+                        ]
+                        insts = batch.instances(
+                            names=names,
+                            seed=int(seed),
+                            exact_fleet=exact,
+                            node_limit=node_limit,
+                            time_cap_s=time_cap_s,
+                            extra_provenance=extra,
+                            progress=progress,
+                        )
                         writer.add(insts)
                         fleet_info += [(i.fleet, i.fleet_lower_bound, i.provenance["fleet_method"]) for i in insts]
                 path = writer.path
@@ -164,24 +199,38 @@ def build_instance_sets(
             tight = sum(f == lb for f, lb, _ in fleet_info)
             results.append(InstanceSetResult(split, size, n, path, reused, methods, tight))
             files[path.name] = {
-                "split": split, "size": size, "n": n, "sha256": sha256_file(path),
-                "index": f"{stem}.parquet", "fleet_methods": methods, "fleet_at_lower_bound": tight,
+                "split": split,
+                "size": size,
+                "n": n,
+                "sha256": sha256_file(path),
+                "index": f"{stem}.parquet",
+                "fleet_methods": methods,
+                "fleet_at_lower_bound": tight,
             }
     section = {
-        "parameters": {"sizes": sizes, "counts": {s: int(counts.get(s, 0)) for s in SPLITS}, "seed": int(seed),
-                       "capacity": int(capacity), "fleet_search": exact, "fleet_node_limit": int(node_limit),
-                       "fleet_time_cap_s": float(time_cap_s)},
+        "parameters": {
+            "sizes": sizes,
+            "counts": {s: int(counts.get(s, 0)) for s in SPLITS},
+            "seed": int(seed),
+            "capacity": int(capacity),
+            "fleet_search": exact,
+            "fleet_node_limit": int(node_limit),
+            "fleet_time_cap_s": float(time_cap_s),
+        },
         "inputs": inputs,
         "files": files,
         "fleet_rule": "smallest K with a known packing: ceil(sum d / Q), FFD, Martello-Toth L2, "
-                      f"then exact search '{exact}' (olistvrp.instances.fleet)",
+        f"then exact search '{exact}' (olistvrp.instances.fleet)",
     }
     stale = sorted(p.name for p in folder.glob("instances-*.npz") if p.name not in files)
     if stale:
         # Not deleted (nothing is lost), but `olistvrp.load(folder)` would read them too: say so.
         section["stale_files"] = stale
-        print(f"instances: warning: {', '.join(stale)} in {folder} are not part of this build "
-              "(other sizes or splits); olistvrp.load(folder) still reads them", file=sys.stderr)
+        print(
+            f"instances: warning: {', '.join(stale)} in {folder} are not part of this build "
+            "(other sizes or splits); olistvrp.load(folder) still reads them",
+            file=sys.stderr,
+        )
     update_manifest(folder, "instances", section)
     return section, results
 

@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from olistvrp.instances.distortions import distort
 from olistvrp.core.instance import Instance
+from olistvrp.instances.distortions import distort
 from olistvrp.instances.sampling import SampledBatch
 
 COST_SCALE = 10_000
@@ -34,7 +34,9 @@ DEMAND_RANGE = (1, 9)  # inclusive
 
 
 def capacity_rule(size: int) -> str:
-    return f"{FIXED_CAPACITY}" if size <= FIXED_CAPACITY_MAX_SIZE else f"uniform {CAPACITY_RANGE[0]}..{CAPACITY_RANGE[1]}"
+    return (
+        f"{FIXED_CAPACITY}" if size <= FIXED_CAPACITY_MAX_SIZE else f"uniform {CAPACITY_RANGE[0]}..{CAPACITY_RANGE[1]}"
+    )
 
 
 def euclidean_cost(xy: np.ndarray, scale: int = COST_SCALE) -> np.ndarray:
@@ -99,8 +101,15 @@ def sample_batch(
     }
     return SampledBatch(
         nodes=np.broadcast_to(np.arange(size, dtype=np.int64), (n, size)).copy(),
-        cost=euclidean_cost(xy), demand=demand, xy=xy, capacity=caps,
-        city="synthetic", split=split, cost_unit=COST_UNIT, dataset=set_name(distortion, alpha), meta=meta,
+        cost=euclidean_cost(xy),
+        demand=demand,
+        xy=xy,
+        capacity=caps,
+        city="synthetic",
+        split=split,
+        cost_unit=COST_UNIT,
+        dataset=set_name(distortion, alpha),
+        meta=meta,
     )
 
 
@@ -130,12 +139,14 @@ def generate(
     Drawn from `set_rng(seed, size, split)`; the same seed with a distortion
     gives the same instances with warped customers (Figure 6's alpha sweep).
     """
-    batch = sample_batch(size, n, set_rng(seed, size, split), distortion=distortion, alpha=alpha,
-                         capacity=capacity, split=split)
+    batch = sample_batch(
+        size, n, set_rng(seed, size, split), distortion=distortion, alpha=alpha, capacity=capacity, split=split
+    )
     base = set_name(distortion, alpha)
     names = [f"{base}-{split}-n{size}-{i:04d}" for i in range(n)]
     extra = [{"index": i, "seed": int(seed)} for i in range(n)]
     # Synthetic nodes have no pool rows: drop that field from the provenance.
     instances = batch.instances(names=names, seed=seed, exact_fleet=exact_fleet, extra_provenance=extra)
-    return [inst.replace(provenance={k: v for k, v in inst.provenance.items() if k != "pool_rows"})
-            for inst in instances]
+    return [
+        inst.replace(provenance={k: v for k, v in inst.provenance.items() if k != "pool_rows"}) for inst in instances
+    ]

@@ -38,8 +38,10 @@ def verify_dataset(folder: str | Path) -> Verdict:
     manifest = read_manifest(folder)
     section = manifest.get("dataset")
     if not section or "files" not in section:
-        raise ValueError(f"{folder / MANIFEST}: no 'dataset' section listing the files; rebuild with "
-                         "`olistvrp build` (it writes the section at the end)")
+        raise ValueError(
+            f"{folder / MANIFEST}: no 'dataset' section listing the files; rebuild with "
+            "`olistvrp build` (it writes the section at the end)"
+        )
     files = listed_files(manifest)
     problems = []
     for name, entry in sorted(files.items()):

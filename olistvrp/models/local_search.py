@@ -62,8 +62,9 @@ class SearchParams:
 # EARLI polishes decoded solutions within the fleet budget with all operators.
 EARLI_POLISH = SearchParams(operators="all", neighbours=20, perturbation=True, load_penalty=1_000_000, vehicles="fleet")
 # DeepACO's ants ignore the fleet, so its search starts unbounded (then repairs, see improve_within_fleet).
-DEEPACO_POLISH = SearchParams(operators="hgs", neighbours=20, perturbation=False, load_penalty="max_cost_x_n",
-                              vehicles="one_per_client")
+DEEPACO_POLISH = SearchParams(
+    operators="hgs", neighbours=20, perturbation=False, load_penalty="max_cost_x_n", vehicles="one_per_client"
+)
 
 
 class PolishSearch:

@@ -25,14 +25,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--instances", type=int, default=32, help="synthetic validation instances")
     parser.add_argument("--budgets", default="1", help="seconds per run, comma-separated (each method gets the same)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the validation set and of every run")
-    parser.add_argument("--checkpoint", type=Path, default=None, help="heatmap checkpoint (default: the shipped one nearest in size)")
-    parser.add_argument("--reference-s", type=float, default=0.0,
-                        help="also run PyVRP this long per instance as a reference for the gaps (0: gap to the best DeepACO run)")
-    parser.add_argument("--published", type=Path, default=None,
-                        help="also run the published DeepACO weights (e.g. cvrp100_nls.pt) with their own ant rule "
-                             "(heatmap only, beta=0); a fidelity check, not shipped")
-    parser.add_argument("--out", type=Path, default=Path("runs/bench-deepaco"),
-                        help="folder for results.jsonl (resumable), bench-deepaco.json and bench-deepaco.png")
+    parser.add_argument(
+        "--checkpoint", type=Path, default=None, help="heatmap checkpoint (default: the shipped one nearest in size)"
+    )
+    parser.add_argument(
+        "--reference-s",
+        type=float,
+        default=0.0,
+        help="also run PyVRP this long per instance as a reference for the gaps (0: gap to the best DeepACO run)",
+    )
+    parser.add_argument(
+        "--published",
+        type=Path,
+        default=None,
+        help="also run the published DeepACO weights (e.g. cvrp100_nls.pt) with their own ant rule "
+        "(heatmap only, beta=0); a fidelity check, not shipped",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("runs/bench-deepaco"),
+        help="folder for results.jsonl (resumable), bench-deepaco.json and bench-deepaco.png",
+    )
 
 
 def _budgets(text: str) -> list[float]:
@@ -75,8 +89,14 @@ def _ci(values: np.ndarray, seed: int) -> tuple[float, float]:
 
     if values.size < 2 or np.all(values == values[0]):
         return float(values.mean()), float(values.mean())
-    res = bootstrap((values,), np.mean, confidence_level=0.95, n_resamples=9999, method="percentile",
-                    random_state=np.random.default_rng(seed))
+    res = bootstrap(
+        (values,),
+        np.mean,
+        confidence_level=0.95,
+        n_resamples=9999,
+        method="percentile",
+        random_state=np.random.default_rng(seed),
+    )
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
@@ -93,7 +113,10 @@ def summarise(rows: list[dict], seed: int) -> dict[str, Any]:
         per: dict[str, dict[str, float]] = {}
         for m in methods:
             sel = {r["instance"]: r for r in rows if r["method"] == m and r["budget_s"] == b}
-            per[m] = {i: (100.0 * (r["cost"] / best[i] - 1.0) if r["cost"] is not None else float("nan")) for i, r in sel.items()}
+            per[m] = {
+                i: (100.0 * (r["cost"] / best[i] - 1.0) if r["cost"] is not None else float("nan"))
+                for i, r in sel.items()
+            }
         common = sorted(set(per["learned"]) & set(per["uniform"]))
         entry: dict[str, Any] = {"n_instances": len(common)}
         for m in methods:
@@ -101,25 +124,38 @@ def summarise(rows: list[dict], seed: int) -> dict[str, Any]:
             infeasible = int(np.isnan(g).sum())
             g = g[~np.isnan(g)]
             lo, hi = _ci(g, seed) if g.size else (float("nan"), float("nan"))
-            entry[m] = {"mean_gap_pct": float(g.mean()) if g.size else float("nan"), "ci95": [lo, hi],
-                        "no_feasible_solution": infeasible}
+            entry[m] = {
+                "mean_gap_pct": float(g.mean()) if g.size else float("nan"),
+                "ci95": [lo, hi],
+                "no_feasible_solution": infeasible,
+            }
         diff = np.array([per["uniform"][i] - per["learned"][i] for i in common])
         diff = diff[~np.isnan(diff)]
         if diff.size:
             lo, hi = _ci(diff, seed)
-            entry["uniform_minus_learned_pct"] = {"mean": float(diff.mean()), "ci95": [lo, hi],
-                                                  "learned_better": int((diff > 0).sum()), "ties": int((diff == 0).sum()),
-                                                  "uniform_better": int((diff < 0).sum())}
-        entry["iterations_mean"] = {m: float(np.mean([r["iterations"] for r in rows if r["method"] == m and r["budget_s"] == b]))
-                                    for m in methods}
+            entry["uniform_minus_learned_pct"] = {
+                "mean": float(diff.mean()),
+                "ci95": [lo, hi],
+                "learned_better": int((diff > 0).sum()),
+                "ties": int((diff == 0).sum()),
+                "uniform_better": int((diff < 0).sum()),
+            }
+        entry["iterations_mean"] = {
+            m: float(np.mean([r["iterations"] for r in rows if r["method"] == m and r["budget_s"] == b]))
+            for m in methods
+        }
         out[f"{b:g}"] = entry
     ref = [r for r in rows if r["method"] == "pyvrp"]
     if ref:
         g = np.array([100.0 * (r["cost"] / best[r["instance"]] - 1.0) for r in ref if r["cost"] is not None])
         lo, hi = _ci(g, seed) if g.size else (float("nan"), float("nan"))
-        out["pyvrp_reference"] = {"budget_s": ref[0]["budget_s"], "n_instances": len(ref),
-                                  "mean_gap_pct": float(g.mean()) if g.size else float("nan"), "ci95": [lo, hi],
-                                  "no_feasible_solution": int(sum(r["cost"] is None for r in ref))}
+        out["pyvrp_reference"] = {
+            "budget_s": ref[0]["budget_s"],
+            "n_instances": len(ref),
+            "mean_gap_pct": float(g.mean()) if g.size else float("nan"),
+            "ci95": [lo, hi],
+            "no_feasible_solution": int(sum(r["cost"] is None for r in ref)),
+        }
     return out
 
 
@@ -137,7 +173,7 @@ def _plot(rows: list[dict], summary: dict, path: Path, title: str) -> None:
     top = max(budgets)
     grid = np.linspace(0, top, 101)[1:]
     shown = [m for m in (*METHODS, PUBLISHED) if m in summary[f"{budgets[0]:g}"]]
-    for m, colour in zip(shown, ("tab:blue", "tab:orange", "tab:green")):
+    for m, colour in zip(shown, ("tab:blue", "tab:orange", "tab:green"), strict=False):
         curves = []
         for r in rows:
             if r["method"] != m or r["budget_s"] != top or not r["trace"]:
@@ -156,8 +192,15 @@ def _plot(rows: list[dict], summary: dict, path: Path, title: str) -> None:
         means = [summary[f"{b:g}"][m]["mean_gap_pct"] for b in budgets]
         lo = [summary[f"{b:g}"][m]["ci95"][0] for b in budgets]
         hi = [summary[f"{b:g}"][m]["ci95"][1] for b in budgets]
-        axes[1].errorbar(budgets, means, yerr=[np.subtract(means, lo), np.subtract(hi, means)], marker="o",
-                         capsize=3, color=colour, label=f"{m} heatmap")
+        axes[1].errorbar(
+            budgets,
+            means,
+            yerr=[np.subtract(means, lo), np.subtract(hi, means)],
+            marker="o",
+            capsize=3,
+            color=colour,
+            label=f"{m} heatmap",
+        )
     axes[0].set_xlabel("seconds into the run")
     axes[0].set_ylabel("mean gap to best of all runs (%)")
     axes[0].set_title(f"anytime, {top:g} s runs", fontsize=9)
@@ -173,8 +216,8 @@ def _plot(rows: list[dict], summary: dict, path: Path, title: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from olistvrp.models.deepaco.model import nearest_checkpoint
     from olistvrp.instances import synthetic
+    from olistvrp.models.deepaco.model import nearest_checkpoint
     from olistvrp.solvers import solve
 
     budgets = _budgets(args.budgets)
@@ -187,10 +230,18 @@ def run(args: argparse.Namespace) -> int:
 
     meta = load_checkpoint(checkpoint).metadata
     if meta.get("size") != args.size:
-        print(f"bench deepaco_heatmap: note: checkpoint {checkpoint.name} was trained at N={meta.get('size')}, "
-              f"evaluated at N={args.size}", file=sys.stderr)
-    settings = {"size": args.size, "n": args.instances, "seed": args.seed, "checkpoint": checkpoint.name,
-                "reference_s": args.reference_s}
+        print(
+            f"bench deepaco_heatmap: note: checkpoint {checkpoint.name} was trained at N={meta.get('size')}, "
+            f"evaluated at N={args.size}",
+            file=sys.stderr,
+        )
+    settings = {
+        "size": args.size,
+        "n": args.instances,
+        "seed": args.seed,
+        "checkpoint": checkpoint.name,
+        "reference_s": args.reference_s,
+    }
     methods = list(METHODS)
     if args.published is not None:
         if not Path(args.published).exists():
@@ -207,7 +258,10 @@ def run(args: argparse.Namespace) -> int:
         jobs += [(inst, "pyvrp", args.reference_s) for inst in instances]
     todo = [j for j in jobs if (j[0].name, j[1], j[2]) not in done]
     if done:
-        print(f"bench deepaco_heatmap: resuming, {len(done)} of {len(jobs)} runs already in {results_path}", file=sys.stderr)
+        print(
+            f"bench deepaco_heatmap: resuming, {len(done)} of {len(jobs)} runs already in {results_path}",
+            file=sys.stderr,
+        )
     for inst, method, budget in tqdm(todo, desc="bench deepaco_heatmap", file=sys.stderr):
         if method == "pyvrp":
             res = solve(inst, "pyvrp", budget, seed=args.seed)
@@ -221,34 +275,65 @@ def run(args: argparse.Namespace) -> int:
             res = solve(inst, "deepaco", budget, seed=args.seed, **options)
         if not res.verified and res.solution is not None:
             raise RuntimeError(f"{inst.name} {method}: result failed verification: {res.errors}")
-        rows.append({
-            "settings": settings, "instance": inst.name, "method": method, "budget_s": budget,
-            "cost": res.cost if res.feasible else None, "solver_s": round(res.solver_s, 4),
-            "trace": [list(p) for p in res.trace], "iterations": int(res.extra.get("iterations", 0)),
-            "fleet_repairs": int(res.extra.get("fleet_repairs", 0)), "notes": list(res.notes),
-        })
+        rows.append(
+            {
+                "settings": settings,
+                "instance": inst.name,
+                "method": method,
+                "budget_s": budget,
+                "cost": res.cost if res.feasible else None,
+                "solver_s": round(res.solver_s, 4),
+                "trace": [list(p) for p in res.trace],
+                "iterations": int(res.extra.get("iterations", 0)),
+                "fleet_repairs": int(res.extra.get("fleet_repairs", 0)),
+                "notes": list(res.notes),
+            }
+        )
         _append(results_path, rows)
     summary = summarise(rows, args.seed)
     report = {
-        "benchmark": "deepaco", "settings": settings, "budgets_s": budgets, "checkpoint_metadata": {
-            k: meta.get(k) for k in ("dataset", "size", "seed", "epochs_done", "epochs_planned", "stopped_by_time_limit")},
-        "gap_reference": "pyvrp + both heatmaps: best of all runs" if args.reference_s > 0 else "best of all DeepACO runs",
+        "benchmark": "deepaco",
+        "settings": settings,
+        "budgets_s": budgets,
+        "checkpoint_metadata": {
+            k: meta.get(k)
+            for k in ("dataset", "size", "seed", "epochs_done", "epochs_planned", "stopped_by_time_limit")
+        },
+        "gap_reference": "pyvrp + both heatmaps: best of all runs"
+        if args.reference_s > 0
+        else "best of all DeepACO runs",
         "summary": summary,
-        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                    "note": "shared CPU: both methods run side by side, instance by instance, under the same load"},
+        "machine": {
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "note": "shared CPU: both methods run side by side, instance by instance, under the same load",
+        },
     }
     write_json_atomic(out / "bench-deepaco.json", report)
-    _plot(rows, summary, out / "bench-deepaco.png", f"DeepACO on synthetic-{args.size} val ({args.instances} instances)")
+    _plot(
+        rows, summary, out / "bench-deepaco.png", f"DeepACO on synthetic-{args.size} val ({args.instances} instances)"
+    )
     for b, entry in summary.items():
         if b == "pyvrp_reference":
-            print(f"PyVRP reference, {entry['budget_s']:g} s: {entry['mean_gap_pct']:.3f}% "
-                  f"[{entry['ci95'][0]:.3f}, {entry['ci95'][1]:.3f}]")
+            print(
+                f"PyVRP reference, {entry['budget_s']:g} s: {entry['mean_gap_pct']:.3f}% "
+                f"[{entry['ci95'][0]:.3f}, {entry['ci95'][1]:.3f}]"
+            )
             continue
-        line = ", ".join(f"{m} {entry[m]['mean_gap_pct']:.3f}% [{entry[m]['ci95'][0]:.3f}, {entry[m]['ci95'][1]:.3f}]"
-                         for m in (*METHODS, PUBLISHED) if m in entry)
+        line = ", ".join(
+            f"{m} {entry[m]['mean_gap_pct']:.3f}% [{entry[m]['ci95'][0]:.3f}, {entry[m]['ci95'][1]:.3f}]"
+            for m in (*METHODS, PUBLISHED)
+            if m in entry
+        )
         d = entry.get("uniform_minus_learned_pct")
-        extra = (f"; uniform - learned {d['mean']:.3f} pp [{d['ci95'][0]:.3f}, {d['ci95'][1]:.3f}], "
-                 f"learned better on {d['learned_better']}/{entry['n_instances']}") if d else ""
+        extra = (
+            (
+                f"; uniform - learned {d['mean']:.3f} pp [{d['ci95'][0]:.3f}, {d['ci95'][1]:.3f}], "
+                f"learned better on {d['learned_better']}/{entry['n_instances']}"
+            )
+            if d
+            else ""
+        )
         print(f"budget {b} s: {line}{extra}")
     print(f"wrote {out / 'bench-deepaco.json'} and {out / 'bench-deepaco.png'}")
     return 0

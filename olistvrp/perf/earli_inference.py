@@ -17,7 +17,9 @@ import numpy as np
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sizes", default="100,200,500", help="instance sizes N (default 100,200,500)")
     parser.add_argument("--instances", type=int, default=3, help="synthetic instances per size (default 3)")
-    parser.add_argument("--repeat", type=int, default=2, help="timed calls per instance; the fastest counts (default 2)")
+    parser.add_argument(
+        "--repeat", type=int, default=2, help="timed calls per instance; the fastest counts (default 2)"
+    )
     parser.add_argument("--n-solutions", type=int, default=8)
     parser.add_argument("--checkpoint", type=Path, default=None, help="default: the shipped one nearest in size")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
@@ -41,9 +43,9 @@ def _time_call(fn, repeat: int):
 def run(args: argparse.Namespace) -> int:
     import torch
 
+    from olistvrp.core.io import write_json_atomic
     from olistvrp.initializers.nearest import nn_initializer
     from olistvrp.instances import synthetic
-    from olistvrp.core.io import write_json_atomic
     from olistvrp.models.earli.checkpoint import checkpoint_identity
     from olistvrp.models.earli.infer import choose_checkpoint, earli_initializer
 
@@ -58,68 +60,113 @@ def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
     rows = []
     for size in sizes:
-        instances = synthetic.generate(size, args.instances, seed=args.seed + 1000 + size, split="test",
-                                       exact_fleet=False)
+        instances = synthetic.generate(
+            size, args.instances, seed=args.seed + 1000 + size, split="test", exact_fleet=False
+        )
         checkpoint = args.checkpoint or choose_checkpoint(instances[0])[0]
         if checkpoint is None:
             raise FileNotFoundError("no shipped EARLI checkpoint and no --checkpoint given: nothing to benchmark")
         identity = checkpoint_identity(checkpoint)
-        earli = lambda inst, **kw: earli_initializer(inst, args.n_solutions, args.seed, checkpoint=checkpoint,  # noqa: E731
-                                                     device=args.device, **kw)
+        earli = lambda inst, **kw: earli_initializer(
+            inst,
+            args.n_solutions,
+            args.seed,
+            checkpoint=checkpoint,  # noqa: E731
+            device=args.device,
+            **kw,
+        )
         earli(instances[0])  # warm-up: loads the checkpoint, first-call allocations
         for inst in instances:
             e_s, res = _time_call(lambda: earli(inst), args.repeat)
             n_s, nn_res = _time_call(lambda: nn_initializer(inst, args.n_solutions, args.seed), args.repeat)
             x = res.extra
-            _, torch_res = _time_call(lambda: earli(inst, local_search=False, repair=False, decoder="torch"), args.repeat)
+            _, torch_res = _time_call(
+                lambda: earli(inst, local_search=False, repair=False, decoder="torch"), args.repeat
+            )
             # Fleet compliance where it is hardest: the budget at the lower bound ceil(sum d / Q).
             tight = inst.replace(fleet=inst.fleet_lower_bound)
-            within = {aware: sum(earli(tight, local_search=False, fleet_aware=aware, repair=False).meets_fleet)
-                      for aware in (False, True)}
+            within = {
+                aware: sum(earli(tight, local_search=False, fleet_aware=aware, repair=False).meets_fleet)
+                for aware in (False, True)
+            }
             within["repaired"] = sum(earli(tight, local_search=False).meets_fleet)
-            rows.append({
-                "size": size, "instance": inst.name, "earli_s": e_s, "network_s": x["network_s"], "decoder": x["decoder"],
-                "network_decoder_s": x["network_s"], "network_torch_s": torch_res.extra["network_s"],
-                "local_search_s": x.get("local_search_s", 0.0), "nn_s": n_s, "fallback": res.fallback,
-                "kept": len(res.solutions), "best_cost": min((s.cost(inst) for s in res.solutions), default=None),
-                "nn_best_cost": min((s.cost(inst) for s in nn_res.solutions), default=None),
-                "checkpoint": identity["name"], "checkpoint_sha256": identity["sha256"],
-                "tight_fleet": tight.fleet, "tight_within": within[False], "tight_within_fleet_aware": within[True],
-                "tight_within_repaired": within["repaired"],
-            })
-            print(f"  N={size} {inst.name}: earli {e_s:.3f} s (network {x['network_s']:.3f}, local search "
-                  f"{x.get('local_search_s', 0):.3f}), nn {n_s:.3f} s; network alone {x['decoder']} "
-                  f"{x['network_s']:.3f} s, torch {torch_res.extra['network_s']:.3f} s", file=sys.stderr)
+            rows.append(
+                {
+                    "size": size,
+                    "instance": inst.name,
+                    "earli_s": e_s,
+                    "network_s": x["network_s"],
+                    "decoder": x["decoder"],
+                    "network_decoder_s": x["network_s"],
+                    "network_torch_s": torch_res.extra["network_s"],
+                    "local_search_s": x.get("local_search_s", 0.0),
+                    "nn_s": n_s,
+                    "fallback": res.fallback,
+                    "kept": len(res.solutions),
+                    "best_cost": min((s.cost(inst) for s in res.solutions), default=None),
+                    "nn_best_cost": min((s.cost(inst) for s in nn_res.solutions), default=None),
+                    "checkpoint": identity["name"],
+                    "checkpoint_sha256": identity["sha256"],
+                    "tight_fleet": tight.fleet,
+                    "tight_within": within[False],
+                    "tight_within_fleet_aware": within[True],
+                    "tight_within_repaired": within["repaired"],
+                }
+            )
+            print(
+                f"  N={size} {inst.name}: earli {e_s:.3f} s (network {x['network_s']:.3f}, local search "
+                f"{x.get('local_search_s', 0):.3f}), nn {n_s:.3f} s; network alone {x['decoder']} "
+                f"{x['network_s']:.3f} s, torch {torch_res.extra['network_s']:.3f} s",
+                file=sys.stderr,
+            )
     summary = []
-    print(f"{'N':>5} {'earli s':>8} {'network':>8} {'search':>8} {'nn s':>7} {'earli/nn':>9} {'best vs nn':>11} "
-          f"{'at LB':>6} {'aware':>6} {'repaired':>9} {'net torch':>10} {'speed-up':>9}")
+    print(
+        f"{'N':>5} {'earli s':>8} {'network':>8} {'search':>8} {'nn s':>7} {'earli/nn':>9} {'best vs nn':>11} "
+        f"{'at LB':>6} {'aware':>6} {'repaired':>9} {'net torch':>10} {'speed-up':>9}"
+    )
     for size in sizes:
         r = [row for row in rows if row["size"] == size]
         med = lambda k: statistics.median(row[k] for row in r)  # noqa: E731
         ratios = [row["best_cost"] / row["nn_best_cost"] - 1 for row in r if row["best_cost"] and row["nn_best_cost"]]
-        s = {"size": size, "earli_s": med("earli_s"), "network_s": med("network_s"),
-             "local_search_s": med("local_search_s"), "nn_s": med("nn_s"),
-             "network_decoder_s": med("network_decoder_s"), "network_torch_s": med("network_torch_s"),
-             "cost_vs_nn_pct": 100 * float(np.mean(ratios)) if ratios else None,
-             "tight_within_share": sum(row["tight_within"] for row in r) / (len(r) * args.n_solutions),
-             "tight_within_share_fleet_aware": sum(row["tight_within_fleet_aware"] for row in r) / (len(r) * args.n_solutions),
-             "tight_within_share_repaired": sum(row["tight_within_repaired"] for row in r) / (len(r) * args.n_solutions)}
+        s = {
+            "size": size,
+            "earli_s": med("earli_s"),
+            "network_s": med("network_s"),
+            "local_search_s": med("local_search_s"),
+            "nn_s": med("nn_s"),
+            "network_decoder_s": med("network_decoder_s"),
+            "network_torch_s": med("network_torch_s"),
+            "cost_vs_nn_pct": 100 * float(np.mean(ratios)) if ratios else None,
+            "tight_within_share": sum(row["tight_within"] for row in r) / (len(r) * args.n_solutions),
+            "tight_within_share_fleet_aware": sum(row["tight_within_fleet_aware"] for row in r)
+            / (len(r) * args.n_solutions),
+            "tight_within_share_repaired": sum(row["tight_within_repaired"] for row in r) / (len(r) * args.n_solutions),
+        }
         summary.append(s)
         vs = f"{s['cost_vs_nn_pct']:+.1f}%" if s["cost_vs_nn_pct"] is not None else "n/a"
-        print(f"{size:>5} {s['earli_s']:>8.3f} {s['network_s']:>8.3f} {s['local_search_s']:>8.3f} {s['nn_s']:>7.3f} "
-              f"{s['earli_s'] / s['nn_s']:>9.1f} {vs:>11} {100 * s['tight_within_share']:>5.0f}% "
-              f"{100 * s['tight_within_share_fleet_aware']:>5.0f}% {100 * s['tight_within_share_repaired']:>8.0f}% "
-              f"{s['network_torch_s']:>10.3f} "
-              f"{s['network_torch_s'] / s['network_decoder_s']:>8.1f}x")
+        print(
+            f"{size:>5} {s['earli_s']:>8.3f} {s['network_s']:>8.3f} {s['local_search_s']:>8.3f} {s['nn_s']:>7.3f} "
+            f"{s['earli_s'] / s['nn_s']:>9.1f} {vs:>11} {100 * s['tight_within_share']:>5.0f}% "
+            f"{100 * s['tight_within_share_fleet_aware']:>5.0f}% {100 * s['tight_within_share_repaired']:>8.0f}% "
+            f"{s['network_torch_s']:>10.3f} "
+            f"{s['network_torch_s'] / s['network_decoder_s']:>8.1f}x"
+        )
     from olistvrp.perf._format import load_average
 
-    payload = {"benchmark": "earli", "threads": args.threads, "n_solutions": args.n_solutions, "device": args.device,
-               "load_average": load_average(),
-               "repeat": args.repeat, "summary": summary, "rows": rows,
-               "note": "medians over instances of the fastest of --repeat calls; shared CPU, timings are noisy; "
-                       "'at LB' / 'aware' / 'repaired': share of solutions (no local search) within a fleet budget set "
-                       "to the lower bound: decoded plainly / decoded fleet-aware / decoded plainly, then the fleet repair; network_decoder_s / network_torch_s: the network "
-                       "time with the default decoder (the timed call's) / the torch decoder"}
+    payload = {
+        "benchmark": "earli",
+        "threads": args.threads,
+        "n_solutions": args.n_solutions,
+        "device": args.device,
+        "load_average": load_average(),
+        "repeat": args.repeat,
+        "summary": summary,
+        "rows": rows,
+        "note": "medians over instances of the fastest of --repeat calls; shared CPU, timings are noisy; "
+        "'at LB' / 'aware' / 'repaired': share of solutions (no local search) within a fleet budget set "
+        "to the lower bound: decoded plainly / decoded fleet-aware / decoded plainly, then the fleet repair; network_decoder_s / network_torch_s: the network "
+        "time with the default decoder (the timed call's) / the torch decoder",
+    }
     write_json_atomic(args.out / "bench-earli.json", payload)
     _plot(summary, args.out / "bench-earli.png", args.threads)
     print(f"wrote {args.out / 'bench-earli.json'} and bench-earli.png", file=sys.stderr)

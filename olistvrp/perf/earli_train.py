@@ -42,8 +42,8 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
     import torch
 
-    from olistvrp.instances import synthetic
     from olistvrp.core.io import write_json_atomic
+    from olistvrp.instances import synthetic
     from olistvrp.models.earli.data import TensorBatch
     from olistvrp.models.earli.policy import (
         AttentionPolicy,
@@ -78,15 +78,32 @@ def run(args: argparse.Namespace) -> int:
                         ppo_update(policy, opt, draw(), PPOConfig(), gen)
                     rate = args.iters * batch_n / (time.perf_counter() - start)
                     rates.append(rate)
-                    rows.append({"width": width, "layers": layers, "params": count_parameters(policy), "threads": nt,
-                                 "size": size, "batch": batch_n, "instances_per_s": rate})
+                    rows.append(
+                        {
+                            "width": width,
+                            "layers": layers,
+                            "params": count_parameters(policy),
+                            "threads": nt,
+                            "size": size,
+                            "batch": batch_n,
+                            "instances_per_s": rate,
+                        }
+                    )
                     print(f"  {width}x{layers} threads={nt} N={size}: {rate:.1f} instances/s", file=sys.stderr)
-                print(f"{f'{width}x{layers}':>8} {count_parameters(policy):>8} {nt:>7} "
-                      + " ".join(f"{r:>8.1f}" for r in rates))
+                print(
+                    f"{f'{width}x{layers}':>8} {count_parameters(policy):>8} {nt:>7} "
+                    + " ".join(f"{r:>8.1f}" for r in rates)
+                )
     finally:
         torch.set_num_threads(before)
-    write_json_atomic(args.out / "bench-earli-train.json", {
-        "benchmark": "earli_train", "iters": args.iters, "rows": rows,
-        "note": "PPO iterations (rollout + 2 epochs x 2 minibatches), untrained models; shared CPU, noisy"})
+    write_json_atomic(
+        args.out / "bench-earli-train.json",
+        {
+            "benchmark": "earli_train",
+            "iters": args.iters,
+            "rows": rows,
+            "note": "PPO iterations (rollout + 2 epochs x 2 minibatches), untrained models; shared CPU, noisy",
+        },
+    )
     print(f"wrote {args.out / 'bench-earli-train.json'}", file=sys.stderr)
     return 0

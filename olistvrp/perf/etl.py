@@ -11,27 +11,32 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from olistvrp.etl.cities import resolve_city
-from olistvrp.instances.manifest import format_funnel
 from olistvrp.core.paths import data_root
+from olistvrp.etl.cities import resolve_city
 from olistvrp.etl.pools.orders import build_pools
 from olistvrp.etl.raw import TABLE_FILES
+from olistvrp.instances.manifest import format_funnel
 
 FULL_GEO_ROWS = 1_000_163  # rows of the complete Kaggle geolocation table
 TIME_FORMAT = "%Y-%m-%d %H:%M:%S"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--source", type=Path, default=None,
-                        help="the complete tables (default $OLISTVRP_DATA/olist-full-partial)")
+    parser.add_argument(
+        "--source", type=Path, default=None, help="the complete tables (default $OLISTVRP_DATA/olist-full-partial)"
+    )
     parser.add_argument("--scale", type=float, default=1.0, help="fraction of the orders to keep (default 1: all)")
-    parser.add_argument("--geo-rows", type=int, default=FULL_GEO_ROWS, help=f"geolocation rows to generate (default {FULL_GEO_ROWS:,})")
+    parser.add_argument(
+        "--geo-rows", type=int, default=FULL_GEO_ROWS, help=f"geolocation rows to generate (default {FULL_GEO_ROWS:,})"
+    )
     parser.add_argument("--city", default="sao-paulo", help="city preset (default sao-paulo)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the generated tables and of the build")
     parser.add_argument("--repeat", type=int, default=1, help="time the stage this many times; report the fastest")
 
 
-def make_raw_folder(source: Path, folder: Path, *, scale: float = 1.0, geo_rows: int = FULL_GEO_ROWS, seed: int = 0) -> dict[str, int]:
+def make_raw_folder(
+    source: Path, folder: Path, *, scale: float = 1.0, geo_rows: int = FULL_GEO_ROWS, seed: int = 0
+) -> dict[str, int]:
     """Write a complete raw folder at Kaggle scale into `folder`: the real
     customers, items, products and sellers of `source`; a generated orders table
     (one order per customer, order ids from the items, estimated delivery dates
@@ -131,8 +136,10 @@ def run(args: argparse.Namespace) -> int:
         raw_dir, out_dir = Path(tmp) / "raw", Path(tmp) / "out"
         clock = time.perf_counter()
         sizes = make_raw_folder(source, raw_dir, scale=args.scale, geo_rows=args.geo_rows, seed=args.seed)
-        print(f"generated raw tables in {time.perf_counter() - clock:.1f} s (not timed below): "
-              + ", ".join(f"{k} {v:,}" for k, v in sizes.items()))
+        print(
+            f"generated raw tables in {time.perf_counter() - clock:.1f} s (not timed below): "
+            + ", ".join(f"{k} {v:,}" for k, v in sizes.items())
+        )
         best = None
         for _ in range(max(1, args.repeat)):
             clock = time.perf_counter()

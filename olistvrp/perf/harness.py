@@ -14,8 +14,12 @@ DEMO_DATASET = Path("datasets") / "demo-sao-paulo" / "instances-test-n20.npz"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--dataset", type=Path, default=None,
-                   help=f"instances (default {DEMO_DATASET} if built by `olistvrp demo`, else 8 synthetic N=20)")
+    p.add_argument(
+        "--dataset",
+        type=Path,
+        default=None,
+        help=f"instances (default {DEMO_DATASET} if built by `olistvrp demo`, else 8 synthetic N=20)",
+    )
     p.add_argument("--solvers", type=parse_names, default="all")
     p.add_argument("--initializers", type=parse_names, default="all")
     p.add_argument("--budgets", type=parse_budgets, default=(0.1, 0.2, 0.5, 1.0))
@@ -40,7 +44,7 @@ def _idle(report, end: float) -> dict[str, float]:
     for spans in by_pid.values():
         spans.sort()
         startup += max(0.0, spans[0][0] - report.started_at)
-        between += sum(max(0.0, b[0] - a[1]) for a, b in zip(spans, spans[1:]))
+        between += sum(max(0.0, b[0] - a[1]) for a, b in zip(spans, spans[1:], strict=False))
         tail += max(0.0, end - spans[-1][1])
     n = max(1, len(report.spans) - len(by_pid))
     return {"startup": startup, "between": between, "tail": tail, "between_ms": 1000 * between / n}
@@ -55,8 +59,8 @@ def run(args: argparse.Namespace) -> int:
         if dataset is None and DEMO_DATASET.exists():
             dataset = DEMO_DATASET
         if dataset is None:
-            from olistvrp.instances import synthetic
             from olistvrp.formats.native import write_native
+            from olistvrp.instances import synthetic
 
             print(f"{DEMO_DATASET} not built (run `olistvrp demo`): using 8 synthetic N=20 instances instead")
             dataset = write_native(Path(tmp) / "ds", synthetic.generate(20, args.limit, seed=0))
@@ -64,9 +68,17 @@ def run(args: argparse.Namespace) -> int:
         started = time.perf_counter()
         self_before = resource.getrusage(resource.RUSAGE_SELF)
         children_before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        report = evaluate(dataset, Path(tmp) / "results.parquet", solvers=args.solvers, initializers=args.initializers,
-                          budgets=args.budgets, seeds=(1,), workers=args.workers, limit=args.limit,
-                          instances=instances)
+        report = evaluate(
+            dataset,
+            Path(tmp) / "results.parquet",
+            solvers=args.solvers,
+            initializers=args.initializers,
+            budgets=args.budgets,
+            seeds=(1,),
+            workers=args.workers,
+            limit=args.limit,
+            instances=instances,
+        )
         total = time.perf_counter() - started  # worker shutdown included
         # Workers are joined (reaped) by now, so their CPU time is in RUSAGE_CHILDREN.
         driver_cpu = _cpu(resource.getrusage(resource.RUSAGE_SELF)) - _cpu(self_before)

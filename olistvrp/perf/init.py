@@ -13,11 +13,11 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from olistvrp.perf._format import cell, load_average
-from olistvrp.initializers import get_initializer, verify_result
 from olistvrp.core.instance import Instance
 from olistvrp.core.io import write_json_atomic
 from olistvrp.core.plotting import save_figure
+from olistvrp.initializers import get_initializer, verify_result
+from olistvrp.perf._format import cell, load_average
 
 # (initializer, solutions per call, target seconds per call at N = 500; None = no target)
 DEFAULT_CASES = "random:8,nn:1,nn:8,tnt:8,qbl:8,savings:1,savings:8,sweep:8"
@@ -32,12 +32,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cases", default=DEFAULT_CASES, help="NAME:N_SOLUTIONS,... (registry names)")
     parser.add_argument("--seed", type=int, default=0, help="seed for the instances and the initializers")
     parser.add_argument("--out", type=Path, default=None, help="folder for bench-init.json and bench-init.png")
-    parser.add_argument("--dataset", type=Path, default=None,
-                        help="a native instances file (.npz) to take the first --instances instances of each size "
-                             "from, instead of synthetic ones")
-    parser.add_argument("--pyvrp-s", type=float, default=None,
-                        help="also run PyVRP this many seconds per instance (own start) and report each case's "
-                             "mean gap of its best within-budget solution to it")
+    parser.add_argument(
+        "--dataset",
+        type=Path,
+        default=None,
+        help="a native instances file (.npz) to take the first --instances instances of each size "
+        "from, instead of synthetic ones",
+    )
+    parser.add_argument(
+        "--pyvrp-s",
+        type=float,
+        default=None,
+        help="also run PyVRP this many seconds per instance (own start) and report each case's "
+        "mean gap of its best within-budget solution to it",
+    )
 
 
 def _parse_cases(text: str) -> list[tuple[str, int]]:
@@ -85,8 +93,14 @@ def reference_costs(instances: list[Instance], seconds: float, seed: int) -> dic
     return costs
 
 
-def measure(instances: list[Instance], name: str, n_solutions: int, repeats: int, seed: int,
-            reference: dict[str, float | None] | None = None) -> dict[str, Any]:
+def measure(
+    instances: list[Instance],
+    name: str,
+    n_solutions: int,
+    repeats: int,
+    seed: int,
+    reference: dict[str, float | None] | None = None,
+) -> dict[str, Any]:
     """Median wall time per call and the start quality of one (initializer, n) case."""
     init = get_initializer(name)
     init(instances[0], n_solutions, seed, None)  # warm-up: first-call import and allocation costs
@@ -105,7 +119,7 @@ def measure(instances: list[Instance], name: str, n_solutions: int, repeats: int
             best.append(min(c))
             routes.extend(s.n_routes - inst.fleet for s in result.solutions)
             meets.extend(result.meets_fleet)
-        within = [s.cost(inst) for s, ok in zip(result.solutions, result.meets_fleet) if ok]
+        within = [s.cost(inst) for s, ok in zip(result.solutions, result.meets_fleet, strict=False) if ok]
         any_within.append(bool(within))
         ref = (reference or {}).get(inst.name)
         if within and ref:
@@ -155,8 +169,11 @@ def run(args: argparse.Namespace) -> int:
                     has_time = nn_time and row["solutions_per_instance"]
                     row["time_per_solution_vs_nn"] = row["per_solution_s"] / nn_time if has_time else None
     context = {
-        "instances": (f"first {args.instances} of each size in {args.dataset}" if args.dataset else
-                      f"olistvrp.instances.synthetic.generate(size, {args.instances}, seed + size), seed={args.seed}"),
+        "instances": (
+            f"first {args.instances} of each size in {args.dataset}"
+            if args.dataset
+            else f"olistvrp.instances.synthetic.generate(size, {args.instances}, seed + size), seed={args.seed}"
+        ),
         "repeats": args.repeats,
         "pyvrp_reference_s": args.pyvrp_s,
         "cpu_count": os.cpu_count(),
@@ -165,11 +182,15 @@ def run(args: argparse.Namespace) -> int:
         "numpy": np.__version__,
     }
     print(_table(rows))
-    print("t/nn, cost/nn: per-solution time and mean cost over the greedy nn (nn x1) of the same run and size;"
-          " routes-K: mean routes minus the fleet budget K; fleet%: solutions within K; inst%: instances with a"
-          " solution within K; gap: mean gap of the best solution within K to PyVRP run --pyvrp-s from its own start")
-    print(f"instances: {context['instances']}; median of {args.repeats} calls per instance, median over instances;"
-          f" load average {context['load_average']} on {context['cpu_count']} CPUs (timings on a shared machine are noisy)")
+    print(
+        "t/nn, cost/nn: per-solution time and mean cost over the greedy nn (nn x1) of the same run and size;"
+        " routes-K: mean routes minus the fleet budget K; fleet%: solutions within K; inst%: instances with a"
+        " solution within K; gap: mean gap of the best solution within K to PyVRP run --pyvrp-s from its own start"
+    )
+    print(
+        f"instances: {context['instances']}; median of {args.repeats} calls per instance, median over instances;"
+        f" load average {context['load_average']} on {context['cpu_count']} CPUs (timings on a shared machine are noisy)"
+    )
     if args.out is not None:
         write_json_atomic(Path(args.out) / "bench-init.json", {"context": context, "rows": rows})
         _plot(rows, Path(args.out) / "bench-init.png")
@@ -177,11 +198,11 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-
-
 def _table(rows: list[dict[str, Any]]) -> str:
-    head = (f"{'N':>4} {'init':<7} {'sols':>4} {'call ms':>8} {'ms/sol':>7} {'t/nn':>6} {'target':>8} {'ok':>3} "
-            f"{'mean cost':>10} {'best cost':>10} {'cost/nn':>7} {'routes-K':>8} {'fleet%':>6} {'inst%':>5} {'gap%':>6}")
+    head = (
+        f"{'N':>4} {'init':<7} {'sols':>4} {'call ms':>8} {'ms/sol':>7} {'t/nn':>6} {'target':>8} {'ok':>3} "
+        f"{'mean cost':>10} {'best cost':>10} {'cost/nn':>7} {'routes-K':>8} {'fleet%':>6} {'inst%':>5} {'gap%':>6}"
+    )
     lines = [head, "-" * len(head)]
     for r in rows:
         target = "-" if r["target_call_s"] is None else f"<={r['target_call_s'] * 1e3:g}"

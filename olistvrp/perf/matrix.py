@@ -18,16 +18,27 @@ DENSE_BOX = (-46.671, -23.587, -46.597, -23.517)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--pbf", type=Path, default=None,
-                        help="OSM extract (default $OLISTVRP_DATA/osm/sao-paulo-centro.osm.pbf)")
+    parser.add_argument(
+        "--pbf", type=Path, default=None, help="OSM extract (default $OLISTVRP_DATA/osm/sao-paulo-centro.osm.pbf)"
+    )
     parser.add_argument("--algorithm", choices=ALGORITHMS, default="mld")
     parser.add_argument("--points", type=int, default=500, help="points of the big Table request (default 500)")
-    parser.add_argument("--route-points", type=int, default=200, help="points of the Table vs Route comparison (default 200)")
-    parser.add_argument("--route-pairs", type=int, default=None,
-                        help="time only this many Route queries (random ordered pairs) and extrapolate; default: all n(n-1)")
+    parser.add_argument(
+        "--route-points", type=int, default=200, help="points of the Table vs Route comparison (default 200)"
+    )
+    parser.add_argument(
+        "--route-pairs",
+        type=int,
+        default=None,
+        help="time only this many Route queries (random ordered pairs) and extrapolate; default: all n(n-1)",
+    )
     parser.add_argument("--repeat", type=int, default=5, help="Table timings: report the median and best of this many")
-    parser.add_argument("--seed", type=int, default=0,
-                        help="seed of the random points (uniform in the extract's dense box, kept when within 200 m of a road)")
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of the random points (uniform in the extract's dense box, kept when within 200 m of a road)",
+    )
 
 
 def _points(n: int, rng: np.random.Generator) -> np.ndarray:
@@ -76,13 +87,21 @@ def run(args: argparse.Namespace) -> int:
     prepared = osrm.prepare(pbf, algorithm=args.algorithm)
     prepare_s = time.perf_counter() - start
     rows: list[tuple[str, str, str]] = []
-    with osrm.OsrmServer(prepared, max_table_size=max(args.points, args.route_points, 1000)) as server, \
-            TableClient(server.url) as client:
+    with (
+        osrm.OsrmServer(prepared, max_table_size=max(args.points, args.route_points, 1000)) as server,
+        TableClient(server.url) as client,
+    ):
         big = on_network_points(client, args.points, rng)
         small = on_network_points(client, args.route_points, rng)
         client.table(small[:10])  # warm the connection and the server's caches
         med, best, _ = _time_table(client, big, args.repeat)
-        rows.append((f"Table {args.points} x {args.points} (one request)", f"{med:.3f}", f"best {best:.3f} s of {args.repeat}; target <= 1 s"))
+        rows.append(
+            (
+                f"Table {args.points} x {args.points} (one request)",
+                f"{med:.3f}",
+                f"best {best:.3f} s of {args.repeat}; target <= 1 s",
+            )
+        )
 
         t_med, t_best, block = _time_table(client, small, args.repeat)
         n = args.route_points
@@ -102,15 +121,22 @@ def run(args: argparse.Namespace) -> int:
         route_s = time.perf_counter() - start
         route_total = route_s * len(pairs) / len(timed)
         rows.append((f"Table {n} x {n} (one request)", f"{t_med:.3f}", f"best {t_best:.3f} s of {args.repeat}"))
-        rows.append((f"Route x {len(pairs):,} ordered pairs", f"{route_total:.2f}",
-                     (f"extrapolated from {len(timed):,} queries; " if extrapolated else "")
-                     + f"{len(timed) / route_s:,.0f} queries/s"))
+        rows.append(
+            (
+                f"Route x {len(pairs):,} ordered pairs",
+                f"{route_total:.2f}",
+                (f"extrapolated from {len(timed):,} queries; " if extrapolated else "")
+                + f"{len(timed) / route_s:,.0f} queries/s",
+            )
+        )
         rows.append(("ratio Route / Table (median)", f"{route_total / t_med:,.0f}x", "target >= 100x"))
         rows.append(("Route == Table after rounding", f"{agree:,}/{len(timed):,}", "pairs that agree to the second"))
 
     width = max(len(r[0]) for r in rows)
-    print(f"bench matrix: {prepared.pbf_name}, OSRM {osrm.OSRM_VERSION} {args.algorithm}, prepare {prepare_s:.2f} s "
-          f"(cached when ~0), seed {args.seed}; server 2 threads on 127.0.0.1")
+    print(
+        f"bench matrix: {prepared.pbf_name}, OSRM {osrm.OSRM_VERSION} {args.algorithm}, prepare {prepare_s:.2f} s "
+        f"(cached when ~0), seed {args.seed}; server 2 threads on 127.0.0.1"
+    )
     print(f"{'measurement':<{width}}  {'seconds':>9}  notes")
     print("-" * (width + 40))
     for name, value, note in rows:

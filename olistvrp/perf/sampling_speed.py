@@ -28,8 +28,8 @@ def make_pool(folder: Path, m: int, n_depots: int, seed: int) -> Path:
     xy = rng.random((m, 2)) * 20_000
     cost = np.lib.format.open_memmap(folder / "cost.npy", mode="w+", dtype=np.int32, shape=(m, m))
     for start in range(0, m, 256):  # in row blocks: never a float (m, m) temporary
-        block = np.hypot(*(xy[start:start + 256, None, :] - xy[None, :, :]).transpose(2, 0, 1))
-        cost[start:start + 256] = np.rint(block * (1.2 + 0.3 * rng.random(block.shape)) / 10)
+        block = np.hypot(*(xy[start : start + 256, None, :] - xy[None, :, :]).transpose(2, 0, 1))
+        cost[start : start + 256] = np.rint(block * (1.2 + 0.3 * rng.random(block.shape)) / 10)
     cost.flush()
     np.save(folder / "xy.npy", xy)
     del cost
@@ -51,8 +51,8 @@ def _best(fn, repeat: int) -> tuple[float, object]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from olistvrp.instances.fleet import fleet_budgets
     from olistvrp.core.io import write_json_atomic
+    from olistvrp.instances.fleet import fleet_budgets
 
     if args.size - 1 > args.pool - args.depots:
         raise ValueError(f"--size {args.size} needs {args.size - 1} customers; the pool has {args.pool - args.depots}")
@@ -63,11 +63,17 @@ def run(args: argparse.Namespace) -> int:
         rng0 = np.random.default_rng(args.seed)
         is_depot = np.zeros(args.pool, dtype=bool)
         is_depot[rng0.choice(args.pool, args.depots, replace=False)] = True
-        demand = np.where(is_depot, 0, np.minimum(np.ceil(rng0.lognormal(np.log(8000), 1.1, args.pool)), 100_000)).astype(np.int64)
+        demand = np.where(
+            is_depot, 0, np.minimum(np.ceil(rng0.lognormal(np.log(8000), 1.1, args.pool)), 100_000)
+        ).astype(np.int64)
         sampler = PoolSampler(cost, demand, xy, is_depot, 160_000, split="bench", source=str(path))
 
-        t_sample, batch = _best(lambda: sampler.sample(args.n, args.size, np.random.default_rng(args.seed)), args.repeat)
-        t_draw, nodes = _best(lambda: sampler.draw_nodes(args.n, args.size, np.random.default_rng(args.seed)), args.repeat)
+        t_sample, batch = _best(
+            lambda: sampler.sample(args.n, args.size, np.random.default_rng(args.seed)), args.repeat
+        )
+        t_draw, nodes = _best(
+            lambda: sampler.draw_nodes(args.n, args.size, np.random.default_rng(args.seed)), args.repeat
+        )
         t_naive, naive = _best(lambda: _naive_batch(cost, nodes), args.repeat)
         assert np.array_equal(naive, batch.cost), "baseline and sampler disagree"
         t_fleet, budgets = _best(lambda: fleet_budgets(batch.demand, batch.capacity), 1)
@@ -80,20 +86,34 @@ def run(args: argparse.Namespace) -> int:
     for b in budgets:
         methods[b.method] = methods.get(b.method, 0) + 1
     figures = {
-        "pool": args.pool, "size": args.size, "n": args.n, "repeat": args.repeat,
-        "sample_s": t_sample, "instances_per_s": args.n / t_sample,
-        "draw_nodes_s": t_draw, "cut_costs_s": t_cut,
-        "naive_cut_s": t_naive, "naive_over_ours_cut": t_naive / max(t_cut, 1e-12),
-        "fleet_budget_s": t_fleet, "fleet_methods": methods,
+        "pool": args.pool,
+        "size": args.size,
+        "n": args.n,
+        "repeat": args.repeat,
+        "sample_s": t_sample,
+        "instances_per_s": args.n / t_sample,
+        "draw_nodes_s": t_draw,
+        "cut_costs_s": t_cut,
+        "naive_cut_s": t_naive,
+        "naive_over_ours_cut": t_naive / max(t_cut, 1e-12),
+        "fleet_budget_s": t_fleet,
+        "fleet_methods": methods,
         "to_instances_s": t_inst,
-        "synthetic_sample_batch_s": t_syn, "synthetic_instances_per_s": args.n / t_syn,
+        "synthetic_sample_batch_s": t_syn,
+        "synthetic_instances_per_s": args.n / t_syn,
     }
-    print(f"pool {args.pool} nodes (int32, memory-mapped), {args.n} instances of size {args.size}, best of {args.repeat}:")
+    print(
+        f"pool {args.pool} nodes (int32, memory-mapped), {args.n} instances of size {args.size}, best of {args.repeat}:"
+    )
     print(f"  sample (draw + cut costs)  {t_sample:8.3f} s   {args.n / t_sample:10,.0f} instances/s")
     print(f"    draw nodes               {t_draw:8.3f} s")
-    print(f"    cut costs                {t_cut:8.3f} s   naive np.ix_ baseline {t_naive:.3f} s "
-          f"({t_naive / max(t_cut, 1e-12):.2f}x ours)")
-    print(f"  fleet budgets              {t_fleet:8.3f} s   " + ", ".join(f"{k}: {v}" for k, v in sorted(methods.items())))
+    print(
+        f"    cut costs                {t_cut:8.3f} s   naive np.ix_ baseline {t_naive:.3f} s "
+        f"({t_naive / max(t_cut, 1e-12):.2f}x ours)"
+    )
+    print(
+        f"  fleet budgets              {t_fleet:8.3f} s   " + ", ".join(f"{k}: {v}" for k, v in sorted(methods.items()))
+    )
     print(f"  Instance objects           {t_inst:8.3f} s")
     print(f"  synthetic.sample_batch     {t_syn:8.3f} s   {args.n / t_syn:10,.0f} instances/s (same size and count)")
     if args.out is not None:

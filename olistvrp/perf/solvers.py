@@ -12,14 +12,15 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from olistvrp.perf._format import load_average
 from olistvrp.core.io import write_json_atomic
 from olistvrp.core.plotting import save_figure
+from olistvrp.perf._format import load_average
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--data", type=Path, default=None,
-                        help="folder with X-*.vrp and .sol files (default $OLISTVRP_DATA/cvrplib)")
+    parser.add_argument(
+        "--data", type=Path, default=None, help="folder with X-*.vrp and .sol files (default $OLISTVRP_DATA/cvrplib)"
+    )
     parser.add_argument("--solvers", default="all", help="registry names, comma-separated, or 'all' (available ones)")
     parser.add_argument("--budgets", default="1,5", help="wall-clock budgets, seconds")
     parser.add_argument("--seeds", type=int, default=1, help="solver seeds per (instance, budget)")
@@ -79,40 +80,79 @@ def run(args: argparse.Namespace) -> int:
             for name in solvers:
                 for budget in budgets:
                     for seed in range(args.seeds):
-                        rec = {"instance": inst.name, "size": inst.size, "bks": bks, "solver": name,
-                               "budget_s": budget, "seed": seed}
+                        rec = {
+                            "instance": inst.name,
+                            "size": inst.size,
+                            "bks": bks,
+                            "solver": name,
+                            "budget_s": budget,
+                            "seed": seed,
+                        }
                         try:
                             r = solve(inst, name, budget, seed=seed)
                         except Exception as exc:  # one failing solver is a row, not a dead benchmark
-                            rec.update(cost=None, gap_pct=None, verified=False,
-                                       errors=[f"{type(exc).__name__}: {exc}"], wall_s=None, version=None)
+                            rec.update(
+                                cost=None,
+                                gap_pct=None,
+                                verified=False,
+                                errors=[f"{type(exc).__name__}: {exc}"],
+                                wall_s=None,
+                                version=None,
+                            )
                         else:
                             gap = (r.cost - bks) / bks * 100 if r.cost is not None and r.feasible else None
-                            rec.update(cost=r.cost, gap_pct=gap, verified=r.verified, errors=list(r.errors),
-                                       notes=list(r.notes), wall_s=r.total_s, version=r.solver_version,
-                                       n_routes=r.n_routes)
+                            rec.update(
+                                cost=r.cost,
+                                gap_pct=gap,
+                                verified=r.verified,
+                                errors=list(r.errors),
+                                notes=list(r.notes),
+                                wall_s=r.total_s,
+                                version=r.solver_version,
+                                n_routes=r.n_routes,
+                            )
                         records.append(rec)
                         bar.update()
     rows = []
     for inst, bks, _ in instances:
         for name in solvers:
             for budget in budgets:
-                sel = [r for r in records if r["instance"] == inst.name and r["solver"] == name and r["budget_s"] == budget]
+                sel = [
+                    r for r in records if r["instance"] == inst.name and r["solver"] == name and r["budget_s"] == budget
+                ]
                 gaps = [r["gap_pct"] for r in sel if r["gap_pct"] is not None]
-                rows.append({"instance": inst.name, "bks": bks, "solver": name, "budget_s": budget,
-                             "mean_gap_pct": float(np.mean(gaps)) if gaps else None, "runs": len(sel),
-                             "failed": len(sel) - len(gaps), "unverified": sum(not r["verified"] for r in sel),
-                             "max_wall_s": max((r["wall_s"] for r in sel if r["wall_s"] is not None), default=None),
-                             "version": next((r["version"] for r in sel if r["version"]), None)})
+                rows.append(
+                    {
+                        "instance": inst.name,
+                        "bks": bks,
+                        "solver": name,
+                        "budget_s": budget,
+                        "mean_gap_pct": float(np.mean(gaps)) if gaps else None,
+                        "runs": len(sel),
+                        "failed": len(sel) - len(gaps),
+                        "unverified": sum(not r["verified"] for r in sel),
+                        "max_wall_s": max((r["wall_s"] for r in sel if r["wall_s"] is not None), default=None),
+                        "version": next((r["version"] for r in sel if r["version"]), None),
+                    }
+                )
     print(_table(rows, solvers, budgets))
     for name, why in skipped.items():
         print(f"skipped {name}: {why}")
     load = load_average()
-    print(f"gap to best-known %, mean over {args.seeds} seed(s); solver's own start; load average {load} on "
-          f"{os.cpu_count()} CPUs (shared machine: a solver gets less than a core, so gaps are pessimistic)")
+    print(
+        f"gap to best-known %, mean over {args.seeds} seed(s); solver's own start; load average {load} on "
+        f"{os.cpu_count()} CPUs (shared machine: a solver gets less than a core, so gaps are pessimistic)"
+    )
     if args.out is not None:
-        context = {"data": str(folder), "budgets": budgets, "seeds": args.seeds, "load_average": load,
-                   "cpu_count": os.cpu_count(), "python": platform.python_version(), "skipped": skipped}
+        context = {
+            "data": str(folder),
+            "budgets": budgets,
+            "seeds": args.seeds,
+            "load_average": load,
+            "cpu_count": os.cpu_count(),
+            "python": platform.python_version(),
+            "skipped": skipped,
+        }
         write_json_atomic(Path(args.out) / "bench-solvers.json", {"context": context, "rows": rows, "records": records})
         _plot(rows, solvers, budgets, Path(args.out) / "bench-solvers.png")
         print(f"wrote {Path(args.out) / 'bench-solvers.json'} and bench-solvers.png")
@@ -151,12 +191,22 @@ def _plot(rows: list[dict], solvers: list[str], budgets: list[float], path: Path
     names = list(dict.fromkeys(r["instance"] for r in rows))
     fig, axes = plt.subplots(1, len(budgets), figsize=(5 * len(budgets), 3.8), squeeze=False, sharey=True)
     width = 0.8 / max(1, len(solvers))
-    for ax, budget in zip(axes[0], budgets):
+    for ax, budget in zip(axes[0], budgets, strict=False):
         for k, solver in enumerate(solvers):
-            gaps = [next((r["mean_gap_pct"] for r in rows if r["instance"] == n and r["solver"] == solver
-                          and r["budget_s"] == budget), None) for n in names]
-            ax.bar(np.arange(len(names)) + k * width, [g if g is not None else np.nan for g in gaps], width,
-                   label=solver)
+            gaps = [
+                next(
+                    (
+                        r["mean_gap_pct"]
+                        for r in rows
+                        if r["instance"] == n and r["solver"] == solver and r["budget_s"] == budget
+                    ),
+                    None,
+                )
+                for n in names
+            ]
+            ax.bar(
+                np.arange(len(names)) + k * width, [g if g is not None else np.nan for g in gaps], width, label=solver
+            )
         ax.set_xticks(np.arange(len(names)) + width * (len(solvers) - 1) / 2, names, fontsize=8)
         ax.set(title=f"budget {budget:g} s", ylabel="gap to best-known, %")
         ax.legend(fontsize=8)

@@ -12,9 +12,9 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from olistvrp.perf._format import cell, load_average
 from olistvrp.core.io import write_json_atomic
 from olistvrp.core.plotting import save_figure
+from olistvrp.perf._format import cell, load_average
 
 DEFAULT_SOLVERS = "pyvrp,hgs,ortools"
 
@@ -52,12 +52,22 @@ def pairs(solver: str, instances: list, seeds: int, long_s: float, short: list[f
             for t in short:
                 run = solve(inst, solver, t, seed=seed)
                 bar.update()
-                records.append({
-                    "solver": solver, "instance": inst.name, "size": inst.size, "seed": seed, "budget_s": t,
-                    "run_cost": run.cost, "run_total_s": run.total_s, "run_verified": run.verified,
-                    "trace_cost": long_run.best_at(t), "long_cost": long_run.cost,
-                    "long_verified": long_run.verified, "run_cpu_s": run.extra.get("cpu_s"),
-                })
+                records.append(
+                    {
+                        "solver": solver,
+                        "instance": inst.name,
+                        "size": inst.size,
+                        "seed": seed,
+                        "budget_s": t,
+                        "run_cost": run.cost,
+                        "run_total_s": run.total_s,
+                        "run_verified": run.verified,
+                        "trace_cost": long_run.best_at(t),
+                        "long_cost": long_run.cost,
+                        "long_verified": long_run.verified,
+                        "run_cpu_s": run.extra.get("cpu_s"),
+                    }
+                )
     return records
 
 
@@ -74,21 +84,26 @@ def summarise(records: list[dict]) -> list[dict]:
             costs = np.array([r["run_cost"] for r in ok if r["instance"] == name], dtype=float)
             if len(costs) > 1:
                 spread.append(np.std(costs, ddof=1) / np.mean(costs) * 100)
-        out.append({
-            "solver": solver, "budget_s": t, "pairs": len(sel), "answered": len(ok),
-            "mean_trace_minus_run_pct": float(rel.mean()) if len(rel) else None,
-            "mean_abs_pct": float(np.abs(rel).mean()) if len(rel) else None,
-            "max_abs_pct": float(np.abs(rel).max()) if len(rel) else None,
-            "equal_share": float(np.mean(rel == 0)) if len(rel) else None,
-            "seed_spread_pct": float(np.mean(spread)) if spread else None,
-            "max_run_total_s": max(r["run_total_s"] for r in sel),
-        })
+        out.append(
+            {
+                "solver": solver,
+                "budget_s": t,
+                "pairs": len(sel),
+                "answered": len(ok),
+                "mean_trace_minus_run_pct": float(rel.mean()) if len(rel) else None,
+                "mean_abs_pct": float(np.abs(rel).mean()) if len(rel) else None,
+                "max_abs_pct": float(np.abs(rel).max()) if len(rel) else None,
+                "equal_share": float(np.mean(rel == 0)) if len(rel) else None,
+                "seed_spread_pct": float(np.mean(spread)) if spread else None,
+                "max_run_total_s": max(r["run_total_s"] for r in sel),
+            }
+        )
     return out
 
 
 def run(args: argparse.Namespace) -> int:
-    from olistvrp.solvers import get_solver
     from olistvrp.instances.synthetic import generate
+    from olistvrp.solvers import get_solver
 
     solvers = [s.strip() for s in args.solvers.split(",") if s.strip()]
     for name in solvers:
@@ -108,29 +123,35 @@ def run(args: argparse.Namespace) -> int:
     rows = summarise(records)
     context = {
         "instances": f"olistvrp.instances.synthetic.generate(size, {args.instances}, {args.seed} + size), sizes {sizes}",
-        "long_s": args.long, "short_s": short, "seeds": args.seeds, "start": "the solver's own",
+        "long_s": args.long,
+        "short_s": short,
+        "seeds": args.seeds,
+        "start": "the solver's own",
         "cpu_count": os.cpu_count(),
         "load_average": load_average(),
         "python": platform.python_version(),
     }
     print(_table(rows))
-    print("trace-run: (long run's trace at t - separate run at t) / run, %, same seed; seed spread: std/mean"
-          " of the separate runs over seeds, %; a trace answers t when |trace-run| is within the seed spread.")
-    print(f"{context['instances']}; load average {context['load_average']} on {context['cpu_count']} CPUs"
-          " (shared machine: timings are noisy)")
+    print(
+        "trace-run: (long run's trace at t - separate run at t) / run, %, same seed; seed spread: std/mean"
+        " of the separate runs over seeds, %; a trace answers t when |trace-run| is within the seed spread."
+    )
+    print(
+        f"{context['instances']}; load average {context['load_average']} on {context['cpu_count']} CPUs"
+        " (shared machine: timings are noisy)"
+    )
     if args.out is not None:
-        write_json_atomic(Path(args.out) / "bench-traces.json", {"context": context, "rows": rows,
-                                                                 "records": records})
+        write_json_atomic(Path(args.out) / "bench-traces.json", {"context": context, "rows": rows, "records": records})
         _plot(records, Path(args.out) / "bench-traces.png")
         print(f"wrote {Path(args.out) / 'bench-traces.json'} and bench-traces.png")
     return 0
 
 
-
-
 def _table(rows: list[dict]) -> str:
-    head = (f"{'solver':<8} {'t s':>5} {'pairs':>5} {'trace-run %':>11} {'|.| %':>7} {'max|.| %':>8} "
-            f"{'equal':>5} {'seed spread %':>13} {'max wall s':>10}")
+    head = (
+        f"{'solver':<8} {'t s':>5} {'pairs':>5} {'trace-run %':>11} {'|.| %':>7} {'max|.| %':>8} "
+        f"{'equal':>5} {'seed spread %':>13} {'max wall s':>10}"
+    )
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(
@@ -148,7 +169,7 @@ def _plot(records: list[dict], path: Path) -> None:
 
     solvers = sorted({r["solver"] for r in records})
     fig, axes = plt.subplots(1, len(solvers), figsize=(4 * len(solvers), 3.8), squeeze=False)
-    for ax, solver in zip(axes[0], solvers):
+    for ax, solver in zip(axes[0], solvers, strict=False):
         sel = [r for r in records if r["solver"] == solver and r["run_cost"] and r["trace_cost"]]
         x = np.array([r["run_cost"] for r in sel], dtype=float)
         y = np.array([r["trace_cost"] for r in sel], dtype=float)

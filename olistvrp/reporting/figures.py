@@ -8,15 +8,16 @@ when the results hold no data for it. Figure numbers follow the EARLI paper.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import matplotlib.ticker
 import numpy as np
 import pandas as pd
 
-from olistvrp.evaluation import stats
 from olistvrp.core.plotting import pyplot
+from olistvrp.evaluation import stats
 
 plt = pyplot()
 
@@ -48,7 +49,9 @@ MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 
 def _styles(names: list[str]) -> dict[str, dict[str, Any]]:
     """name -> {color, marker}, distinct for up to eight names (then repeating)."""
-    return {name: {"color": PALETTE[i % len(PALETTE)], "marker": MARKERS[i % len(MARKERS)]} for i, name in enumerate(names)}
+    return {
+        name: {"color": PALETTE[i % len(PALETTE)], "marker": MARKERS[i % len(MARKERS)]} for i, name in enumerate(names)
+    }
 
 
 def _groups(df: pd.DataFrame) -> list[tuple[str, int]]:
@@ -166,12 +169,19 @@ def figure_gap_vs_budget(df: pd.DataFrame):
             ax.set_xlabel("time budget (s, log scale)")
             ax.set_ylabel("mean gap to best known (%)")
             ax.set_title(f"{title}, {_where(dataset, customers)}\n{_counts(table)}", fontsize=10)
-            _finish(ax, drawn, log_x=True, why="no rows" if rows.empty else "no instance where every method was feasible",
-                    ticks=table["budget_s"])
+            _finish(
+                ax,
+                drawn,
+                log_x=True,
+                why="no rows" if rows.empty else "no instance where every method was feasible",
+                ticks=table["budget_s"],
+            )
     fig.suptitle("Gap vs time budget (paper Fig. 3);\nbands: 95% bootstrap CI over instances", fontsize=10)
     fig.tight_layout()
-    return fig, ("Mean gap to the best-known cost vs time budget, one panel per solver, one line per initializer "
-                 "(instances where every line of the panel was feasible; the title gives how many were excluded).")
+    return fig, (
+        "Mean gap to the best-known cost vs time budget, one panel per solver, one line per initializer "
+        "(instances where every line of the panel was feasible; the title gives how many were excluded)."
+    )
 
 
 # -- Figure 4: initializers vs problem size ----------------------------------------------------
@@ -190,9 +200,13 @@ def figure_gap_vs_size(df: pd.DataFrame, budget: float | None = None):
     styles = _styles(_initializer_order(df["initializer"].unique()))
     for r, dataset in enumerate(datasets):
         here = rows[rows["dataset"] == dataset]
-        for ax, solver in zip(axes[r], panels):
-            part_rows = pd.concat([here[(here["solver"] == solver) & (here["initializer"] != "none")],
-                                   here[here["initializer"] == "none"]])
+        for ax, solver in zip(axes[r], panels, strict=False):
+            part_rows = pd.concat(
+                [
+                    here[(here["solver"] == solver) & (here["initializer"] != "none")],
+                    here[here["initializer"] == "none"],
+                ]
+            )
             table = stats.mean_gaps(part_rows, scope=("customers",), by=("solver", "initializer"))
             drawn = False
             for (name, init), part in _ordered(table).groupby(["solver", "initializer"], sort=False):
@@ -207,7 +221,7 @@ def figure_gap_vs_size(df: pd.DataFrame, budget: float | None = None):
             ax.set_xticks(sizes_here, [str(c) for c in sizes_here])
             if len(sizes_here) == 1:
                 ax.set_xlim(sizes_here[0] - 1, sizes_here[0] + 1)
-        for ax in list(axes[r])[len(panels):]:
+        for ax in list(axes[r])[len(panels) :]:
             ax.axis("off")
     sizes = sorted(rows["customers"].unique())
     fig.suptitle(f"Initializers vs problem size (paper Fig. 4);\nsizes {', '.join(map(str, sizes))}")
@@ -231,7 +245,7 @@ def figure_win_ratio(df: pd.DataFrame):
     styles = _styles(_initializer_order(df["initializer"].unique()))
     for r, (dataset, customers) in enumerate(groups):
         here = table[(table["dataset"] == dataset) & (table["customers"] == customers)]
-        for ax, solver in zip(axes[r], solvers):
+        for ax, solver in zip(axes[r], solvers, strict=False):
             drawn = False
             for init, part in _ordered(here[here["solver"] == solver]).groupby("initializer", sort=False):
                 part = part.sort_values("budget_s")
@@ -241,8 +255,9 @@ def figure_win_ratio(df: pd.DataFrame):
             ax.set_xlabel("time budget (s, log scale)")
             ax.set_ylabel("wins vs random start (% of decisive)")
             ax.set_title(f"{solver}, {_where(dataset, customers)}", fontsize=10)
-            _finish(ax, drawn, log_x=here["budget_s"].nunique() > 1, ticks=here["budget_s"],
-                    why="no decisive comparison")
+            _finish(
+                ax, drawn, log_x=here["budget_s"].nunique() > 1, ticks=here["budget_s"], why="no decisive comparison"
+            )
     fig.suptitle("Win ratio vs the random start (paper Fig. 5a);\nties excluded", fontsize=10)
     fig.tight_layout()
     return fig, "Share of decisive instances where the initializer beats `random` (feasible first, then cost), 95% CI."
@@ -271,19 +286,27 @@ def figure_cost_reduction(df: pd.DataFrame):
         budgets = [budgets[0], budgets[len(budgets) // 2], budgets[-1]]
     fig, axes = _panels(len(solvers))
     styles = _styles([f"{b:g}" for b in budgets])
-    for ax, solver in zip(axes.flat, solvers):
+    for ax, solver in zip(axes.flat, solvers, strict=False):
         for budget in budgets:
-            values = np.sort(table[(table["solver"] == solver) & (table["budget_s"] == budget)]["reduction"].to_numpy())[::-1]
+            values = np.sort(
+                table[(table["solver"] == solver) & (table["budget_s"] == budget)]["reduction"].to_numpy()
+            )[::-1]
             if values.size:
-                ax.plot(np.arange(1, values.size + 1), _pct(values), markersize=3, linewidth=1,
-                        label=f"{budget:g} s", **styles[f"{budget:g}"])
+                ax.plot(
+                    np.arange(1, values.size + 1),
+                    _pct(values),
+                    markersize=3,
+                    linewidth=1,
+                    label=f"{budget:g} s",
+                    **styles[f"{budget:g}"],
+                )
         ax.axhline(0, color="grey", linewidth=1)
         ax.set_xlabel("test instance (sorted by reduction)")
         ax.set_ylabel(f"cost reduction of {focus} vs random (%)")
         ax.set_title(solver)
         ax.grid(alpha=0.3)
         ax.legend(title="budget", fontsize=8)
-    for ax in list(axes.flat)[len(solvers):]:
+    for ax in list(axes.flat)[len(solvers) :]:
         ax.axis("off")
     fig.suptitle(f"Per-instance cost reduction of {focus} (paper Fig. 5b);\nabove 0 = better than random", fontsize=10)
     fig.tight_layout()
@@ -300,10 +323,10 @@ def _shift_figure(df: pd.DataFrame, column: str, label: str, title: str):
     panels = solvers or sorted(pipelines["solver"].unique())
     fig, axes = _panels(len(panels))
     styles = _styles(_initializer_order(df["initializer"].unique()))
-    hatches = dict(zip(styles, ("", "//", "..", "xx", "\\\\", "oo", "++", "--")))
+    hatches = dict(zip(styles, ("", "//", "..", "xx", "\\\\", "oo", "++", "--"), strict=False))
     # The undistorted / reference level first, then the others in order.
     levels = sorted(rows[column].unique(), key=lambda v: (v != "none", str(type(v)), _natural(v)))
-    for ax, solver in zip(axes.flat, panels):
+    for ax, solver in zip(axes.flat, panels, strict=False):
         part_rows = pd.concat([rows[(rows["solver"] == solver) & (rows["initializer"] != "none")], pipelines])
         table = stats.mean_gaps(part_rows, scope=(column,), by=("solver", "initializer"))
         methods = list(_ordered(table).groupby(["solver", "initializer"], sort=False).groups)
@@ -314,15 +337,25 @@ def _shift_figure(df: pd.DataFrame, column: str, label: str, title: str):
             mean = _pct(part["mean_gap"])
             err = np.vstack([mean - _pct(part["ci_lo"]), _pct(part["ci_hi"]) - mean])
             colour = "black" if init == "none" else styles[init]["color"]
-            ax.bar(x, mean, width=width, yerr=err, capsize=2, color=colour, alpha=0.85, edgecolor="white",
-                   hatch=hatches.get(init, ""), label=name if init == "none" else init)
+            ax.bar(
+                x,
+                mean,
+                width=width,
+                yerr=err,
+                capsize=2,
+                color=colour,
+                alpha=0.85,
+                edgecolor="white",
+                hatch=hatches.get(init, ""),
+                label=name if init == "none" else init,
+            )
         ax.set_xticks(np.arange(len(levels)), [str(v) for v in levels])
         ax.set_xlabel(label)
         ax.set_ylabel("mean gap to best known (%)")
         ax.set_title(f"{solver} at a {budget:g} s budget")
         ax.grid(alpha=0.3, axis="y")
         ax.legend(title="initializer", fontsize=8)
-    for ax in list(axes.flat)[len(panels):]:
+    for ax in list(axes.flat)[len(panels) :]:
         ax.axis("off")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
@@ -353,7 +386,10 @@ def figure_cities(df: pd.DataFrame):
     # Synthetic instances have no city: they are not a level of the domain shift.
     df = df[df["city"].notna() & (df["city"] != "synthetic")]
     if df["city"].nunique() < 2:
-        return None, "needs results on two or more cities (e.g. evaluate a Rio dataset with a Sao Paulo agent into the same file)"
+        return (
+            None,
+            "needs results on two or more cities (e.g. evaluate a Rio dataset with a Sao Paulo agent into the same file)",
+        )
     fig = _shift_figure(df, "city", "test city", "Domain shift across cities (paper Fig. 7)")
     return fig, "Mean gap per initializer per test city; error bars: 95% bootstrap CI."
 
@@ -382,7 +418,9 @@ def figure_maps(df: pd.DataFrame, meta: Mapping[str, Any], road_geometry: Any = 
     df = main_rows(df)
     geometry = meta.get("instances", {})
     with_routes = df[df["routes"].notna() & df["feasible"].astype(bool)]
-    with_routes = with_routes[[f"{d}::{i}" in geometry for d, i in zip(with_routes["dataset"], with_routes["instance"])]]
+    with_routes = with_routes[
+        [f"{d}::{i}" in geometry for d, i in zip(with_routes["dataset"], with_routes["instance"], strict=False)]
+    ]
     if with_routes.empty or with_routes["initializer"].nunique() < 2:
         return None, "needs stored routes of two initializers on the same instance, with coordinates"
     budget = _budget_near(with_routes)
@@ -404,7 +442,7 @@ def figure_maps(df: pd.DataFrame, meta: Mapping[str, Any], road_geometry: Any = 
                 paths[(row["initializer"], k)] = road_geometry.route([(float(xs[n]), float(ys[n])) for n in nodes])
     on_roads = bool(paths) and all(p is not None for p in paths.values())
     fig, axes = plt.subplots(1, 2, figsize=(11, 5), squeeze=False)
-    for ax, row in zip(axes.flat, pair):
+    for ax, row in zip(axes.flat, pair, strict=False):
         init = row["initializer"]
         routes = json.loads(row["routes"])
         for k, route in enumerate(routes):
@@ -413,22 +451,38 @@ def figure_maps(df: pd.DataFrame, meta: Mapping[str, Any], road_geometry: Any = 
             if on_roads:
                 line = np.asarray(paths[(init, k)])
                 ax.plot(line[:, 0], line[:, 1], "-", color=colour, linewidth=1.0)
-                ax.plot(xs[route], ys[route], linestyle="none", color=colour, marker=MARKERS[k % len(MARKERS)], markersize=4)
+                ax.plot(
+                    xs[route], ys[route], linestyle="none", color=colour, marker=MARKERS[k % len(MARKERS)], markersize=4
+                )
             else:
-                ax.plot(xs[nodes], ys[nodes], "-", color=colour, linewidth=1.2, marker=MARKERS[k % len(MARKERS)], markersize=4)
+                ax.plot(
+                    xs[nodes],
+                    ys[nodes],
+                    "-",
+                    color=colour,
+                    linewidth=1.2,
+                    marker=MARKERS[k % len(MARKERS)],
+                    markersize=4,
+                )
         ax.plot(xs[0], ys[0], marker="s", color="black", markersize=9, linestyle="none", label="depot")
-        ax.set_title(f"{solver} + {init}: cost {int(row['cost'])} {row['cost_unit']}, {len(routes)} routes", fontsize=10)
+        ax.set_title(
+            f"{solver} + {init}: cost {int(row['cost'])} {row['cost_unit']}, {len(routes)} routes", fontsize=10
+        )
         ax.set_xlabel("longitude (deg)" if use_lat else "x (local units)")
         ax.set_ylabel("latitude (deg)" if use_lat else "y (local units)")
         ax.set_aspect("equal" if not use_lat else 1 / np.cos(np.deg2rad(float(np.mean(ys)))))
         ax.legend(fontsize=8, loc="best")
     spread = 100 * (pair[1]["cost"] - pair[0]["cost"]) / pair[0]["cost"]
-    drawing = "routes along OSRM road geometry" if on_roads else "straight lines between stops (no road geometry available)"
+    drawing = (
+        "routes along OSRM road geometry" if on_roads else "straight lines between stops (no road geometry available)"
+    )
     fig.suptitle(f"{instance} at a {budget:g} s budget (paper Fig. 8)\n{drawing}; costs are the matrix's", fontsize=10)
     fig.tight_layout()
-    return fig, (f"The instance where the methods differ most: {solver} with {pair[0]['initializer']} (cheapest) and with "
-                 f"{pair[-1]['initializer']} (costliest, +{spread:.1f} %) on {instance} of {Path(str(dataset)).name} "
-                 f"({budget:g} s). Drawn as {drawing}.")
+    return fig, (
+        f"The instance where the methods differ most: {solver} with {pair[0]['initializer']} (cheapest) and with "
+        f"{pair[-1]['initializer']} (costliest, +{spread:.1f} %) on {instance} of {Path(str(dataset)).name} "
+        f"({budget:g} s). Drawn as {drawing}."
+    )
 
 
 # -- Figure 11: time to target ----------------------------------------------------------------------
@@ -452,7 +506,7 @@ def figure_time_to_target(df: pd.DataFrame, target_gap: float = TARGET_GAP):
     styles = _styles(_initializer_order(df["initializer"].unique()))
     for r, (dataset, customers) in enumerate(groups):
         here = rows[(rows["dataset"] == dataset) & (rows["customers"] == customers)]
-        for ax, solver in zip(axes[r], solvers):
+        for ax, solver in zip(axes[r], solvers, strict=False):
             drawn = False
             part_rows = here[here["solver"] == solver]
             for init, part in _ordered(part_rows).groupby("initializer", sort=False):
@@ -464,8 +518,15 @@ def figure_time_to_target(df: pd.DataFrame, target_gap: float = TARGET_GAP):
                 y = np.concatenate([[0.0], np.arange(1, reached.size + 1), [reached.size]]) / times.size
                 style = dict(PIPELINE_STYLE) if init == "none" else dict(styles[init])
                 label = solver if init == "none" else init
-                ax.step(x, 100 * y, where="post", label=f"{label} ({reached.size}/{times.size})", **style,
-                        markevery=list(range(1, reached.size + 1)) if reached.size else [], markersize=4)
+                ax.step(
+                    x,
+                    100 * y,
+                    where="post",
+                    label=f"{label} ({reached.size}/{times.size})",
+                    **style,
+                    markevery=list(range(1, reached.size + 1)) if reached.size else [],
+                    markersize=4,
+                )
                 drawn = True
             ax.set_xscale("log")
             ax.set_ylim(-2, 102)
@@ -473,13 +534,15 @@ def figure_time_to_target(df: pd.DataFrame, target_gap: float = TARGET_GAP):
             ax.set_ylabel(f"runs within {100 * target_gap:g} % of best known (%)")
             ax.set_title(f"{solver}, {_where(dataset, customers)}", fontsize=10)
             _finish(ax, drawn, log_x=False, why="no traces")
-        for ax in list(axes[r])[len(solvers):]:
+        for ax in list(axes[r])[len(solvers) :]:
             ax.axis("off")
     fig.suptitle(f"Time to target: within {100 * target_gap:g} % of the best-known cost", fontsize=10)
     fig.tight_layout()
-    return fig, (f"Share of runs (at each method's largest budget, every instance and seed) whose incumbent came within "
-                 f"{100 * target_gap:g} % of the best-known cost by time t, from the stored anytime traces; the legend "
-                 "gives how many runs reached it.")
+    return fig, (
+        f"Share of runs (at each method's largest budget, every instance and seed) whose incumbent came within "
+        f"{100 * target_gap:g} % of the best-known cost by time t, from the stored anytime traces; the legend "
+        "gives how many runs reached it."
+    )
 
 
 # -- Figures 9 and 10: sensitivity runs (tagged) ---------------------------------------------------
@@ -496,7 +559,7 @@ def figure_train_size(df: pd.DataFrame):
     fig, axes = _panels(len(solvers))
     budgets = sorted(rows["budget_s"].unique())
     styles = _styles([f"{b:g}" for b in budgets])
-    for ax, solver in zip(axes.flat, solvers):
+    for ax, solver in zip(axes.flat, solvers, strict=False):
         part_rows = rows[rows["solver"] == solver]
         table = stats.mean_gaps(part_rows, scope=("budget_s",), by=("train_size",))
         drawn = False
@@ -521,7 +584,10 @@ def figure_capacity_regularisation(df: pd.DataFrame):
     df["lambda"] = stats.tag_values(df, "lambda")
     rows = df[df["reg"].notna() & df["lambda"].notna() & (df["init_n_candidates"].fillna(0) > 0)]
     if len(rows.groupby(["reg", "lambda"])) < 2:
-        return None, "needs runs tagged reg=capacity|vehicle and lambda=X for two or more settings (--tag reg=capacity --tag lambda=8)"
+        return (
+            None,
+            "needs runs tagged reg=capacity|vehicle and lambda=X for two or more settings (--tag reg=capacity --tag lambda=8)",
+        )
     final = rows[rows["budget_s"] == rows["run_budget_s"]]
     # One start per (instance, seed, setting): the initializer's output, not the solver's.
     starts = rows.drop_duplicates(["tags", "dataset", "instance", "seed", "initializer"])
@@ -539,21 +605,30 @@ def figure_capacity_regularisation(df: pd.DataFrame):
         for ax, column in ((left, "start"), (right, "end")):
             ax.plot(_pct(points["x"]), _pct(points[column]), label=f"{reg} regularisation", **styles[reg])
             for _, p in points.iterrows():
-                ax.annotate(f"λ={p['lambda']}", (100 * p["x"], 100 * p[column]), fontsize=7, xytext=(3, 3),
-                            textcoords="offset points")
+                ax.annotate(
+                    f"λ={p['lambda']}",
+                    (100 * p["x"], 100 * p[column]),
+                    fontsize=7,
+                    xytext=(3, 3),
+                    textcoords="offset points",
+                )
     budgets = sorted(final["budget_s"].unique())
-    for ax, ylabel in ((left, "mean gap of the best fleet-feasible start (%)"),
-                       (right, f"mean gap after the solver, {', '.join(f'{b:g}' for b in budgets)} s (%)")):
+    for ax, ylabel in (
+        (left, "mean gap of the best fleet-feasible start (%)"),
+        (right, f"mean gap after the solver, {', '.join(f'{b:g}' for b in budgets)} s (%)"),
+    ):
         ax.set_xlabel("candidates over the fleet budget (%)")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle("Vehicles vs cost of the learned starts (paper Fig. 10)")
     fig.tight_layout()
-    return fig, ("Each point: one regularisation setting (tag lambda), averaged over its instances. x: share of the "
-                 "decoded candidates that need more vehicles than the fleet budget (dropped by the harness); "
-                 "left y: the best kept start (a nearest-neighbour fallback where none was kept); right y: the "
-                 "solver's result at its largest budget.")
+    return fig, (
+        "Each point: one regularisation setting (tag lambda), averaged over its instances. x: share of the "
+        "decoded candidates that need more vehicles than the fleet budget (dropped by the harness); "
+        "left y: the best kept start (a nearest-neighbour fallback where none was kept); right y: the "
+        "solver's result at its largest budget."
+    )
 
 
 FIGURES = (

@@ -7,21 +7,28 @@ import os
 import re
 import shutil
 import sys
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
 
 import pandas as pd
 
-from olistvrp.evaluation import stats
-from olistvrp.evaluation.store import read_results
 from olistvrp.core.io import sweep_temporaries, write_bytes_atomic
 from olistvrp.core.machine import describe
 from olistvrp.core.plotting import save_figure_formats
+from olistvrp.evaluation import stats
+from olistvrp.evaluation.store import read_results
 from olistvrp.reporting import figures
 from olistvrp.reporting.maps import RoadGeometry
 
-
-TABLES = ("mean_gap", "paired_difference", "primal_integral", "win_ratio", "feasibility", "cost_reduction", "best_known")
+TABLES = (
+    "mean_gap",
+    "paired_difference",
+    "primal_integral",
+    "win_ratio",
+    "feasibility",
+    "cost_reduction",
+    "best_known",
+)
 # The start the paired comparison centres on, unless the caller names another.
 FOCUS = "earli"
 GEOMETRY_CACHE = "route-geometry.json"  # kept from report to report in the same folder
@@ -74,8 +81,9 @@ def tables(df: pd.DataFrame, focus: str = FOCUS) -> dict[str, pd.DataFrame]:
     return {
         "mean_gap": stats.mean_gaps(main, scope=scope, by=("method",)),
         "paired_difference": stats.paired_differences(main, focus, scope=(*SCOPE, "solver")),
-        "primal_integral": stats.mean_gaps(main, scope=scope, by=("method",), value="primal_integral")
-        .rename(columns={"mean_gap": "mean_primal_integral"}),
+        "primal_integral": stats.mean_gaps(main, scope=scope, by=("method",), value="primal_integral").rename(
+            columns={"mean_gap": "mean_primal_integral"}
+        ),
         "win_ratio": stats.win_ratios(df, scope=(*SCOPE, "tags", "solver", "budget_s")),
         "feasibility": stats.feasibility(df, scope=(*SCOPE, "tags", "method", "budget_s")),
         "cost_reduction": stats.cost_reduction(df),
@@ -101,8 +109,10 @@ def _per_scope(table: pd.DataFrame, render: Callable[[pd.DataFrame], pd.DataFram
 
 
 def _mean_cells(table: pd.DataFrame, column: str, scale: float, digits: int) -> list[str]:
-    return [_fmt_ci(m, lo, hi, n, scale=scale, digits=digits)
-            for m, lo, hi, n in zip(table[column], table["ci_lo"], table["ci_hi"], table["n_instances"])]
+    return [
+        _fmt_ci(m, lo, hi, n, scale=scale, digits=digits)
+        for m, lo, hi, n in zip(table[column], table["ci_lo"], table["ci_hi"], table["n_instances"], strict=False)
+    ]
 
 
 def _clear_dead_leftovers(out: Path) -> None:
@@ -241,12 +251,15 @@ def _write_figures(df, meta, stage: Path, out: Path, osrm_url: str | None, say):
 
 def _index_text(results, df, meta, parts, made, captions, has_external, focus: str = FOCUS) -> str:
     lines = ["# olistvrp evaluation report", ""]
-    lines.append(f"Regenerated from `{results}` alone by `olistvrp report`. Gap = (cost - best) / best, where best is "
-                 "the lowest feasible cost over all stored results" + (" and the external best-known file" if has_external else "")
-                 + ". Every table is per dataset and problem size (N-1 customers); nothing is pooled across them. Means are "
-                 "over instances where every compared method had a value; intervals are 95% percentile bootstrap CIs over "
-                 "instances (9999 resamples, seed 0), given only from two or more values: `(n=1)` marks a single value, "
-                 "`(all n equal)` values without spread. `-` marks a cell with no data (e.g. a budget not run).")
+    lines.append(
+        f"Regenerated from `{results}` alone by `olistvrp report`. Gap = (cost - best) / best, where best is "
+        "the lowest feasible cost over all stored results"
+        + (" and the external best-known file" if has_external else "")
+        + ". Every table is per dataset and problem size (N-1 customers); nothing is pooled across them. Means are "
+        "over instances where every compared method had a value; intervals are 95% percentile bootstrap CIs over "
+        "instances (9999 resamples, seed 0), given only from two or more values: `(n=1)` marks a single value, "
+        "`(all n equal)` values without spread. `-` marks a cell with no data (e.g. a budget not run)."
+    )
     lines.append("")
     lines.append("## Run summary")
     lines.append("")
@@ -262,8 +275,14 @@ def _index_text(results, df, meta, parts, made, captions, has_external, focus: s
         ("rows answered from an anytime trace", int(df["trace_derived"].sum())),
         ("rows with an initializer fallback", int(df["fallback"].notna().sum())),
         ("rows with errors", int((df["errors"] != "[]").sum())),
-        ("solvers skipped (unavailable)", "; ".join(f"{k}: {v}" for k, v in meta.get("skipped_solvers", {}).items()) or "none"),
-        ("initializers skipped (unavailable)", "; ".join(f"{k}: {v}" for k, v in meta.get("skipped_initializers", {}).items()) or "none"),
+        (
+            "solvers skipped (unavailable)",
+            "; ".join(f"{k}: {v}" for k, v in meta.get("skipped_solvers", {}).items()) or "none",
+        ),
+        (
+            "initializers skipped (unavailable)",
+            "; ".join(f"{k}: {v}" for k, v in meta.get("skipped_initializers", {}).items()) or "none",
+        ),
         ("tag groups", ", ".join(sorted(df["tags"].unique()))),
         ("evaluate invocations", len(runs)),
     ]
@@ -273,9 +292,13 @@ def _index_text(results, df, meta, parts, made, captions, has_external, focus: s
     def gap_cells(part):
         return _budget_pivot(part, ["solver", "method"], _mean_cells(part, "mean_gap", 100.0, 2))
 
-    lines += ["## Mean gap to best known (%), with 95% CI", "",
-              "Untagged (main) runs. Each solver's methods are averaged over the instances where all of them were feasible; "
-              "the counts below give the instances used and excluded.", ""]
+    lines += [
+        "## Mean gap to best known (%), with 95% CI",
+        "",
+        "Untagged (main) runs. Each solver's methods are averaged over the instances where all of them were feasible; "
+        "the counts below give the instances used and excluded.",
+        "",
+    ]
     lines += _per_scope(parts["mean_gap"], gap_cells)
     excl = parts["mean_gap"].groupby([*SCOPE, "solver", "budget_s"])[["n_instances", "excluded"]].max().reset_index()
     lines += ["Instances used / excluded per budget:", "", _markdown(excl)]
@@ -285,38 +308,61 @@ def _index_text(results, df, meta, parts, made, captions, has_external, focus: s
     def integral_cells(part):
         return _budget_pivot(part, ["solver", "method"], _mean_cells(part, "mean_primal_integral", 1.0, 2))
 
-    lines += ["## Primal integral (DIMACS), with 95% CI", "",
-              "Per run, from its stored anytime trace: PI = 100 * [sum_i v(i-1) (t_i - t(i-1)) + v(n) (T - t_n)] / (T * BKS) - 100, "
-              "the incumbent cost v integrated over the budget T relative to the best-known cost BKS, with v = 1.1 x BKS "
-              "before the first solution (so 0 = the best known at once, 10 = nothing found). Times count from the start "
-              "of the budget, initializer time included. Lower is better.", ""]
+    lines += [
+        "## Primal integral (DIMACS), with 95% CI",
+        "",
+        "Per run, from its stored anytime trace: PI = 100 * [sum_i v(i-1) (t_i - t(i-1)) + v(n) (T - t_n)] / (T * BKS) - 100, "
+        "the incumbent cost v integrated over the budget T relative to the best-known cost BKS, with v = 1.1 x BKS "
+        "before the first solution (so 0 = the best known at once, 10 = nothing found). Times count from the start "
+        "of the budget, initializer time included. Lower is better.",
+        "",
+    ]
     missing_traces = int(df["primal_integral"].isna().sum())
     if missing_traces:
         lines += [f"{missing_traces} rows hold a solution but no trace and have no primal integral.", ""]
     lines += _per_scope(parts["primal_integral"], integral_cells)
 
-    lines += ["## Win ratio against the random start", "",
-              "Hierarchical: feasible beats infeasible, then lower cost; ties (equal cost or both infeasible) excluded.", ""]
+    lines += [
+        "## Win ratio against the random start",
+        "",
+        "Hierarchical: feasible beats infeasible, then lower cost; ties (equal cost or both infeasible) excluded.",
+        "",
+    ]
     one_tag = df["tags"].nunique() == 1
 
     def win_cells(part):
-        part = part.assign(win_ratio_pct=[_fmt_ci(m, lo, hi, w + l, digits=1) for m, lo, hi, w, l in
-                                          zip(part["win_ratio"], part["ci_lo"], part["ci_hi"], part["wins"], part["losses"])])
-        return part[([] if one_tag else ["tags"]) + ["solver", "budget_s", "initializer", "wins", "losses", "ties", "win_ratio_pct"]]
+        part = part.assign(
+            win_ratio_pct=[
+                _fmt_ci(m, lo, hi, w + l, digits=1)
+                for m, lo, hi, w, l in zip(
+                    part["win_ratio"], part["ci_lo"], part["ci_hi"], part["wins"], part["losses"], strict=False
+                )
+            ]
+        )
+        return part[
+            ([] if one_tag else ["tags"])
+            + ["solver", "budget_s", "initializer", "wins", "losses", "ties", "win_ratio_pct"]
+        ]
 
     lines += _per_scope(parts["win_ratio"], win_cells)
 
     def feasible_cells(part):
-        cells = [_fmt_ci(m, lo, hi, n, digits=1) for m, lo, hi, n in
-                 zip(part["feasible_rate"], part["ci_lo"], part["ci_hi"], part["n_runs"])]
+        cells = [
+            _fmt_ci(m, lo, hi, n, digits=1)
+            for m, lo, hi, n in zip(part["feasible_rate"], part["ci_lo"], part["ci_hi"], part["n_runs"], strict=False)
+        ]
         table = _budget_pivot(part, ["tags", "method"], cells)
         return table.drop(columns="tags") if one_tag else table
 
     lines += ["## Feasibility rate per budget (%)", ""]
     lines += _per_scope(parts["feasibility"], feasible_cells)
 
-    lines += ["## Errors, fallbacks and notes", "",
-              "Every distinct message stored in the results (measured numbers shown as #), with the number of rows that carry it.", ""]
+    lines += [
+        "## Errors, fallbacks and notes",
+        "",
+        "Every distinct message stored in the results (measured numbers shown as #), with the number of rows that carry it.",
+        "",
+    ]
     messages = []
     for column in ("errors", "notes"):
         for text in df[column].dropna():
@@ -334,8 +380,16 @@ def _index_text(results, df, meta, parts, made, captions, has_external, focus: s
     for name, title, _ in figures.FIGURES:
         got = made[name]
         if isinstance(got, Path):
-            lines += [f"### {title}", "", captions[name], "", f"![{title}]({got.name})", "",
-                      f"Vector: [{name}.pdf]({name}.pdf), [{name}.svg]({name}.svg).", ""]
+            lines += [
+                f"### {title}",
+                "",
+                captions[name],
+                "",
+                f"![{title}]({got.name})",
+                "",
+                f"Vector: [{name}.pdf]({name}.pdf), [{name}.svg]({name}.svg).",
+                "",
+            ]
         else:
             lines += [f"### {title}", "", f"_Skipped: {got}._", ""]
     lines += ["## Tables (CSV)", ""]
@@ -348,38 +402,67 @@ def _paired_lines(table: pd.DataFrame, focus: str) -> list[str]:
     lines = [f"## {focus} against each start, paired per instance", ""]
     if table.empty:
         return lines + [f"_No {focus} rows._", ""]
-    lines += [f"Untagged runs. Per instance, gap with {focus} minus gap with the other start, in points (negative: "
-              f"{focus} better), mean with a 95% bootstrap CI over the instances where both runs kept within their "
-              f"budget, then the number of instances {focus} won and lost. An interval that holds 0 does not tell the "
-              "two starts apart.", ""]
+    lines += [
+        f"Untagged runs. Per instance, gap with {focus} minus gap with the other start, in points (negative: "
+        f"{focus} better), mean with a 95% bootstrap CI over the instances where both runs kept within their "
+        f"budget, then the number of instances {focus} won and lost. An interval that holds 0 does not tell the "
+        "two starts apart.",
+        "",
+    ]
 
     def cells(part):
-        return [f"{_fmt_ci(m, lo, hi, n)}; {b} / {w}" for m, lo, hi, n, b, w in
-                zip(part["mean_diff"], part["ci_lo"], part["ci_hi"], part["n_instances"], part["better"], part["worse"])]
+        return [
+            f"{_fmt_ci(m, lo, hi, n)}; {b} / {w}"
+            for m, lo, hi, n, b, w in zip(
+                part["mean_diff"],
+                part["ci_lo"],
+                part["ci_hi"],
+                part["n_instances"],
+                part["better"],
+                part["worse"],
+                strict=False,
+            )
+        ]
 
     same = table[table["budget_s"] == table["against_budget_s"]]
     longer = table[table["against"] == "none"]  # paired_differences never pairs with a shorter budget
     for (dataset, customers), part in same.groupby(SCOPE, sort=True):
-        lines += [f"**{dataset}**, N-1 = {customers} customers: at the same budget", "",
-                  _markdown(_budget_pivot(part, ["solver", "against"], cells(part)).replace({"against": {"none": "own start"}}))]
+        lines += [
+            f"**{dataset}**, N-1 = {customers} customers: at the same budget",
+            "",
+            _markdown(
+                _budget_pivot(part, ["solver", "against"], cells(part)).replace({"against": {"none": "own start"}})
+            ),
+        ]
         mine = longer[(longer["dataset"] == dataset) & (longer["customers"] == customers)]
         if (mine["budget_s"] < mine["against_budget_s"]).any():
-            pivot = mine.assign(cell=cells(mine)).pivot_table(index=["solver", "budget_s"], columns="against_budget_s",
-                                                               values="cell", aggfunc="first")
+            pivot = mine.assign(cell=cells(mine)).pivot_table(
+                index=["solver", "budget_s"], columns="against_budget_s", values="cell", aggfunc="first"
+            )
             pivot.columns = [f"own start {b:g} s" for b in pivot.columns]
             pivot = pivot.reset_index().rename(columns={"budget_s": f"{focus} budget (s)"}).fillna(MISSING)
-            lines += [f"{focus} at one budget against the solver's own start at the same or a longer one:", "",
-                      _markdown(pivot)]
+            lines += [
+                f"{focus} at one budget against the solver's own start at the same or a longer one:",
+                "",
+                _markdown(pivot),
+            ]
     return lines
 
 
 def _machine_lines(runs: list) -> list[str]:
     """The machine of every evaluate invocation, as stored with its results."""
     lines = ["## Machine", ""]
-    rows = [(k + 1, run.get("dataset", MISSING), describe(run["machine"])) for k, run in enumerate(runs) if run.get("machine")]
+    rows = [
+        (k + 1, run.get("dataset", MISSING), describe(run["machine"]))
+        for k, run in enumerate(runs)
+        if run.get("machine")
+    ]
     if not rows:
         return lines + ["_Not recorded: these results were written by a version that did not store the machine._", ""]
-    lines += ["Measured when each `olistvrp evaluate` invocation started; timings in the results ran under these conditions.", ""]
+    lines += [
+        "Measured when each `olistvrp evaluate` invocation started; timings in the results ran under these conditions.",
+        "",
+    ]
     lines += ["| invocation | dataset | machine |", "|---|---|---|"] + [f"| {k} | {d} | {m} |" for k, d, m in rows]
     unrecorded = len(runs) - len(rows)
     if unrecorded:

@@ -8,8 +8,8 @@ geometry and the map draws straight lines (and says so).
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from olistvrp.core.io import write_json_atomic
 
@@ -53,9 +53,11 @@ class RoadGeometry:
             self._client = TableClient(self.url, profile=self.profile)
         line: list[list[float]] = []
         for start in range(0, len(points) - 1, MAX_WAYPOINTS - 1):
-            piece = points[start:start + MAX_WAYPOINTS]
-            payload = self._client._get(f"/route/v1/{self.profile}/{_key(piece)}",
-                                        {"overview": "full", "geometries": "geojson", "steps": "false"})
+            piece = points[start : start + MAX_WAYPOINTS]
+            payload = self._client._get(
+                f"/route/v1/{self.profile}/{_key(piece)}",
+                {"overview": "full", "geometries": "geojson", "steps": "false"},
+            )
             coords = payload["routes"][0]["geometry"]["coordinates"]
             line.extend(coords if not line else coords[1:])
         return [[round(float(x), 6), round(float(y), 6)] for x, y in line]

@@ -58,8 +58,15 @@ def load_table(path: Path = TABLE) -> dict[str, Extract]:
                 raise ValueError("needs 'local' or 'url'")
         except (KeyError, TypeError, ValueError) as error:
             raise ValueError(f"{path}: entry {name!r}: {error}") from None
-        table[name] = Extract(name, bbox, entry.get("local"), entry.get("url"), entry.get("sha256"),
-                              bool(entry.get("clip", False)), entry.get("notes", ""))
+        table[name] = Extract(
+            name,
+            bbox,
+            entry.get("local"),
+            entry.get("url"),
+            entry.get("sha256"),
+            bool(entry.get("clip", False)),
+            entry.get("notes", ""),
+        )
     return table
 
 
@@ -83,8 +90,11 @@ def fetch(url: str, dest: Path, sha256: str | None, progress: bool = True) -> Pa
     try:
         return dl.download(url, dest, sha256, progress=progress)
     except dl.DownloadError as error:
-        hint = (f"; offline? put the file at {dest} by hand or pass --osm FILE.osm.pbf"
-                if str(error).startswith("cannot reach") else "")
+        hint = (
+            f"; offline? put the file at {dest} by hand or pass --osm FILE.osm.pbf"
+            if str(error).startswith("cannot reach")
+            else ""
+        )
         raise DownloadError(f"OSM extract download failed: {error}{hint}") from None
 
 
@@ -111,12 +121,17 @@ def clip_pbf(src: str | os.PathLike, bbox: tuple[float, float, float, float], de
         loc = node.location
         return loc.valid() and min_lng <= loc.lon <= max_lng and min_lat <= loc.lat <= max_lat
 
-    ways = (osmium.FileProcessor(str(src), osmium.osm.NODE | osmium.osm.WAY).with_locations()
-            .with_filter(osmium.filter.EntityFilter(osmium.osm.WAY)).with_filter(osmium.filter.KeyFilter(*ROUTING_KEYS)))
+    ways = (
+        osmium.FileProcessor(str(src), osmium.osm.NODE | osmium.osm.WAY)
+        .with_locations()
+        .with_filter(osmium.filter.EntityFilter(osmium.osm.WAY))
+        .with_filter(osmium.filter.KeyFilter(*ROUTING_KEYS))
+    )
     with atomic_path(dest) as tmp:
         # The temporary name ends in .tmp: name the format explicitly.
-        writer = osmium.BackReferenceWriter(osmium.io.File(str(tmp), "pbf"), ref_src=str(src), overwrite=True,
-                                            remove_tags=False)
+        writer = osmium.BackReferenceWriter(
+            osmium.io.File(str(tmp), "pbf"), ref_src=str(src), overwrite=True, remove_tags=False
+        )
         try:
             kept: set[int] = set()
             for way in ways:
@@ -134,8 +149,9 @@ def clip_pbf(src: str | os.PathLike, bbox: tuple[float, float, float, float], de
 # --- resolution ---------------------------------------------------------------
 
 
-def resolve(name: str, cache: Path | None = None, data: Path | None = None, progress: bool = True,
-            table_path: Path = TABLE) -> Path:
+def resolve(
+    name: str, cache: Path | None = None, data: Path | None = None, progress: bool = True, table_path: Path = TABLE
+) -> Path:
     """The pbf to prepare for a named extract: local copy, else download; clipped when the table says so."""
     extract = get_extract(name, table_path)
     data = data if data is not None else data_root()
@@ -144,12 +160,17 @@ def resolve(name: str, cache: Path | None = None, data: Path | None = None, prog
     if extract.local and data is None and (SAMPLE_DIR / extract.local).exists():
         # No data folder at all: the embedded sample's copy (olistvrp/sample_data), said so.
         data = SAMPLE_DIR
-        print(f"OSM extract {name!r}: $OLISTVRP_DATA is not set, using the embedded sample's copy "
-              f"{SAMPLE_DIR / extract.local}", file=sys.stderr)
+        print(
+            f"OSM extract {name!r}: $OLISTVRP_DATA is not set, using the embedded sample's copy "
+            f"{SAMPLE_DIR / extract.local}",
+            file=sys.stderr,
+        )
     if extract.local and data is not None and (data / extract.local).exists():
         source = data / extract.local
         if extract.sha256 and sha256_file(source) != extract.sha256:
-            raise ValueError(f"{source}: sha256 differs from the one in {table_path} for {name!r} (another version of the extract?)")
+            raise ValueError(
+                f"{source}: sha256 differs from the one in {table_path} for {name!r} (another version of the extract?)"
+            )
     elif extract.url:
         filename = Path(urlparse(extract.url).path).name or f"{name}.osm.pbf"
         source = fetch(extract.url, cache / "osm" / filename, extract.sha256, progress=progress)

@@ -13,7 +13,9 @@ from olistvrp.etl.splits import SPLITS
 COLOURS = {"train": "tab:blue", "val": "tab:orange", "test": "tab:green"}
 
 
-def plot_matrices(out_dir: str | Path, max_snap_m: float | None, cost_unit: str, path: str | Path | None = None) -> Path:
+def plot_matrices(
+    out_dir: str | Path, max_snap_m: float | None, cost_unit: str, path: str | Path | None = None
+) -> Path:
     """Three panels: map of kept / dropped points, snap distances (osrm only), cost histogram per split."""
     from olistvrp.core.plotting import pyplot
 
@@ -31,9 +33,13 @@ def plot_matrices(out_dir: str | Path, max_snap_m: float | None, cost_unit: str,
     ax_map.scatter(bad["x"] / 1000, bad["y"] / 1000, s=12, c="red", marker="x", label=f"unroutable ({len(bad):,})")
     for split, frame in nodes.items():
         cust = frame[frame["kind"] == "customer"]
-        ax_map.scatter(cust["x"] / 1000, cust["y"] / 1000, s=4, c=COLOURS[split], label=f"{split} customers ({len(cust):,})")
+        ax_map.scatter(
+            cust["x"] / 1000, cust["y"] / 1000, s=4, c=COLOURS[split], label=f"{split} customers ({len(cust):,})"
+        )
     depots = nodes["train"][nodes["train"]["kind"] == "depot"]
-    ax_map.scatter(depots["x"] / 1000, depots["y"] / 1000, s=10, marker="^", c="black", label=f"depots ({len(depots):,})")
+    ax_map.scatter(
+        depots["x"] / 1000, depots["y"] / 1000, s=10, marker="^", c="black", label=f"depots ({len(depots):,})"
+    )
     ax_map.set(xlabel="x (km east of the centre)", ylabel="y (km north)", title="points kept and dropped")
     ax_map.set_aspect("equal")
     ax_map.legend(markerscale=2, fontsize=7)
@@ -54,8 +60,14 @@ def plot_matrices(out_dir: str | Path, max_snap_m: float | None, cost_unit: str,
         cost = np.load(out_dir / f"cost-{split}.npy", mmap_mode="r")
         values = np.asarray(cost)[~np.eye(len(cost), dtype=bool)]
         if values.size:
-            ax_cost.hist(values, bins=50, histtype="step", color=COLOURS[split], density=True,
-                         label=f"{split} (median {np.median(values):,.0f} {cost_unit})")
+            ax_cost.hist(
+                values,
+                bins=50,
+                histtype="step",
+                color=COLOURS[split],
+                density=True,
+                label=f"{split} (median {np.median(values):,.0f} {cost_unit})",
+            )
     ax_cost.set(xlabel=f"cost ({cost_unit})", ylabel="density of pairs", title="matrix entries (off-diagonal)")
     ax_cost.legend(fontsize=8)
     fig.tight_layout()

@@ -20,20 +20,20 @@ from __future__ import annotations
 
 import shutil
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pandas as pd
 
 from olistvrp.core.io import atomic_path, sha256_file, sweep_temporaries, write_npy_atomic
+from olistvrp.etl.splits import SPLITS
 from olistvrp.instances.manifest import update_manifest
 from olistvrp.roads import METRICS
 from olistvrp.roads.figures import plot_matrices
 from olistvrp.roads.flying import flying_matrix, to_int32
 from olistvrp.roads.table import ROUNDING, OsrmUnavailable, TableClient, full_matrix
-from olistvrp.etl.splits import SPLITS
 
 POOL_COLUMNS = ("order_id", "lat", "lng", "x", "y", "demand")
 DEPOT_COLUMNS = ("seller_id", "lat", "lng", "x", "y")
@@ -71,7 +71,9 @@ def _read(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
             bad |= np.abs(values) > (90 if column == "lat" else 180)
         if bad.any():
             rows = np.flatnonzero(bad)[:5].tolist()
-            raise ValueError(f"{path}: column {column!r} has invalid values at rows {rows} (first: {frame[column].iloc[rows[0]]})")
+            raise ValueError(
+                f"{path}: column {column!r} has invalid values at rows {rows} (first: {frame[column].iloc[rows[0]]})"
+            )
     if "demand" in columns:
         demand = pd.to_numeric(frame["demand"], errors="coerce").to_numpy(dtype=np.float64)
         bad = ~np.isfinite(demand) | (demand < 0) | (demand != np.round(demand))
@@ -87,18 +89,28 @@ def _read(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
 
 def nodes_table(pool: pd.DataFrame, depots: pd.DataFrame) -> pd.DataFrame:
     """Customers (pool order) then depots, in the contract's columns; snap_m 0 until measured."""
-    customers = pd.DataFrame({
-        "kind": "customer", "id": pool["order_id"].astype(str).to_numpy(),
-        "lat": pool["lat"].to_numpy(np.float64), "lng": pool["lng"].to_numpy(np.float64),
-        "x": pool["x"].to_numpy(np.float64), "y": pool["y"].to_numpy(np.float64),
-        "demand": pool["demand"].to_numpy(np.int64),
-    })
-    sites = pd.DataFrame({
-        "kind": "depot", "id": depots["seller_id"].astype(str).to_numpy(),
-        "lat": depots["lat"].to_numpy(np.float64), "lng": depots["lng"].to_numpy(np.float64),
-        "x": depots["x"].to_numpy(np.float64), "y": depots["y"].to_numpy(np.float64),
-        "demand": np.zeros(len(depots), dtype=np.int64),
-    })
+    customers = pd.DataFrame(
+        {
+            "kind": "customer",
+            "id": pool["order_id"].astype(str).to_numpy(),
+            "lat": pool["lat"].to_numpy(np.float64),
+            "lng": pool["lng"].to_numpy(np.float64),
+            "x": pool["x"].to_numpy(np.float64),
+            "y": pool["y"].to_numpy(np.float64),
+            "demand": pool["demand"].to_numpy(np.int64),
+        }
+    )
+    sites = pd.DataFrame(
+        {
+            "kind": "depot",
+            "id": depots["seller_id"].astype(str).to_numpy(),
+            "lat": depots["lat"].to_numpy(np.float64),
+            "lng": depots["lng"].to_numpy(np.float64),
+            "x": depots["x"].to_numpy(np.float64),
+            "y": depots["y"].to_numpy(np.float64),
+            "demand": np.zeros(len(depots), dtype=np.int64),
+        }
+    )
     nodes = pd.concat([customers, sites], ignore_index=True)
     nodes["snap_m"] = 0.0
     return nodes
@@ -130,8 +142,17 @@ def _write_parquet(path: Path, frame: pd.DataFrame) -> None:
         frame.to_parquet(tmp, index=False)
 
 
-def _split_osrm(nodes: pd.DataFrame, client: TableClient, max_snap_m: float, tile_size: int, tile_dir: Path,
-                key_extra: str, progress: bool, on_tile: Callable[[int, int], None] | None, split: str):
+def _split_osrm(
+    nodes: pd.DataFrame,
+    client: TableClient,
+    max_snap_m: float,
+    tile_size: int,
+    tile_dir: Path,
+    key_extra: str,
+    progress: bool,
+    on_tile: Callable[[int, int], None] | None,
+    split: str,
+):
     points = nodes[["lng", "lat"]].to_numpy(np.float64)
     is_depot = (nodes["kind"] == "depot").to_numpy()
     snap = client.snap_distances(points, chunk=max(1, tile_size))
@@ -141,8 +162,16 @@ def _split_osrm(nodes: pd.DataFrame, client: TableClient, max_snap_m: float, til
         (f"customers within {max_snap_m:g} m of a road", int((near & ~is_depot).sum())),
         (f"depots within {max_snap_m:g} m of a road", int((near & is_depot).sum())),
     ]
-    matrix = full_matrix(client, points[kept], tile=tile_size, tile_dir=tile_dir, key_extra=key_extra,
-                         progress=progress, desc=f"{split} tiles", on_tile=on_tile)
+    matrix = full_matrix(
+        client,
+        points[kept],
+        tile=tile_size,
+        tile_dir=tile_dir,
+        key_extra=key_extra,
+        progress=progress,
+        desc=f"{split} tiles",
+        on_tile=on_tile,
+    )
     drops = unroutable_drops(matrix.durations)
     routable = np.setdiff1d(np.arange(len(kept)), drops)
     final = kept[routable]
@@ -162,10 +191,19 @@ def _split_osrm(nodes: pd.DataFrame, client: TableClient, max_snap_m: float, til
     return kept_nodes, dropped, cost, metres, funnel, matrix.tiles_computed, matrix.tiles_reused
 
 
-def build_matrices(out_dir: str | Path, metric: str = "osrm", pbf: str | Path | None = None, max_snap_m: float = 200.0,
-                   algorithm: str = "mld", profile: str = "car", tile_size: int = 500, server=None,
-                   cache: Path | None = None, progress: bool = True,
-                   on_tile: Callable[[int, int], None] | None = None) -> MatricesResult:
+def build_matrices(
+    out_dir: str | Path,
+    metric: str = "osrm",
+    pbf: str | Path | None = None,
+    max_snap_m: float = 200.0,
+    algorithm: str = "mld",
+    profile: str = "car",
+    tile_size: int = 500,
+    server=None,
+    cache: Path | None = None,
+    progress: bool = True,
+    on_tile: Callable[[int, int], None] | None = None,
+) -> MatricesResult:
     """Compute and store every split's matrix; returns the manifest section and per-split stats.
 
     `server`: a running `OsrmServer` to use (else one is prepared from `pbf`
@@ -197,8 +235,9 @@ def build_matrices(out_dir: str | Path, metric: str = "osrm", pbf: str | Path | 
     own = server is None
     if own:
         # OSRM refuses sources x destinations > max-table-size^2: fit the tiles.
-        server = OsrmServer(prepare(pbf, algorithm=algorithm, profile=profile, cache=cache),
-                            max_table_size=max(1000, tile_size))
+        server = OsrmServer(
+            prepare(pbf, algorithm=algorithm, profile=profile, cache=cache), max_table_size=max(1000, tile_size)
+        )
         server.start()
     try:
         described = server.prepared.describe()
@@ -209,41 +248,67 @@ def build_matrices(out_dir: str | Path, metric: str = "osrm", pbf: str | Path | 
                 nodes = nodes_table(pools[split], depots)
                 try:
                     kept, dropped, cost, metres, funnel, computed, reused = _split_osrm(
-                        nodes, client, max_snap_m, tile_size, out / TILES / split, key_extra, progress, on_tile, split)
+                        nodes, client, max_snap_m, tile_size, out / TILES / split, key_extra, progress, on_tile, split
+                    )
                 except OsrmUnavailable as error:
                     process = getattr(server, "process", None)
-                    died = "" if process is None or process.poll() is None else \
-                        f"; osrm-routed has exited with status {process.returncode}"
+                    died = (
+                        ""
+                        if process is None or process.poll() is None
+                        else f"; osrm-routed has exited with status {process.returncode}"
+                    )
                     kept_tiles = len(list((out / TILES / split).glob("*/tile-*.npy")))
                     raise OsrmUnavailable(
                         f"matrices, split {split}: {error}{died}. {kept_tiles} finished tiles are kept in "
-                        f"{out / TILES / split}; rerun the same command to resume from them") from None
+                        f"{out / TILES / split}; rerun the same command to resume from them"
+                    ) from None
                 n_customers = int((kept["kind"] == "customer").sum())
                 n_depots = int((kept["kind"] == "depot").sum())
-                funnel = [("customers in pool", len(pools[split])), ("depots", len(depots)), *funnel,
-                          ("nodes in the matrix", len(kept))]
+                funnel = [
+                    ("customers in pool", len(pools[split])),
+                    ("depots", len(depots)),
+                    *funnel,
+                    ("nodes in the matrix", len(kept)),
+                ]
                 if n_customers == 0 or n_depots == 0:
-                    raise ValueError(f"split {split}: {n_customers} customers and {n_depots} depots are on the road network "
-                                     f"of {described['pbf']} (max snap {max_snap_m:g} m): does the extract cover the city?")
+                    raise ValueError(
+                        f"split {split}: {n_customers} customers and {n_depots} depots are on the road network "
+                        f"of {described['pbf']} (max snap {max_snap_m:g} m): does the extract cover the city?"
+                    )
                 if split == SPLITS[0]:
                     _mark_incomplete(out, metric)
                 _write_split(out, split, kept, dropped, cost, metres)
                 reason = dropped["reason"].str.split(":").str[0]
                 dropped_counts[split] = {
-                    why: {kind: int(((reason == why) & (dropped["kind"] == kind)).sum()) for kind in ("customer", "depot")}
-                    for why in ("off-network", "unroutable")}
+                    why: {
+                        kind: int(((reason == why) & (dropped["kind"] == kind)).sum()) for kind in ("customer", "depot")
+                    }
+                    for why in ("off-network", "unroutable")
+                }
                 results.append(SplitResult(split, n_customers, n_depots, tuple(funnel), computed, reused))
     finally:
         if own:
             server.stop()
     section = {
-        "complete": True, "metric": "osrm", "cost_unit": "s", "distance_unit": "m", "rounding": ROUNDING,
-        "server": described, "max_snap_m": float(max_snap_m),
+        "complete": True,
+        "metric": "osrm",
+        "cost_unit": "s",
+        "distance_unit": "m",
+        "rounding": ROUNDING,
+        "server": described,
+        "max_snap_m": float(max_snap_m),
         "unroutable_policy": "drop the point with the most unroutable pairs, repeatedly, until all pairs route",
         "inputs": inputs,
-        "splits": {r.split: {"customers": r.customers, "depots": r.depots, "nodes": r.customers + r.depots,
-                             "dropped": dropped_counts[r.split],
-                             "funnel": [list(step) for step in r.funnel]} for r in results},
+        "splits": {
+            r.split: {
+                "customers": r.customers,
+                "depots": r.depots,
+                "nodes": r.customers + r.depots,
+                "dropped": dropped_counts[r.split],
+                "funnel": [list(step) for step in r.funnel],
+            }
+            for r in results
+        },
     }
     update_manifest(out, "matrices", section)
     shutil.rmtree(out / TILES, ignore_errors=True)  # all splits stored: the tiles have served
@@ -256,12 +321,20 @@ def _mark_incomplete(out: Path, metric: str) -> None:
 
     Called just before the first file is replaced, so that a build failing
     earlier (a missing or corrupt extract, no server) leaves a good dataset good."""
-    update_manifest(out, "matrices", {"complete": False, "metric": metric,
-                                      "note": "being built or interrupted: rerun `olistvrp build --stage matrices`"})
+    update_manifest(
+        out,
+        "matrices",
+        {
+            "complete": False,
+            "metric": metric,
+            "note": "being built or interrupted: rerun `olistvrp build --stage matrices`",
+        },
+    )
 
 
-def _write_split(out: Path, split: str, nodes: pd.DataFrame, dropped: pd.DataFrame, cost: np.ndarray,
-                 metres: np.ndarray | None) -> None:
+def _write_split(
+    out: Path, split: str, nodes: pd.DataFrame, dropped: pd.DataFrame, cost: np.ndarray, metres: np.ndarray | None
+) -> None:
     _write_parquet(out / f"nodes-{split}.parquet", nodes[list(NODE_COLUMNS)])
     _write_parquet(out / f"dropped-{split}.parquet", dropped[[*NODE_COLUMNS, "reason"]])
     write_npy_atomic(out / f"cost-{split}.npy", cost)
@@ -272,23 +345,40 @@ def _write_split(out: Path, split: str, nodes: pd.DataFrame, dropped: pd.DataFra
         (out / f"metres-{split}.npy").unlink(missing_ok=True)
 
 
-def _build_flying(out: Path, metric: str, pools: dict[str, pd.DataFrame], depots: pd.DataFrame,
-                  inputs: dict[str, str]) -> MatricesResult:
+def _build_flying(
+    out: Path, metric: str, pools: dict[str, pd.DataFrame], depots: pd.DataFrame, inputs: dict[str, str]
+) -> MatricesResult:
     results = []
     for split in SPLITS:
         nodes = nodes_table(pools[split], depots)
-        cost = flying_matrix(metric, nodes["lat"].to_numpy(), nodes["lng"].to_numpy(),
-                             nodes["x"].to_numpy(), nodes["y"].to_numpy())
+        cost = flying_matrix(
+            metric, nodes["lat"].to_numpy(), nodes["lng"].to_numpy(), nodes["x"].to_numpy(), nodes["y"].to_numpy()
+        )
         dropped = nodes.iloc[:0].assign(reason=pd.Series(dtype=object))
         _write_split(out, split, nodes, dropped, cost, None)
-        funnel = (("customers in pool", len(pools[split])), ("depots", len(depots)), ("nodes in the matrix", len(nodes)))
+        funnel = (
+            ("customers in pool", len(pools[split])),
+            ("depots", len(depots)),
+            ("nodes in the matrix", len(nodes)),
+        )
         results.append(SplitResult(split, len(pools[split]), len(depots), funnel))
     print(f"matrices: metric {metric}: straight-line metres, chosen explicitly (no road network)", file=sys.stderr)
     section = {
-        "complete": True, "metric": metric, "cost_unit": "m", "rounding": "round half up of float metres: floor(v + 0.5)",
-        "server": None, "inputs": inputs,
-        "splits": {r.split: {"customers": r.customers, "depots": r.depots, "nodes": r.customers + r.depots,
-                             "funnel": [list(step) for step in r.funnel]} for r in results},
+        "complete": True,
+        "metric": metric,
+        "cost_unit": "m",
+        "rounding": "round half up of float metres: floor(v + 0.5)",
+        "server": None,
+        "inputs": inputs,
+        "splits": {
+            r.split: {
+                "customers": r.customers,
+                "depots": r.depots,
+                "nodes": r.customers + r.depots,
+                "funnel": [list(step) for step in r.funnel],
+            }
+            for r in results
+        },
     }
     update_manifest(out, "matrices", section)
     plot_matrices(out, None, "m")

@@ -63,7 +63,9 @@ def profile_path(profile: str = "car", root: Path | None = None) -> Path:
     path = install_dir(root) / "osrm" / "share" / "profiles" / f"{profile}.lua"
     if not path.exists():
         available = sorted(p.stem for p in path.parent.glob("*.lua")) if path.parent.is_dir() else []
-        raise FileNotFoundError(f"OSRM profile {profile!r} not found at {path}; available: {available or 'none (run `olistvrp osrm install`)'}")
+        raise FileNotFoundError(
+            f"OSRM profile {profile!r} not found at {path}; available: {available or 'none (run `olistvrp osrm install`)'}"
+        )
     return path
 
 
@@ -83,9 +85,19 @@ def binary_version(root: Path | None = None) -> str:
 def _pip_command(target: Path) -> list[str]:
     # sys.executable, not a `pip` on PATH: works from a fresh venv whose bin/ is not on PATH.
     return [
-        sys.executable, "-m", "pip", "install", "--no-deps", "--only-binary=:all:",
-        "--python-version", "3.12", "--platform", "manylinux_2_28_x86_64",
-        "--target", str(target), f"osrm-bindings=={OSRM_VERSION}",
+        sys.executable,
+        "-m",
+        "pip",
+        "install",
+        "--no-deps",
+        "--only-binary=:all:",
+        "--python-version",
+        "3.12",
+        "--platform",
+        "manylinux_2_28_x86_64",
+        "--target",
+        str(target),
+        f"osrm-bindings=={OSRM_VERSION}",
     ]
 
 
@@ -121,7 +133,9 @@ def _check_version(root: Path | None) -> None:
     try:
         version = binary_version(root)
     except (OSError, subprocess.SubprocessError) as error:
-        raise RoadsError(f"the OSRM binaries in {bin_dir(root)} do not run ({error}); delete {install_dir(root)} and rerun `olistvrp osrm install`") from None
+        raise RoadsError(
+            f"the OSRM binaries in {bin_dir(root)} do not run ({error}); delete {install_dir(root)} and rerun `olistvrp osrm install`"
+        ) from None
     if version != f"v{OSRM_VERSION}":
         raise RoadsError(f"{bin_dir(root)}/osrm-routed --version printed {version!r}, expected v{OSRM_VERSION}")
 
@@ -140,8 +154,13 @@ class Prepared:
     pbf_name: str
 
     def describe(self) -> dict[str, str]:
-        return {"osrm_version": OSRM_VERSION, "algorithm": self.algorithm, "profile": self.profile,
-                "pbf": self.pbf_name, "pbf_sha256": self.pbf_sha256}
+        return {
+            "osrm_version": OSRM_VERSION,
+            "algorithm": self.algorithm,
+            "profile": self.profile,
+            "pbf": self.pbf_name,
+            "pbf_sha256": self.pbf_sha256,
+        }
 
 
 def check_pbf(pbf: Path) -> None:
@@ -154,15 +173,23 @@ def check_pbf(pbf: Path) -> None:
         head = handle.read(64)
     # A PBF starts with a 4-byte header length and a BlobHeader of type "OSMHeader".
     if len(head) < 16 or b"OSMHeader" not in head[4:32]:
-        raise PrepareError(f"{pbf} is not an OSM PBF file (no OSMHeader block at its start: corrupt, truncated or another format)")
+        raise PrepareError(
+            f"{pbf} is not an OSM PBF file (no OSMHeader block at its start: corrupt, truncated or another format)"
+        )
 
 
 def graphs_dir(cache: Path | None = None) -> Path:
     return (cache or cache_dir()) / "osrm" / "graphs"
 
 
-def prepare(pbf: str | os.PathLike, algorithm: str = "mld", profile: str = "car",
-            cache: Path | None = None, root: Path | None = None, progress: bool = True) -> Prepared:
+def prepare(
+    pbf: str | os.PathLike,
+    algorithm: str = "mld",
+    profile: str = "car",
+    cache: Path | None = None,
+    root: Path | None = None,
+    progress: bool = True,
+) -> Prepared:
     """osrm-extract, then partition + customize (MLD) or contract (CH); cached.
 
     `cache` holds prepared graphs (default the user cache), `root` the binaries.
@@ -185,7 +212,10 @@ def prepare(pbf: str | os.PathLike, algorithm: str = "mld", profile: str = "car"
         (work / "graph.osm.pbf").symlink_to(pbf.resolve())
         steps = [[str(binary("osrm-extract", root)), "-p", str(profile_lua), "-t", "2", "graph.osm.pbf"]]
         if algorithm == "mld":
-            steps += [[str(binary("osrm-partition", root)), "graph.osrm"], [str(binary("osrm-customize", root)), "graph.osrm"]]
+            steps += [
+                [str(binary("osrm-partition", root)), "graph.osrm"],
+                [str(binary("osrm-customize", root)), "graph.osrm"],
+            ]
         else:
             steps += [[str(binary("osrm-contract", root)), "graph.osrm"]]
         bar = tqdm(steps, desc=f"osrm prepare {pbf.name}", unit="step", file=sys.stderr, disable=not progress)
@@ -194,7 +224,9 @@ def prepare(pbf: str | os.PathLike, algorithm: str = "mld", profile: str = "car"
             result = subprocess.run(cmd, cwd=work, capture_output=True, text=True)
             if result.returncode != 0:
                 tail = "\n".join((result.stdout + result.stderr).strip().splitlines()[-8:])
-                raise PrepareError(f"{Path(cmd[0]).name} failed on {pbf} (exit {result.returncode}); is it a valid OSM extract?\n{tail}")
+                raise PrepareError(
+                    f"{Path(cmd[0]).name} failed on {pbf} (exit {result.returncode}); is it a valid OSM extract?\n{tail}"
+                )
         bar.close()
         (work / "graph.osm.pbf").unlink()
         write_json_atomic(work / "prepared.json", {**prepared.describe(), "source": str(pbf.resolve())})
@@ -243,8 +275,15 @@ class OsrmServer:
     the context is never left (e.g. a SIGTERM turned into SystemExit).
     """
 
-    def __init__(self, prepared: Prepared, port: int | None = None, max_table_size: int = DEFAULT_MAX_TABLE_SIZE,
-                 threads: int = 2, startup_timeout_s: float = 60.0, root: Path | None = None) -> None:
+    def __init__(
+        self,
+        prepared: Prepared,
+        port: int | None = None,
+        max_table_size: int = DEFAULT_MAX_TABLE_SIZE,
+        threads: int = 2,
+        startup_timeout_s: float = 60.0,
+        root: Path | None = None,
+    ) -> None:
         self.prepared = prepared
         self.requested_port = port
         self.max_table_size = int(max_table_size)
@@ -262,7 +301,7 @@ class OsrmServer:
             raise ServerError("the OSRM server is not running")
         return f"http://{HOST}:{self.port}"
 
-    def __enter__(self) -> "OsrmServer":
+    def __enter__(self) -> OsrmServer:
         self.start()
         return self
 
@@ -272,10 +311,17 @@ class OsrmServer:
     def start(self) -> None:
         if self.process is not None:
             raise ServerError("this OsrmServer is already running")
-        if not Path(str(self.prepared.base) + ".properties").exists() and not Path(str(self.prepared.base) + ".fileIndex").exists():
-            raise FileNotFoundError(f"no prepared OSRM graph at {self.prepared.base}: run `olistvrp osrm prepare` first")
+        if (
+            not Path(str(self.prepared.base) + ".properties").exists()
+            and not Path(str(self.prepared.base) + ".fileIndex").exists()
+        ):
+            raise FileNotFoundError(
+                f"no prepared OSRM graph at {self.prepared.base}: run `olistvrp osrm prepare` first"
+            )
         if self.requested_port is not None and not port_free(self.requested_port):
-            raise PortInUseError(f"port {self.requested_port} on {HOST} is already in use; pick another with --port or leave it out for a free one")
+            raise PortInUseError(
+                f"port {self.requested_port} on {HOST} is already in use; pick another with --port or leave it out for a free one"
+            )
         attempts = 1 if self.requested_port is not None else 3
         for attempt in range(attempts):
             port = self.requested_port if self.requested_port is not None else free_port()
@@ -291,21 +337,43 @@ class OsrmServer:
         stop_orphans(self.prepared.base)
         fd, log = tempfile.mkstemp(prefix="osrm-routed-", suffix=".log")
         self._log = Path(log)
-        cmd = [str(binary("osrm-routed", self.root)), "--ip", HOST, "--port", str(port),
-               "--algorithm", self.prepared.algorithm.upper(), "--max-table-size", str(self.max_table_size),
-               "--threads", str(self.threads), "--verbosity", "WARNING", str(self.prepared.base)]
+        cmd = [
+            str(binary("osrm-routed", self.root)),
+            "--ip",
+            HOST,
+            "--port",
+            str(port),
+            "--algorithm",
+            self.prepared.algorithm.upper(),
+            "--max-table-size",
+            str(self.max_table_size),
+            "--threads",
+            str(self.threads),
+            "--verbosity",
+            "WARNING",
+            str(self.prepared.base),
+        ]
         with os.fdopen(fd, "w") as handle:
             # Own process group: a Ctrl-C in the terminal reaches Python, which stops it in order.
-            self.process = subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                            start_new_session=True)
+            self.process = subprocess.Popen(
+                cmd, stdout=handle, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True
+            )
         self.port = port
         atexit.register(self.stop)
         # Its own session keeps it alive when the owner is SIGKILLed (atexit never runs then):
         # the pid file lets the next start find and stop such an orphan.
         self._pid_file = _pid_file(self.prepared.base, self.process.pid)
-        write_json_atomic(self._pid_file, {"pid": self.process.pid, "start": _start_ticks(self.process.pid),
-                                           "owner": os.getpid(), "owner_start": _start_ticks(os.getpid()),
-                                           "base": str(self.prepared.base), "log": str(self._log)})
+        write_json_atomic(
+            self._pid_file,
+            {
+                "pid": self.process.pid,
+                "start": _start_ticks(self.process.pid),
+                "owner": os.getpid(),
+                "owner_start": _start_ticks(os.getpid()),
+                "base": str(self.prepared.base),
+                "log": str(self._log),
+            },
+        )
         try:
             self._wait_healthy()
         except BaseException:
@@ -317,7 +385,9 @@ class OsrmServer:
         probe = f"http://{HOST}:{self.port}/nearest/v1/driving/0,0"
         while True:
             if self.process is not None and self.process.poll() is not None:
-                raise ServerError(f"osrm-routed exited with status {self.process.returncode} while starting on port {self.port}: {self.log_tail()}")
+                raise ServerError(
+                    f"osrm-routed exited with status {self.process.returncode} while starting on port {self.port}: {self.log_tail()}"
+                )
             try:
                 response = requests.get(probe, timeout=2)
                 if "code" in response.json():  # any OSRM answer, even an error code, means it serves
@@ -325,7 +395,9 @@ class OsrmServer:
             except (requests.RequestException, ValueError):
                 pass
             if time.monotonic() > deadline:
-                raise ServerError(f"osrm-routed did not answer on port {self.port} within {self.startup_timeout_s:.0f} s: {self.log_tail()}")
+                raise ServerError(
+                    f"osrm-routed did not answer on port {self.port} within {self.startup_timeout_s:.0f} s: {self.log_tail()}"
+                )
             time.sleep(0.05)
 
     def log_tail(self, lines: int = 6) -> str:
@@ -359,7 +431,6 @@ class OsrmServer:
         if self._log is not None:
             self._log.unlink(missing_ok=True)
             self._log = None
-
 
 
 # -- orphans -------------------------------------------------------------------------
@@ -403,8 +474,10 @@ def stop_orphans(base: Path) -> list[int]:
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(pid, signal.SIGKILL)
             stopped.append(pid)
-            print(f"osrm: stopped osrm-routed (pid {pid}) left running by a killed run (owner pid {owner})",
-                  file=sys.stderr)
+            print(
+                f"osrm: stopped osrm-routed (pid {pid}) left running by a killed run (owner pid {owner})",
+                file=sys.stderr,
+            )
         if record.get("log"):
             Path(record["log"]).unlink(missing_ok=True)
         record_path.unlink(missing_ok=True)

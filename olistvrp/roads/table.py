@@ -15,9 +15,9 @@ from __future__ import annotations
 import hashlib
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import requests
@@ -67,8 +67,9 @@ class TableClient:
     with exponential backoff (backoff_s, 2*backoff_s, ...); then OsrmUnavailable.
     """
 
-    def __init__(self, url: str, timeout_s: float = 120.0, retries: int = 3, backoff_s: float = 0.25,
-                 profile: str = "driving") -> None:
+    def __init__(
+        self, url: str, timeout_s: float = 120.0, retries: int = 3, backoff_s: float = 0.25, profile: str = "driving"
+    ) -> None:
         self.url = url.rstrip("/")
         self.timeout_s = timeout_s
         self.retries = retries
@@ -79,7 +80,7 @@ class TableClient:
     def close(self) -> None:
         self.session.close()
 
-    def __enter__(self) -> "TableClient":
+    def __enter__(self) -> TableClient:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -101,9 +102,15 @@ class TableClient:
             try:
                 payload = response.json()
             except ValueError:
-                raise OsrmRequestError(f"{self.url} answered HTTP {response.status_code} with non-JSON: {response.text[:200]!r}") from None
+                raise OsrmRequestError(
+                    f"{self.url} answered HTTP {response.status_code} with non-JSON: {response.text[:200]!r}"
+                ) from None
             if payload.get("code") not in accept:
-                hint = " (a tile larger than the server's --max-table-size? lower --tile-size)" if payload.get("code") == "TooBig" else ""
+                hint = (
+                    " (a tile larger than the server's --max-table-size? lower --tile-size)"
+                    if payload.get("code") == "TooBig"
+                    else ""
+                )
                 raise OsrmRequestError(f"{self.url} answered {payload.get('code')}: {payload.get('message', '')}{hint}")
             return payload
         raise OsrmUnavailable(f"OSRM server at {self.url} did not answer after {self.retries + 1} tries ({last})")
@@ -134,7 +141,9 @@ class TableClient:
     def route_duration(self, a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
         """(duration s, distance m) of one Route query from a to b ((lng, lat) each), NaN if none: the slow way."""
         path = f"/route/v1/{self.profile}/{a[0]:.6f},{a[1]:.6f};{b[0]:.6f},{b[1]:.6f}"
-        payload = self._get(path, {"overview": "false", "steps": "false", "generate_hints": "false"}, accept=("Ok", "NoRoute"))
+        payload = self._get(
+            path, {"overview": "false", "steps": "false", "generate_hints": "false"}, accept=("Ok", "NoRoute")
+        )
         if payload["code"] == "NoRoute":
             return float("nan"), float("nan")  # as Table's null
         route = payload["routes"][0]
@@ -148,8 +157,8 @@ class TableClient:
         points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         out = np.empty(len(points))
         for start in range(0, len(points), chunk):
-            part = points[start:start + chunk]
-            out[start:start + len(part)] = self.table(part, points[:1]).source_snap_m
+            part = points[start : start + chunk]
+            out[start : start + len(part)] = self.table(part, points[:1]).source_snap_m
         return out
 
 
@@ -160,8 +169,9 @@ def points_key(points: np.ndarray, tile: int, extra: str = "") -> str:
     return digest.hexdigest()[:16]
 
 
-def _stored_tile(tile_path: Path | None, snap_path: Path | None,
-                 shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray] | None:
+def _stored_tile(
+    tile_path: Path | None, snap_path: Path | None, shape: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray] | None:
     """A finished tile and its row snaps, or None to compute it: absent, or damaged (then said and
     removed; tiles are a cache, so recomputing loses nothing)."""
     if tile_path is None or not tile_path.exists() or not snap_path.exists():
@@ -172,17 +182,27 @@ def _stored_tile(tile_path: Path | None, snap_path: Path | None,
         if block.shape != (2, *shape) or snaps.shape != (shape[0],):
             raise ValueError(f"shapes {block.shape} and {snaps.shape}, expected {(2, *shape)} and {(shape[0],)}")
     except Exception as error:  # truncated or overwritten files: ValueError, EOFError, OSError
-        print(f"matrices: {tile_path} or {snap_path.name} is damaged ({type(error).__name__}: {error}); "
-              "recomputing that tile", file=sys.stderr)
+        print(
+            f"matrices: {tile_path} or {snap_path.name} is damaged ({type(error).__name__}: {error}); "
+            "recomputing that tile",
+            file=sys.stderr,
+        )
         tile_path.unlink(missing_ok=True)
         snap_path.unlink(missing_ok=True)
         return None
     return block, snaps
 
 
-def full_matrix(client: TableClient, points: np.ndarray, tile: int = 500, tile_dir: Path | None = None,
-                key_extra: str = "", progress: bool = True, desc: str = "table tiles",
-                on_tile: Callable[[int, int], None] | None = None) -> Matrix:
+def full_matrix(
+    client: TableClient,
+    points: np.ndarray,
+    tile: int = 500,
+    tile_dir: Path | None = None,
+    key_extra: str = "",
+    progress: bool = True,
+    desc: str = "table tiles",
+    on_tile: Callable[[int, int], None] | None = None,
+) -> Matrix:
     """The (n, n) matrix over `points` ((n, 2) lng, lat) in tile x tile blocks.
 
     `tile_dir` keeps finished blocks (`<key>/tile-<i>-<j>.npy`, shape (2, bi, bj)
@@ -231,5 +251,3 @@ def full_matrix(client: TableClient, points: np.ndarray, tile: int = 500, tile_d
     finally:
         bar.close()
     return Matrix(durations, distances, snap, total, computed, reused)
-
-

@@ -43,19 +43,29 @@ def subset(src: Path, dest: Path) -> dict[str, int]:
     orders = t["orders"][t["orders"]["customer_id"].isin(set(customers["customer_id"]))]
     items = t["order_items"][t["order_items"]["order_id"].isin(set(orders["order_id"]))]
     products = t["products"][t["products"]["product_id"].isin(set(items["product_id"]))]
-    sellers = t["sellers"][t["sellers"]["seller_id"].isin(set(items["seller_id"]))
-                           | t["sellers"]["seller_zip_code_prefix"].isin(prefixes)]
+    sellers = t["sellers"][
+        t["sellers"]["seller_id"].isin(set(items["seller_id"])) | t["sellers"]["seller_zip_code_prefix"].isin(prefixes)
+    ]
     customers = customers[customers["customer_id"].isin(set(orders["customer_id"]))]
     keep = set(customers["customer_zip_code_prefix"]) | set(sellers["seller_zip_code_prefix"])
     geo = geo[geo["geolocation_zip_code_prefix"].isin(keep)]
-    out = {"customers": customers, "geolocation": geo, "order_items": items, "orders": orders,
-           "products": products, "sellers": sellers}
+    out = {
+        "customers": customers,
+        "geolocation": geo,
+        "order_items": items,
+        "orders": orders,
+        "products": products,
+        "sellers": sellers,
+    }
     dest.mkdir(parents=True, exist_ok=True)
     for name, frame in out.items():
         _write(frame, dest / f"olist_{name}_dataset.csv.gz")
     translation = src / "product_category_name_translation.csv"
     if translation.exists():
-        _write(pd.read_csv(translation, dtype=str, keep_default_na=False), dest / "product_category_name_translation.csv.gz")
+        _write(
+            pd.read_csv(translation, dtype=str, keep_default_na=False),
+            dest / "product_category_name_translation.csv.gz",
+        )
     return {name: len(frame) for name, frame in out.items()}
 
 

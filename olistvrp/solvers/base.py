@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import importlib
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 from olistvrp.core.instance import Instance, Solution, check_solution
 from olistvrp.core.registry import Registry, SolverFacts, Unavailable
@@ -100,7 +101,7 @@ class SolveResult:
         }
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "SolveResult":
+    def from_dict(cls, data: Mapping[str, Any]) -> SolveResult:
         routes = data["routes"]
         return cls(
             solution=Solution(tuple(tuple(r) for r in routes)) if routes is not None else None,
@@ -208,14 +209,25 @@ def budget_tolerance_s(budget_s: float) -> float:
     return max(BUDGET_TOLERANCE_S, BUDGET_TOLERANCE_SHARE * float(budget_s))
 
 
-def register_solver(name: str, target: str | Callable[..., SolverRun], *, answers_budgets: bool = False,
-                    complete_pipeline: bool = False, start_use: str = "best", replace: bool = False) -> None:
+def register_solver(
+    name: str,
+    target: str | Callable[..., SolverRun],
+    *,
+    answers_budgets: bool = False,
+    complete_pipeline: bool = False,
+    start_use: str = "best",
+    replace: bool = False,
+) -> None:
     """Register an adapter `(instance, time_s, initial_solutions, seed, **options) -> SolverRun` as `name`,
     given as `"module:callable"` or as the callable, with its facts (SolverFacts). A name already
     taken needs `replace=True`."""
-    SOLVERS.register(name, target, SolverFacts(bool(answers_budgets), bool(complete_pipeline), start_use),
-                     replace=replace,
-                     source="register_solver")
+    SOLVERS.register(
+        name,
+        target,
+        SolverFacts(bool(answers_budgets), bool(complete_pipeline), start_use),
+        replace=replace,
+        source="register_solver",
+    )
 
 
 def get_solver(name: str) -> Callable[..., SolverRun]:
@@ -338,6 +350,6 @@ def solve(
 def _version_of(solver: str) -> str:
     module_name = SOLVERS[solver].partition(":")[0]
     try:
-        return str(getattr(importlib.import_module(module_name), "version")())
+        return str(importlib.import_module(module_name).version())
     except Exception:
         return "unknown"

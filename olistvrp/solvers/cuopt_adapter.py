@@ -11,7 +11,8 @@ import importlib.metadata
 import shutil
 import subprocess
 import time
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -40,8 +41,9 @@ def version() -> str:
     return "cuopt (not installed)"
 
 
-def run(instance: Instance, time_s: float, initial_solutions: Sequence[Solution] = (), seed: int = 0,
-        **options: Any) -> SolverRun:
+def run(
+    instance: Instance, time_s: float, initial_solutions: Sequence[Solution] = (), seed: int = 0, **options: Any
+) -> SolverRun:
     import cudf
     from cuopt import routing
 
@@ -50,7 +52,8 @@ def run(instance: Instance, time_s: float, initial_solutions: Sequence[Solution]
     model = routing.DataModel(n, int(instance.fleet), n - 1)
     model.add_cost_matrix(cudf.DataFrame(np.asarray(instance.cost, dtype=np.float32)))
     model.add_capacity_dimension(
-        "load", cudf.Series(instance.demand[1:].astype(np.int32)),
+        "load",
+        cudf.Series(instance.demand[1:].astype(np.int32)),
         cudf.Series(np.full(instance.fleet, instance.capacity, dtype=np.int32)),
     )
     model.set_order_locations(cudf.Series(np.arange(1, n, dtype=np.int32)))
@@ -60,12 +63,17 @@ def run(instance: Instance, time_s: float, initial_solutions: Sequence[Solution]
     end = time.perf_counter()
     notes = ["cuopt adapter: initial solutions are not passed to cuOpt"] if initial_solutions else []
     if answer.get_status() != 0:
-        return SolverRun(None, None, (), version(), {"status": int(answer.get_status())},
-                         tuple(notes) + (f"cuopt status {answer.get_status()}",))
+        return SolverRun(
+            None,
+            None,
+            (),
+            version(),
+            {"status": int(answer.get_status())},
+            tuple(notes) + (f"cuopt status {answer.get_status()}",),
+        )
     table = answer.get_route().to_pandas()
     routes = []
     for _, group in table.groupby("truck_id", sort=True):
         routes.append(tuple(int(loc) for loc in group["location"] if int(loc) != 0))
     cost = float(answer.get_total_objective())
-    return SolverRun(Solution(tuple(routes)), cost, ((end - start, cost),), version(),
-                     {"status": 0}, tuple(notes))
+    return SolverRun(Solution(tuple(routes)), cost, ((end - start, cost),), version(), {"status": 0}, tuple(notes))

@@ -29,7 +29,8 @@ import importlib.metadata
 import os
 import re
 import time
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -153,10 +154,20 @@ def run(
         w0, c0 = time.perf_counter(), time.process_time()
         try:
             result = _hgs.solve_cvrp_dist_mtx(
-                cost, demand, float(instance.capacity), x_coords=xs, y_coords=ys,
-                num_vehicles=int(instance.fleet), initial_solutions=seeds or None,
-                extract_all_feasible=sliced, verbose=True, log_callback=on_line,
-                timeLimit=max(cpu_limit, 1e-3), seed=int(seed) + len(slices), mu=slice_mu, nbIterTraces=1,
+                cost,
+                demand,
+                float(instance.capacity),
+                x_coords=xs,
+                y_coords=ys,
+                num_vehicles=int(instance.fleet),
+                initial_solutions=seeds or None,
+                extract_all_feasible=sliced,
+                verbose=True,
+                log_callback=on_line,
+                timeLimit=max(cpu_limit, 1e-3),
+                seed=int(seed) + len(slices),
+                mu=slice_mu,
+                nbIterTraces=1,
             )
         except RuntimeError as exc:  # "found no feasible solution" within the time
             notes.append(f"hgs slice {len(slices)}: {exc}")
@@ -180,8 +191,13 @@ def run(
         match = _LINE.match(line)
         if match and int(match.group(1)) > 0:
             trace.append((t, float(match.group(2))))
-    extra = {"mu": mu, "n_seeds": len(initial_solutions), "cpu_s": round(cpu_s, 6), "slices": slices,
-             "log_lines": len(stamped)}
+    extra = {
+        "mu": mu,
+        "n_seeds": len(initial_solutions),
+        "cpu_s": round(cpu_s, 6),
+        "slices": slices,
+        "log_lines": len(stamped),
+    }
     if best is None:
         return SolverRun(None, None, tuple(trace), version(), extra, tuple(notes))
     trace.append((end - start, float(best.cost)))

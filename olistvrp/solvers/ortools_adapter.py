@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import importlib.metadata
 import time
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 from olistvrp.core.instance import Instance, Solution
 from olistvrp.solvers.base import SolverRun
@@ -98,8 +99,14 @@ def run(
     end = time.perf_counter()
     status = int(routing.status())
     if assignment is None:
-        return SolverRun(None, None, tuple(trace), version(), {"status": status},
-                         tuple(notes) + (f"ortools found no solution (status {status})",))
+        return SolverRun(
+            None,
+            None,
+            tuple(trace),
+            version(),
+            {"status": status},
+            tuple(notes) + (f"ortools found no solution (status {status})",),
+        )
     solution = _routes(routing, manager, assignment, n_vehicles)
     cost = float(assignment.ObjectiveValue())
     trace.append((end - start, cost))

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import importlib.metadata
 import time
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pyvrp as _pyvrp
@@ -62,9 +63,7 @@ def run(
     # bound (never earlier than the truth).
     runtimes = np.asarray(result.stats.runtimes, dtype=np.float64)
     ends = (end - start) - (runtimes.sum() - np.cumsum(runtimes))
-    trace = [
-        (float(t), float(d.best_cost)) for t, d in zip(ends, result.stats.data) if d.best_feas
-    ]
+    trace = [(float(t), float(d.best_cost)) for t, d in zip(ends, result.stats.data, strict=False) if d.best_feas]
     if init is not None and init.is_feasible():
         trace.insert(0, (0.0, float(init.distance())))
     feasible = best.is_feasible() and best.is_complete()

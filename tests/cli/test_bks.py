@@ -8,12 +8,12 @@ from pathlib import Path
 import pytest
 
 import olistvrp
-from olistvrp.instances import best_known as bk
 from olistvrp.cli import main
+from olistvrp.core.instance import check_solution
 from olistvrp.evaluation.stats import read_best_known
 from olistvrp.formats.cvrplib import read_cvrplib_solution
 from olistvrp.formats.earli_pickle import write_pickle
-from olistvrp.core.instance import check_solution
+from olistvrp.instances import best_known as bk
 from olistvrp.instances.verify import verify_dataset
 
 
@@ -83,8 +83,24 @@ def test_published_costs_by_index_by_name_and_in_order(tmp_path: Path, small_ins
 def test_bks_on_a_published_pickle_merges_its_csv(tmp_path: Path, small_instance, capsys) -> None:
     pkl = write_pickle(tmp_path / "test_n20.pkl", [small_instance])
     (tmp_path / "bks.csv").write_text("cost\n1\n")  # unbeatable: stays the best-known cost
-    assert main(["bks", str(pkl), "--split", "all", "--budget", "0.1", "--solver", "pyvrp",
-                 "--published", str(tmp_path / "bks.csv"), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "bks",
+                str(pkl),
+                "--split",
+                "all",
+                "--budget",
+                "0.1",
+                "--solver",
+                "pyvrp",
+                "--published",
+                str(tmp_path / "bks.csv"),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     table = bk.read_table(tmp_path / "test_n20-best-known" / bk.TABLE)
     assert table["test_n20-0000"].source == "published" and table["test_n20-0000"].cost == 1
     assert "1 published costs" in capsys.readouterr().out
@@ -95,8 +111,29 @@ def test_evaluate_reads_the_datasets_reference_results(dataset: Path, tmp_path: 
 
     assert main(["bks", str(dataset), "--budget", "0.2", "--solver", "pyvrp", "--limit", "1", "--no-progress"]) == 0
     out = tmp_path / "results.parquet"
-    assert main(["evaluate", "--dataset", str(dataset), "--solvers", "pyvrp", "--initializers", "random",
-                 "--budgets", "0.05", "--limit", "1", "--workers", "1", "--out", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "evaluate",
+                "--dataset",
+                str(dataset),
+                "--solvers",
+                "pyvrp",
+                "--initializers",
+                "random",
+                "--budgets",
+                "0.05",
+                "--limit",
+                "1",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     assert "best-known costs from" in capsys.readouterr().err
     df, meta = read_results(out)
     table = bk.read_table(dataset / bk.FOLDER / bk.TABLE)

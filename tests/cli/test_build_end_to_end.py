@@ -33,9 +33,31 @@ def test_centro_extract_builds_size_20_with_osrm(olist_dir, centro_pbf, tmp_path
     osrm.install(quiet=True)  # a no-op after `make setup`; the build prepares the graph in the user cache
     out = tmp_path / "sp"
     # About 90 orders of the sample snap onto the centro extract: even splits leave ~30 per split.
-    code = main(["build", "--city", "sao-paulo", "--raw-dir", str(olist_dir), "--osm", str(centro_pbf),
-                 "--split-fractions", "0.34,0.33,0.33", "--sizes", "20", "--n-train", "3", "--n-val", "2",
-                 "--n-test", "3", "--seed", "0", "--out", str(out)])
+    code = main(
+        [
+            "build",
+            "--city",
+            "sao-paulo",
+            "--raw-dir",
+            str(olist_dir),
+            "--osm",
+            str(centro_pbf),
+            "--split-fractions",
+            "0.34,0.33,0.33",
+            "--sizes",
+            "20",
+            "--n-train",
+            "3",
+            "--n-val",
+            "2",
+            "--n-test",
+            "3",
+            "--seed",
+            "0",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     _check(out, [20], {"train": 3, "val": 2, "test": 3}, "s")
 
@@ -44,16 +66,36 @@ def test_centro_extract_builds_size_20_with_osrm(olist_dir, centro_pbf, tmp_path
 @pytest.mark.slow
 def test_haversine_box_builds_sizes_100_and_200(olist_dir, tmp_path):
     out = tmp_path / "sp"
-    code = main(["build", "--city", "sao-paulo", "--raw-dir", str(olist_dir), "--metric", "haversine",
-                 "--sizes", "100,200", "--n-train", "2", "--n-val", "2", "--n-test", "2", "--seed", "0",
-                 "--out", str(out)])
+    code = main(
+        [
+            "build",
+            "--city",
+            "sao-paulo",
+            "--raw-dir",
+            str(olist_dir),
+            "--metric",
+            "haversine",
+            "--sizes",
+            "100,200",
+            "--n-train",
+            "2",
+            "--n-val",
+            "2",
+            "--n-test",
+            "2",
+            "--seed",
+            "0",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     _check(out, [100, 200], {"train": 2, "val": 2, "test": 2}, "m")
 
 
 def _no_location_twice(insts) -> None:
     for inst in insts:
-        assert len(set(zip(inst.lat.tolist(), inst.lng.tolist()))) == inst.size, inst.name
+        assert len(set(zip(inst.lat.tolist(), inst.lng.tolist(), strict=False))) == inst.size, inst.name
 
 
 def _costs_match_route_queries(insts, pbf, pairs_per_instance: int = 15) -> int:
@@ -85,9 +127,33 @@ def test_centro_geolocation_pool_builds_size_200_matching_route_queries(olist_di
     osrm.install(quiet=True)
     out = tmp_path / "sp-geo"
     extra = data_root / "olist-full-partial" / "olist_geolocation_first_per_zip_prefix.csv.gz"
-    code = main(["build", "--city", "sao-paulo", "--locations", "geolocation", "--raw-dir", str(olist_dir),
-                 "--geolocation", str(extra), "--osm", str(centro_pbf), "--split-fractions", "0.4,0.3,0.3",
-                 "--sizes", "200", "--n-train", "2", "--n-val", "2", "--n-test", "2", "--out", str(out)])
+    code = main(
+        [
+            "build",
+            "--city",
+            "sao-paulo",
+            "--locations",
+            "geolocation",
+            "--raw-dir",
+            str(olist_dir),
+            "--geolocation",
+            str(extra),
+            "--osm",
+            str(centro_pbf),
+            "--split-fractions",
+            "0.4,0.3,0.3",
+            "--sizes",
+            "200",
+            "--n-train",
+            "2",
+            "--n-val",
+            "2",
+            "--n-test",
+            "2",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     _check(out, [200], {"train": 2, "val": 2, "test": 2}, "s")
     insts = [i for s in ("train", "val", "test") for i in olistvrp.load(out / f"instances-{s}-n200.npz")]
@@ -101,13 +167,26 @@ def _user_files(olist_dir, folder, n: int = 400):
     geo = pd.read_csv(olist_dir / "olist_geolocation_dataset.csv")
     lat, lng = geo["geolocation_lat"], geo["geolocation_lng"]
     dense = geo[(lng > -46.671) & (lng < -46.597) & (lat > -23.587) & (lat < -23.517)]
-    dense = dense.drop_duplicates(["geolocation_lat", "geolocation_lng"]).sort_values(["geolocation_lat", "geolocation_lng"])
+    dense = dense.drop_duplicates(["geolocation_lat", "geolocation_lng"]).sort_values(
+        ["geolocation_lat", "geolocation_lng"]
+    )
     rng = np.random.default_rng(1)
     picked = dense.iloc[rng.permutation(len(dense))[: n + 3]]
-    orders = pd.DataFrame({"order_id": [f"shop-{k:05d}" for k in range(n)], "lat": picked["geolocation_lat"].to_numpy()[:n],
-                           "lng": picked["geolocation_lng"].to_numpy()[:n], "demand": rng.integers(200, 40_000, n)})
-    depots = pd.DataFrame({"depot_id": ["hub-a", "hub-b", "hub-c"], "lat": picked["geolocation_lat"].to_numpy()[n:],
-                           "lng": picked["geolocation_lng"].to_numpy()[n:]})
+    orders = pd.DataFrame(
+        {
+            "order_id": [f"shop-{k:05d}" for k in range(n)],
+            "lat": picked["geolocation_lat"].to_numpy()[:n],
+            "lng": picked["geolocation_lng"].to_numpy()[:n],
+            "demand": rng.integers(200, 40_000, n),
+        }
+    )
+    depots = pd.DataFrame(
+        {
+            "depot_id": ["hub-a", "hub-b", "hub-c"],
+            "lat": picked["geolocation_lat"].to_numpy()[n:],
+            "lng": picked["geolocation_lng"].to_numpy()[n:],
+        }
+    )
     folder.mkdir()
     orders.to_csv(folder / "orders.csv", index=False)
     depots.to_parquet(folder / "depots.parquet", index=False)
@@ -123,9 +202,29 @@ def test_user_orders_become_size_50_osrm_instances_in_one_command(olist_dir, cen
     osrm.install(quiet=True)
     orders, orders_csv, depots_pq = _user_files(olist_dir, tmp_path / "mine")
     out = tmp_path / "built"
-    code = main(["build", "--orders", str(orders_csv), "--depots", str(depots_pq), "--osm", str(centro_pbf),
-                 "--split-fractions", "0.5,0.25,0.25", "--sizes", "50", "--n-train", "3", "--n-val", "2",
-                 "--n-test", "2", "--out", str(out)])
+    code = main(
+        [
+            "build",
+            "--orders",
+            str(orders_csv),
+            "--depots",
+            str(depots_pq),
+            "--osm",
+            str(centro_pbf),
+            "--split-fractions",
+            "0.5,0.25,0.25",
+            "--sizes",
+            "50",
+            "--n-train",
+            "3",
+            "--n-val",
+            "2",
+            "--n-test",
+            "2",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     ids = set(orders["order_id"])
     for split in ("train", "val", "test"):
@@ -141,8 +240,24 @@ def test_user_orders_become_size_50_osrm_instances_in_one_command(olist_dir, cen
     # The same file without `lat`: refused, naming file and column; nothing is written.
     orders.drop(columns="lat").to_csv(tmp_path / "mine" / "no_lat.csv", index=False)
     refused = tmp_path / "refused"
-    assert main(["build", "--orders", str(tmp_path / "mine" / "no_lat.csv"), "--depots", str(depots_pq),
-                 "--osm", str(centro_pbf), "--sizes", "50", "--out", str(refused)]) == 2
+    assert (
+        main(
+            [
+                "build",
+                "--orders",
+                str(tmp_path / "mine" / "no_lat.csv"),
+                "--depots",
+                str(depots_pq),
+                "--osm",
+                str(centro_pbf),
+                "--sizes",
+                "50",
+                "--out",
+                str(refused),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "no_lat.csv: column 'lat': missing required column" in err
     assert not refused.exists()

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from olistvrp.core import paths
 from olistvrp.cli import main
+from olistvrp.core import paths
 from olistvrp.evaluation.store import read_results
 from olistvrp.instances.verify import verify_dataset
 
@@ -19,9 +19,28 @@ def test_demo_without_data_uses_the_embedded_sample(tmp_path, monkeypatch, capsy
     monkeypatch.delenv("OLISTVRP_DATA", raising=False)
     monkeypatch.setattr(paths, "cache_dir", lambda: tmp_path / "empty-cache")  # nothing fetched
     out, ds = tmp_path / "reports", tmp_path / "ds"
-    code = main(["demo", "--out", str(out), "--dataset-dir", str(ds), "--solvers", "pyvrp",
-                 "--initializers", "random", "--budgets", "0.05", "--instances", "2", "--workers", "1",
-                 "--synth-solvers", "none", "--no-progress"])
+    code = main(
+        [
+            "demo",
+            "--out",
+            str(out),
+            "--dataset-dir",
+            str(ds),
+            "--solvers",
+            "pyvrp",
+            "--initializers",
+            "random",
+            "--budgets",
+            "0.05",
+            "--instances",
+            "2",
+            "--workers",
+            "1",
+            "--synth-solvers",
+            "none",
+            "--no-progress",
+        ]
+    )
     printed = capsys.readouterr().out
     assert code == 0
     assert "data: embedded sample" in printed and "CC BY-NC-SA 4.0" in printed and "ODbL" in printed

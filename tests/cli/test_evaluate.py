@@ -20,9 +20,27 @@ def test_a_raising_initializer_exits_non_zero_and_the_rerun_retries_its_rows(tmp
     write_native(tmp_path / "ds", [make_random_instance(8, s) for s in range(2)])
     bad = tmp_path / "bad.pt"
     bad.write_text("not a checkpoint")
-    cmd = [sys.executable, "-m", "olistvrp", "evaluate", "--dataset", str(tmp_path / "ds"), "--solvers", "pyvrp",
-           "--initializers", "earli,random", "--budgets", "0.2", "--seeds", "1", "--workers", "1",
-           "--out", str(tmp_path / "r.parquet"), "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "olistvrp",
+        "evaluate",
+        "--dataset",
+        str(tmp_path / "ds"),
+        "--solvers",
+        "pyvrp",
+        "--initializers",
+        "earli,random",
+        "--budgets",
+        "0.2",
+        "--seeds",
+        "1",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path / "r.parquet"),
+        "--no-progress",
+    ]
     env = {k: v for k, v in os.environ.items() if k != "OLISTVRP_EARLI_CHECKPOINT"}
     first = subprocess.run(cmd, capture_output=True, text=True, env={**env, "OLISTVRP_EARLI_CHECKPOINT": str(bad)})
     assert first.returncode == 1, first.stderr
@@ -42,11 +60,32 @@ def test_failed_rows_of_another_grid_do_not_fail_this_command(tmp_path):
     write_native(tmp_path / "ds", [make_random_instance(8, 0)])
     bad = tmp_path / "bad.pt"
     bad.write_text("not a checkpoint")
-    base = [sys.executable, "-m", "olistvrp", "evaluate", "--dataset", str(tmp_path / "ds"), "--solvers", "pyvrp",
-            "--budgets", "0.2", "--seeds", "1", "--workers", "1", "--out", str(tmp_path / "r.parquet"), "--no-progress"]
+    base = [
+        sys.executable,
+        "-m",
+        "olistvrp",
+        "evaluate",
+        "--dataset",
+        str(tmp_path / "ds"),
+        "--solvers",
+        "pyvrp",
+        "--budgets",
+        "0.2",
+        "--seeds",
+        "1",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path / "r.parquet"),
+        "--no-progress",
+    ]
     env = {k: v for k, v in os.environ.items() if k != "OLISTVRP_EARLI_CHECKPOINT"}
-    failing = subprocess.run([*base, "--initializers", "earli"], capture_output=True, text=True,
-                             env={**env, "OLISTVRP_EARLI_CHECKPOINT": str(bad)})
+    failing = subprocess.run(
+        [*base, "--initializers", "earli"],
+        capture_output=True,
+        text=True,
+        env={**env, "OLISTVRP_EARLI_CHECKPOINT": str(bad)},
+    )
     assert failing.returncode == 1, failing.stderr
     other = subprocess.run([*base, "--initializers", "random"], capture_output=True, text=True, env=env)
     assert other.returncode == 0, other.stderr

@@ -13,7 +13,7 @@ def test_export_vrplib_pickle_native_round_trips(tmp_path):
     assert olistvrp.load(tmp_path / "nat") == original
     assert main(["export", "--format", "pickle", str(src), str(tmp_path / "pkl")]) == 0
     back = olistvrp.load(tmp_path / "pkl" / "test-n20.pkl") + olistvrp.load(tmp_path / "pkl" / "test-n25.pkl")
-    for a, b in zip(original, back):
+    for a, b in zip(original, back, strict=False):
         assert set(instance_differences(a, b)) <= {"name", "city", "split", "cost_unit", "seed", "provenance"}
 
 

@@ -6,8 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from olistvrp.cli import CommandError
-from olistvrp.cli import fetch
+from olistvrp.cli import CommandError, fetch
 from olistvrp.etl.raw import read_raw
 from tests.local_http import Behaviour, closed_port, serve
 from tests.olist_tables import N_ORDERS, zip_bytes
@@ -34,8 +33,16 @@ def test_fetch_over_http_unpacks_the_tables(tmp_path: Path, capsys: pytest.Captu
     state = Behaviour(files={"/brazilian-ecommerce.zip": data})
     dest = tmp_path / "olist"
     with serve(state) as url:
-        args = _args(["--dest", str(dest), "--url", f"{url}/brazilian-ecommerce.zip",
-                      "--sha256", hashlib.sha256(data).hexdigest()])
+        args = _args(
+            [
+                "--dest",
+                str(dest),
+                "--url",
+                f"{url}/brazilian-ecommerce.zip",
+                "--sha256",
+                hashlib.sha256(data).hexdigest(),
+            ]
+        )
         assert args.func(args) == 0
         assert "--raw-dir" in capsys.readouterr().out
         raw = read_raw(dest)
@@ -49,7 +56,9 @@ def test_fetch_over_http_unpacks_the_tables(tmp_path: Path, capsys: pytest.Captu
 
 
 def test_fetch_offline_says_how_to_pass_raw_dir(tmp_path: Path) -> None:
-    args = _args(["--dest", str(tmp_path / "olist"), "--url", f"http://127.0.0.1:{closed_port()}/x.zip", "--timeout", "1"])
+    args = _args(
+        ["--dest", str(tmp_path / "olist"), "--url", f"http://127.0.0.1:{closed_port()}/x.zip", "--timeout", "1"]
+    )
     with pytest.raises(CommandError) as error:
         args.func(args)
     message = str(error.value)

@@ -14,27 +14,54 @@ SPLITS = ("train", "val", "test")
 
 def _write_matrices_stage(folder, n_customers=(60, 40, 45), n_depots=5, seed=0):
     rng = np.random.default_rng(seed)
-    for split, nc in zip(SPLITS, n_customers):
+    for split, nc in zip(SPLITS, n_customers, strict=False):
         m = nc + n_depots
         xy = rng.random((m, 2)) * 8000
         cost = np.rint(np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1)) / 8 * (1 + 0.2 * rng.random((m, m))))
         np.fill_diagonal(cost, 0)
         kind = ["customer"] * nc + ["depot"] * n_depots
         ids = [f"{split}-order-{i:03d}" for i in range(nc)] + [f"seller-{i:02d}" for i in range(n_depots)]
-        pd.DataFrame({
-            "kind": kind, "id": ids, "lat": -23.55 + xy[:, 1] / 110574, "lng": -46.63 + xy[:, 0] / 102000,
-            "x": xy[:, 0], "y": xy[:, 1],
-            "demand": np.concatenate([rng.integers(500, 60_000, nc), np.zeros(n_depots, dtype=np.int64)]),
-            "snap_m": np.zeros(m),
-        }).to_parquet(folder / f"nodes-{split}.parquet")
+        pd.DataFrame(
+            {
+                "kind": kind,
+                "id": ids,
+                "lat": -23.55 + xy[:, 1] / 110574,
+                "lng": -46.63 + xy[:, 0] / 102000,
+                "x": xy[:, 0],
+                "y": xy[:, 1],
+                "demand": np.concatenate([rng.integers(500, 60_000, nc), np.zeros(n_depots, dtype=np.int64)]),
+                "snap_m": np.zeros(m),
+            }
+        ).to_parquet(folder / f"nodes-{split}.parquet")
         np.save(folder / f"cost-{split}.npy", cost.astype(np.int32))
-    (folder / "manifest.json").write_text(json.dumps({
-        "pools": {"parameters": {"city": {"name": "sao-paulo"}}}, "matrices": {"cost_unit": "s"}}))
+    (folder / "manifest.json").write_text(
+        json.dumps({"pools": {"parameters": {"city": {"name": "sao-paulo"}}}, "matrices": {"cost_unit": "s"}})
+    )
 
 
 def _build(folder, *extra):
-    return main(["build", "--stage", "instances", "--city", "sao-paulo", "--out", str(folder), "--seed", "3",
-                 "--sizes", "20,30", "--n-train", "5", "--n-val", "3", "--n-test", "4", *extra])
+    return main(
+        [
+            "build",
+            "--stage",
+            "instances",
+            "--city",
+            "sao-paulo",
+            "--out",
+            str(folder),
+            "--seed",
+            "3",
+            "--sizes",
+            "20,30",
+            "--n-train",
+            "5",
+            "--n-val",
+            "3",
+            "--n-test",
+            "4",
+            *extra,
+        ]
+    )
 
 
 def _digests(folder):

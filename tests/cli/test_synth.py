@@ -22,8 +22,28 @@ def test_synth_writes_native_files_and_manifest(tmp_path, capsys):
 
 def test_synth_same_seed_byte_identical_and_distortion(tmp_path):
     for name in ("a", "b"):
-        assert main(["synth", "--size", "25", "--n", "2", "--seed", "1", "--out", str(tmp_path / name),
-                     "--split", "val", "--distortion", "pincushion", "--alpha", "0.3"]) == 0
+        assert (
+            main(
+                [
+                    "synth",
+                    "--size",
+                    "25",
+                    "--n",
+                    "2",
+                    "--seed",
+                    "1",
+                    "--out",
+                    str(tmp_path / name),
+                    "--split",
+                    "val",
+                    "--distortion",
+                    "pincushion",
+                    "--alpha",
+                    "0.3",
+                ]
+            )
+            == 0
+        )
     assert _sha(tmp_path / "a" / "instances-val-n25.npz") == _sha(tmp_path / "b" / "instances-val-n25.npz")
     inst = olistvrp.load(tmp_path / "a")[0]
     assert inst.provenance["distortion"] == "pincushion" and inst.provenance["alpha"] == 0.3
@@ -32,6 +52,24 @@ def test_synth_same_seed_byte_identical_and_distortion(tmp_path):
 def test_synth_bad_arguments(tmp_path, capsys):
     assert main(["synth", "--size", "25", "--n", "2", "--seed", "1", "--out", str(tmp_path), "--alpha", "0.3"]) == 2
     assert "--distortion and --alpha go together" in capsys.readouterr().err
-    assert main(["synth", "--size", "25", "--n", "2", "--seed", "1", "--out", str(tmp_path),
-                 "--distortion", "barrel", "--alpha", "0.9"]) == 2
+    assert (
+        main(
+            [
+                "synth",
+                "--size",
+                "25",
+                "--n",
+                "2",
+                "--seed",
+                "1",
+                "--out",
+                str(tmp_path),
+                "--distortion",
+                "barrel",
+                "--alpha",
+                "0.9",
+            ]
+        )
+        == 2
+    )
     assert "barrel alpha must be <= 0.5" in capsys.readouterr().err

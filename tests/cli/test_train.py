@@ -33,11 +33,14 @@ def test_epochs_replace_the_time_budget():
     assert [(s.epochs, s.minutes) for s in cfg.stages] == [(3, None), (1, None)]
 
 
-@pytest.mark.parametrize("argv, message", [
-    (("--sizes", "50,100", "--lambda", "1,2,3"), "--lambda: 3 values for 2 stages"),
-    (("--sizes", "2"), "at least 2 customers"),
-    (("--sizes", "50", "--minutes", "0"), "positive"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (("--sizes", "50,100", "--lambda", "1,2,3"), "--lambda: 3 values for 2 stages"),
+        (("--sizes", "2"), "at least 2 customers"),
+        (("--sizes", "50", "--minutes", "0"), "positive"),
+    ],
+)
 def test_bad_options_are_named(argv, message):
     with pytest.raises(CommandError, match=message):
         cli_train.earli_config(_parse(*argv))
@@ -67,18 +70,42 @@ def test_algorithm_and_training_set_options():
     assert (cfg.algo, cfg.pomo_k, cfg.train_instances) == ("pomo", 4, 100)
     default = cli_train.earli_config(_parse("--sizes", "20"))
     assert (default.algo, default.pomo_k, default.train_instances) == ("ppo", 8, None)
-    imitation = cli_train.earli_config(_parse("--sizes", "20", "--algo", "imitation", "--train-instances", "50",
-                                              "--expert", "pyvrp", "--expert-seconds", "0.5", "--expert-workers", "2"))
+    imitation = cli_train.earli_config(
+        _parse(
+            "--sizes",
+            "20",
+            "--algo",
+            "imitation",
+            "--train-instances",
+            "50",
+            "--expert",
+            "pyvrp",
+            "--expert-seconds",
+            "0.5",
+            "--expert-workers",
+            "2",
+        )
+    )
     assert (imitation.algo, imitation.expert, imitation.expert_seconds, imitation.expert_workers) == (
-        "imitation", "pyvrp", 0.5, 2)
+        "imitation",
+        "pyvrp",
+        0.5,
+        2,
+    )
 
 
-@pytest.mark.parametrize("argv, message", [
-    (("--algo", "pomo", "--pomo-k", "1"), "--pomo-k must be at least 2"),
-    (("--train-instances", "0"), "--train-instances must be at least 1"),
-    (("--algo", "imitation"), "give --train-instances K"),
-    (("--algo", "imitation", "--train-instances", "5", "--expert-seconds", "0"), "--expert-seconds must be positive"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (("--algo", "pomo", "--pomo-k", "1"), "--pomo-k must be at least 2"),
+        (("--train-instances", "0"), "--train-instances must be at least 1"),
+        (("--algo", "imitation"), "give --train-instances K"),
+        (
+            ("--algo", "imitation", "--train-instances", "5", "--expert-seconds", "0"),
+            "--expert-seconds must be positive",
+        ),
+    ],
+)
 def test_bad_algorithm_options_are_named(argv, message):
     with pytest.raises(CommandError, match=message):
         cli_train.earli_config(_parse("--sizes", "20", *argv))

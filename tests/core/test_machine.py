@@ -29,6 +29,7 @@ def test_cpu_model_from_cpuinfo(tmp_path):
 
 
 def test_describe_without_load_or_torch():
-    line = machine.describe({"cpu_model": "X", "usable_cores": 1, "logical_cores": 4, "load_average_1_5_15": None,
-                             "torch_threads": None})
+    line = machine.describe(
+        {"cpu_model": "X", "usable_cores": 1, "logical_cores": 4, "load_average_1_5_15": None, "torch_threads": None}
+    )
     assert line == "X, 1 of 4 cores, load unknown, torch threads: no torch"

@@ -57,7 +57,9 @@ def test_valid_olistvrp_data_comes_first(clean_env: Path, monkeypatch: pytest.Mo
     assert source.centro_pbf() == root / "osm" / paths.CENTRO_PBF
 
 
-def test_olistvrp_data_without_tables_is_passed_over_saying_so(clean_env: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_olistvrp_data_without_tables_is_passed_over_saying_so(
+    clean_env: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     (clean_env / "empty").mkdir()
     monkeypatch.setenv("OLISTVRP_DATA", str(clean_env / "empty"))
     source = paths.resolve_data()

@@ -35,10 +35,20 @@ def test_unknown_names_are_one_error_for_every_kind():
 
 
 def test_unavailable_entries_say_why_and_the_others_still_work(on_path):
-    _module(on_path, "olistvrp_test_broken", "def unavailable_reason():\n    return 'needs a licence file'\n"
-                                             "def run(*a):\n    pass\n")
-    registry = Registry("solver", {"ok": "math:floor", "missing": "olistvrp_test_nowhere:run",
-                                   "broken": "olistvrp_test_broken:run", "typo": "math:flor"})
+    _module(
+        on_path,
+        "olistvrp_test_broken",
+        "def unavailable_reason():\n    return 'needs a licence file'\ndef run(*a):\n    pass\n",
+    )
+    registry = Registry(
+        "solver",
+        {
+            "ok": "math:floor",
+            "missing": "olistvrp_test_nowhere:run",
+            "broken": "olistvrp_test_broken:run",
+            "typo": "math:flor",
+        },
+    )
     status = registry.status()
     assert status["ok"] is None
     assert "ModuleNotFoundError" in status["missing"] and "olistvrp_test_nowhere" in status["missing"]
@@ -80,7 +90,9 @@ def test_callables_register_directly_and_read_as_their_import_path():
 
     registry.register("mine", mine)
     assert registry.load("mine") is mine
-    assert registry["mine"] == f"{__name__}:test_callables_register_directly_and_read_as_their_import_path.<locals>.mine"
+    assert (
+        registry["mine"] == f"{__name__}:test_callables_register_directly_and_read_as_their_import_path.<locals>.mine"
+    )
 
 
 def test_the_mapping_view_keeps_dict_style_edits_working():

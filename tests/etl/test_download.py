@@ -76,9 +76,8 @@ def test_checksum_mismatch_deletes_and_reports(tmp_path: Path, payload: bytes) -
 
 
 def test_http_error(tmp_path: Path) -> None:
-    with serve(Behaviour()) as url:
-        with pytest.raises(DownloadError, match="HTTP 404"):
-            download(f"{url}/missing.zip", tmp_path / "x.zip", progress=False)
+    with serve(Behaviour()) as url, pytest.raises(DownloadError, match="HTTP 404"):
+        download(f"{url}/missing.zip", tmp_path / "x.zip", progress=False)
     assert not (tmp_path / "x.zip").exists()
 
 

@@ -39,8 +39,11 @@ def test_types_and_zip_prefixes_normalised(raw_dir: Path) -> None:
     # The files were written with leading zeros dropped ("1000" for 01000).
     assert "\n1000," in (raw_dir / TABLE_FILES["geolocation"]).read_text()
     raw = read_raw(raw_dir)
-    for frame, column in ((raw.customers, "customer_zip_code_prefix"), (raw.sellers, "seller_zip_code_prefix"),
-                          (raw.geolocation, "geolocation_zip_code_prefix")):
+    for frame, column in (
+        (raw.customers, "customer_zip_code_prefix"),
+        (raw.sellers, "seller_zip_code_prefix"),
+        (raw.geolocation, "geolocation_zip_code_prefix"),
+    ):
         values = frame[column].astype(str)
         assert values.str.fullmatch(r"\d{5}").all(), column
     assert "01000" in set(raw.geolocation["geolocation_zip_code_prefix"])
@@ -89,7 +92,10 @@ def test_unparseable_timestamp_names_file_column_line_and_value(raw_dir: Path) -
 
 def test_non_numeric_dimension(raw_dir: Path) -> None:
     corrupt(raw_dir, "products", 2, "product_height_cm", "tall")
-    with pytest.raises(RawTableError, match=r"olist_products_dataset\.csv: column 'product_height_cm': 1 value\(s\) are not numbers: line 4: 'tall'"):
+    with pytest.raises(
+        RawTableError,
+        match=r"olist_products_dataset\.csv: column 'product_height_cm': 1 value\(s\) are not numbers: line 4: 'tall'",
+    ):
         read_raw(raw_dir)
 
 
@@ -149,7 +155,10 @@ def test_duplicate_key(raw_dir: Path, table: str, column: str, key: str) -> None
 
 def test_reference_to_unknown_customer(raw_dir: Path) -> None:
     corrupt(raw_dir, "orders", 3, "customer_id", "ghost")
-    with pytest.raises(RawTableError, match=r"olist_orders_dataset\.csv: column 'customer_id'.*name no row of olist_customers_dataset\.csv.*'ghost'"):
+    with pytest.raises(
+        RawTableError,
+        match=r"olist_orders_dataset\.csv: column 'customer_id'.*name no row of olist_customers_dataset\.csv.*'ghost'",
+    ):
         read_raw(raw_dir)
 
 
@@ -189,7 +198,9 @@ def test_error_inside_zip_names_the_member(tmp_path: Path) -> None:
     folder = tmp_path / "raw"
     folder.mkdir()
     (folder / "brazilian-ecommerce.zip").write_bytes(zip_bytes(tables))
-    with pytest.raises(RawTableError, match=r"brazilian-ecommerce\.zip:olist_products_dataset\.csv: column 'product_length_cm'"):
+    with pytest.raises(
+        RawTableError, match=r"brazilian-ecommerce\.zip:olist_products_dataset\.csv: column 'product_length_cm'"
+    ):
         read_raw(folder)
     with zipfile.ZipFile(folder / "brazilian-ecommerce.zip") as zf:  # the input is left as it was
         assert len(zf.namelist()) == 6

@@ -65,14 +65,19 @@ def test_dask_cluster_gives_the_same_rows_as_local(tmp_path):
     names = dict(solver_names=["pyvrp"], initializer_names=["random", "nn"], progress=False, say=lambda m: None)
     with LocalBackend(workers=1) as backend:
         run_grid(config, tmp_path / "local.parquet", backend, **names)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
-        with DaskBackend(cluster.scheduler_address) as backend:
-            assert backend.workers == 2
-            report = run_grid(config, tmp_path / "dask.parquet", backend, **names)
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+        ) as cluster,
+        DaskBackend(cluster.scheduler_address) as backend,
+    ):
+        assert backend.workers == 2
+        report = run_grid(config, tmp_path / "dask.parquet", backend, **names)
     assert report.failed_jobs == 0 and report.rows_written == 12
     local, _ = read_results(tmp_path / "local.parquet")
     dask, _ = read_results(tmp_path / "dask.parquet")
     drop = list(TIMING_COLUMNS)
-    pd.testing.assert_frame_equal(local.drop(columns=drop).sort_values(list(KEY_COLUMNS)).reset_index(drop=True),
-                                  dask.drop(columns=drop).sort_values(list(KEY_COLUMNS)).reset_index(drop=True))
+    pd.testing.assert_frame_equal(
+        local.drop(columns=drop).sort_values(list(KEY_COLUMNS)).reset_index(drop=True),
+        dask.drop(columns=drop).sort_values(list(KEY_COLUMNS)).reset_index(drop=True),
+    )

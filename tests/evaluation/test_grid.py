@@ -26,9 +26,28 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def evaluate_cmd(dataset: Path, out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "olistvrp", "evaluate", "--dataset", str(dataset), "--solvers", "pyvrp,cuopt",
-            "--initializers", "random,nn", "--budgets", BUDGETS, "--seeds", "1", "--workers", "1",
-            "--out", str(out), "--no-progress", *extra]
+    return [
+        sys.executable,
+        "-m",
+        "olistvrp",
+        "evaluate",
+        "--dataset",
+        str(dataset),
+        "--solvers",
+        "pyvrp,cuopt",
+        "--initializers",
+        "random,nn",
+        "--budgets",
+        BUDGETS,
+        "--seeds",
+        "1",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+        "--no-progress",
+        *extra,
+    ]
 
 
 def comparable(df: pd.DataFrame) -> pd.DataFrame:
@@ -79,8 +98,13 @@ def test_rows_trace_answers_and_skips(reference, dataset):
 def test_resume_after_sigkill_gives_the_same_rows(reference, dataset, tmp_path):
     out = tmp_path / "killed.parquet"
     parts = out.with_name(out.name + ".parts")
-    proc = subprocess.Popen(evaluate_cmd(dataset, out), cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        evaluate_cmd(dataset, out),
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         deadline = time.monotonic() + 90
         while time.monotonic() < deadline and len(list(parts.glob("part-*.parquet"))) < 3:
@@ -145,8 +169,9 @@ def test_plan_uses_traces_only_where_valid_and_deepaco_once_per_budget(monkeypat
     monkeypatch.setitem(SOLVERS, "slow", "tests.solvers._planted:wrong_cost")  # a solver without trace answers
     inst = make_random_instance(size=8, seed=1)
     config = grid.GridConfig(dataset="d", solvers=(), initializers=(), budgets=(0.5, 1.0, 2.0), seeds=(1, 2))
-    jobs, inits = grid.plan(config, [inst], ["pyvrp", "slow", "deepaco"], ["random", "nn"], set(),
-                            trace_ok=lambda s: s == "pyvrp")
+    jobs, inits = grid.plan(
+        config, [inst], ["pyvrp", "slow", "deepaco"], ["random", "nn"], set(), trace_ok=lambda s: s == "pyvrp"
+    )
     by_solver = pd.Series([j.solver for j in jobs]).value_counts().to_dict()
     assert by_solver == {"pyvrp": 4, "slow": 12, "deepaco": 6}
     assert all(j.initializer == "none" for j in jobs if j.solver == "deepaco")
@@ -209,8 +234,9 @@ def test_earli_is_gated_once_in_the_harness_and_its_checkpoint_recorded(tiny_che
     from olistvrp.models.earli.checkpoint import checkpoint_identity
 
     inst = make_random_instance(size=20, seed=4, capacity=30).replace(fleet=1)  # no start keeps within 1 route
-    init = grid.run_init_job(grid.InitJob("i", "d", inst, "earli", 0, 4, 1.0,
-                                          options={"checkpoint": str(tiny_checkpoint)}))
+    init = grid.run_init_job(
+        grid.InitJob("i", "d", inst, "earli", 0, 4, 1.0, options={"checkpoint": str(tiny_checkpoint)})
+    )
     assert init.error is None and init.n_candidates == 4 and init.candidates_meet_fleet == 0
     # One fallback, said once: earli returned raw candidates, the harness gated them.
     assert init.fallback.count("none of the 4 earli solutions") == 1 and init.routes == ()
@@ -225,33 +251,67 @@ def test_earli_is_gated_once_in_the_harness_and_its_checkpoint_recorded(tiny_che
 def test_init_options_key_the_init_job_and_reach_the_plan():
     inst = make_random_instance(size=8, seed=1)
     plain = grid.GridConfig(dataset="d", solvers=(), initializers=(), budgets=(0.5,), seeds=(1,))
-    other = grid.GridConfig(dataset="d", solvers=(), initializers=(), budgets=(0.5,), seeds=(1,),
-                            init_options=(("earli", "checkpoint", "/m.pt"),))
+    other = grid.GridConfig(
+        dataset="d",
+        solvers=(),
+        initializers=(),
+        budgets=(0.5,),
+        seeds=(1,),
+        init_options=(("earli", "checkpoint", "/m.pt"),),
+    )
     assert grid.init_job_id(plain, "x", "earli", 1) != grid.init_job_id(other, "x", "earli", 1)
     assert grid.init_job_id(plain, "x", "nn", 1) == grid.init_job_id(other, "x", "nn", 1)
     _, inits = grid.plan(other, [inst], ["pyvrp"], ["nn", "earli"], set(), trace_ok=lambda s: True)
-    assert {j.initializer: j.options for j in inits} == {"nn": {}, "earli": {"checkpoint": "/m.pt", "start_use": "best"}}
+    assert {j.initializer: j.options for j in inits} == {
+        "nn": {},
+        "earli": {"checkpoint": "/m.pt", "start_use": "best"},
+    }
 
 
 def test_a_start_fitted_to_the_solver_runs_once_per_start_use(tiny_checkpoint):
     inst = make_random_instance(size=8, seed=1)
     config = grid.GridConfig(dataset="d", solvers=(), initializers=(), budgets=(0.5,), seeds=(1,))
-    solves, inits = grid.plan(config, [inst], ["pyvrp", "ortools", "hgs"], ["nn", "earli"], set(), trace_ok=lambda s: True)
+    solves, inits = grid.plan(
+        config, [inst], ["pyvrp", "ortools", "hgs"], ["nn", "earli"], set(), trace_ok=lambda s: True
+    )
     # nn is shared by every solver; earli runs once for the one-start solvers and once for HGS's population.
     assert sorted((j.initializer, j.options.get("start_use")) for j in inits) == [
-        ("earli", "best"), ("earli", "population"), ("nn", None)]
+        ("earli", "best"),
+        ("earli", "population"),
+        ("nn", None),
+    ]
     ids = {j.id for j in inits}
     for job in solves:
-        assert grid.init_job_id(config, inst.name, job.initializer, job.seed,
-                                grid.start_use_for(config, job.initializer, job.solver)) in ids
+        assert (
+            grid.init_job_id(
+                config, inst.name, job.initializer, job.seed, grid.start_use_for(config, job.initializer, job.solver)
+            )
+            in ids
+        )
     # A start use fixed by the run wins: one earli job for all solvers.
-    fixed = grid.GridConfig(dataset="d", solvers=(), initializers=(), budgets=(0.5,), seeds=(1,),
-                            init_options=(("earli", "start_use", "population"),))
+    fixed = grid.GridConfig(
+        dataset="d",
+        solvers=(),
+        initializers=(),
+        budgets=(0.5,),
+        seeds=(1,),
+        init_options=(("earli", "start_use", "population"),),
+    )
     _, inits = grid.plan(fixed, [inst], ["pyvrp", "hgs"], ["earli"], set(), trace_ok=lambda s: True)
     assert [j.options for j in inits] == [{"start_use": "population"}]
     # The fitted profile is recorded on the rows.
-    init = grid.run_init_job(grid.InitJob("i", "d", inst.replace(fleet=7), "earli", 0, 12, 1.0,
-                                          options={"checkpoint": str(tiny_checkpoint), "start_use": "population"}))
+    init = grid.run_init_job(
+        grid.InitJob(
+            "i",
+            "d",
+            inst.replace(fleet=7),
+            "earli",
+            0,
+            12,
+            1.0,
+            options={"checkpoint": str(tiny_checkpoint), "start_use": "population"},
+        )
+    )
     assert json.loads(init.profile) == {"start_use": "population", "n_solutions": 8, "polish": False}
     (row,) = grid.run_solve_job(_solve_job(inst.replace(fleet=7), "earli", (0.2,), init)).rows
     assert json.loads(row["init_profile"])["start_use"] == "population"
@@ -273,23 +333,55 @@ def _late(row) -> bool:
 def test_over_budget_rows_are_left_out_of_the_gaps():
     from olistvrp.evaluation.stats import add_gaps, best_known
 
-    df = pd.DataFrame({"dataset": ["d", "d"], "instance": ["a", "a"], "feasible": [True, True], "cost": [100, 90],
-                       "over_budget": [False, True]})
+    df = pd.DataFrame(
+        {
+            "dataset": ["d", "d"],
+            "instance": ["a", "a"],
+            "feasible": [True, True],
+            "cost": [100, 90],
+            "over_budget": [False, True],
+        }
+    )
     gaps = add_gaps(df, best_known(df))
     assert gaps["gap"].iloc[0] == pytest.approx(100 / 90 - 1) and pd.isna(gaps["gap"].iloc[1])
 
 
 def test_evaluate_takes_a_checkpoint_option_and_records_it(dataset, tiny_checkpoint, tmp_path):
     out = tmp_path / "r.parquet"
-    cmd = [sys.executable, "-m", "olistvrp", "evaluate", "--dataset", str(dataset), "--solvers", "pyvrp",
-           "--initializers", "earli", "--budgets", "0.2", "--seeds", "1", "--workers", "1", "--limit", "1",
-           "--n-init", "12", "--out", str(out), "--no-progress", "--checkpoint", str(tiny_checkpoint)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "olistvrp",
+        "evaluate",
+        "--dataset",
+        str(dataset),
+        "--solvers",
+        "pyvrp",
+        "--initializers",
+        "earli",
+        "--budgets",
+        "0.2",
+        "--seeds",
+        "1",
+        "--workers",
+        "1",
+        "--limit",
+        "1",
+        "--n-init",
+        "12",
+        "--out",
+        str(out),
+        "--no-progress",
+        "--checkpoint",
+        str(tiny_checkpoint),
+    ]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     df, meta = read_results(out)
     # PyVRP keeps one start: the fitted profile decodes at most 8 of the 12 asked (START_PROFILES["best"]).
     assert list(df["init_checkpoint"]) == ["tiny-earli.pt"] and df["init_n_candidates"].iloc[0] == 8
     assert meta["runs"][0]["init_options"] == [["earli", "checkpoint", str(tiny_checkpoint.resolve())]]
-    missing = subprocess.run([*cmd[:-1], str(tmp_path / "gone.pt")], cwd=ROOT, capture_output=True, text=True,
-                             timeout=60)
+    missing = subprocess.run(
+        [*cmd[:-1], str(tmp_path / "gone.pt")], cwd=ROOT, capture_output=True, text=True, timeout=60
+    )
     assert missing.returncode != 0 and "gone.pt: earli checkpoint not found" in missing.stderr

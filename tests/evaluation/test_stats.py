@@ -10,9 +10,9 @@ import pandas as pd
 import pytest
 from scipy.stats import bootstrap
 
+from olistvrp.core.instance import solution_cost
 from olistvrp.evaluation import stats
 from olistvrp.evaluation.store import read_results
-from olistvrp.core.instance import solution_cost
 from tests.conftest import make_random_instance
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -31,8 +31,14 @@ def rows(records: list[tuple]) -> pd.DataFrame:
 def test_bootstrap_ci_agrees_with_scipy(n, seed, confidence):
     data = np.random.default_rng(100 + n).gamma(2.0, 0.01, size=n)
     mine = stats.bootstrap_ci(data, confidence=confidence, n_resamples=999, seed=seed)
-    theirs = bootstrap((data,), np.mean, method="percentile", n_resamples=999, confidence_level=confidence,
-                       rng=np.random.default_rng(seed)).confidence_interval
+    theirs = bootstrap(
+        (data,),
+        np.mean,
+        method="percentile",
+        n_resamples=999,
+        confidence_level=confidence,
+        rng=np.random.default_rng(seed),
+    ).confidence_interval
     assert mine == pytest.approx((theirs.low, theirs.high), rel=1e-12, abs=1e-15)
     assert mine[0] < data.mean() < mine[1]
 
@@ -62,14 +68,22 @@ def test_hierarchical_outcome(a, b, expected):
 
 
 def test_win_ratio_counts_ties_and_infeasibility():
-    table = rows([
-        ("i1", "s", "nn", 1.0, 1, True, 10), ("i1", "s", "random", 1.0, 1, False, None),   # win (feasibility)
-        ("i2", "s", "nn", 1.0, 1, True, 9), ("i2", "s", "random", 1.0, 1, True, 12),       # win (cost)
-        ("i3", "s", "nn", 1.0, 1, True, 12), ("i3", "s", "random", 1.0, 1, True, 12),      # tie
-        ("i4", "s", "nn", 1.0, 1, False, None), ("i4", "s", "random", 1.0, 1, False, None),  # tie
-        ("i5", "s", "nn", 1.0, 1, False, None), ("i5", "s", "random", 1.0, 1, True, 20),   # loss
-        ("i1", "s", "nn", 2.0, 1, True, 10), ("i1", "s", "random", 2.0, 1, True, 9),       # loss at 2 s
-    ])
+    table = rows(
+        [
+            ("i1", "s", "nn", 1.0, 1, True, 10),
+            ("i1", "s", "random", 1.0, 1, False, None),  # win (feasibility)
+            ("i2", "s", "nn", 1.0, 1, True, 9),
+            ("i2", "s", "random", 1.0, 1, True, 12),  # win (cost)
+            ("i3", "s", "nn", 1.0, 1, True, 12),
+            ("i3", "s", "random", 1.0, 1, True, 12),  # tie
+            ("i4", "s", "nn", 1.0, 1, False, None),
+            ("i4", "s", "random", 1.0, 1, False, None),  # tie
+            ("i5", "s", "nn", 1.0, 1, False, None),
+            ("i5", "s", "random", 1.0, 1, True, 20),  # loss
+            ("i1", "s", "nn", 2.0, 1, True, 10),
+            ("i1", "s", "random", 2.0, 1, True, 9),  # loss at 2 s
+        ]
+    )
     out = stats.win_ratios(table, scope=("solver", "budget_s")).set_index("budget_s")
     assert out.loc[1.0, ["wins", "losses", "ties"]].tolist() == [2, 1, 2]
     assert out.loc[1.0, "win_ratio"] == pytest.approx(2 / 3)
@@ -79,21 +93,28 @@ def test_win_ratio_counts_ties_and_infeasibility():
 
 
 def test_win_ratio_pairs_by_seed_not_across_solvers():
-    table = rows([
-        ("i1", "a", "nn", 1.0, 1, True, 10), ("i1", "a", "random", 1.0, 1, True, 11),
-        ("i1", "a", "nn", 1.0, 2, True, 12), ("i1", "a", "random", 1.0, 2, True, 11),
-        ("i1", "b", "random", 1.0, 1, True, 1),  # another solver's random start: never compared with a's
-    ])
+    table = rows(
+        [
+            ("i1", "a", "nn", 1.0, 1, True, 10),
+            ("i1", "a", "random", 1.0, 1, True, 11),
+            ("i1", "a", "nn", 1.0, 2, True, 12),
+            ("i1", "a", "random", 1.0, 2, True, 11),
+            ("i1", "b", "random", 1.0, 1, True, 1),  # another solver's random start: never compared with a's
+        ]
+    )
     out = stats.win_ratios(table, scope=("solver", "budget_s"))
     assert len(out) == 1 and out.iloc[0][["wins", "losses"]].tolist() == [1, 1]
 
 
 def test_best_known_gap_and_external_merge():
-    table = rows([
-        ("i1", "s", "random", 1.0, 1, True, 110), ("i1", "s", "nn", 1.0, 1, True, 100),
-        ("i1", "s", "nn", 2.0, 1, False, 50),  # infeasible costs never set the best
-        ("i2", "s", "random", 1.0, 1, True, 200),
-    ])
+    table = rows(
+        [
+            ("i1", "s", "random", 1.0, 1, True, 110),
+            ("i1", "s", "nn", 1.0, 1, True, 100),
+            ("i1", "s", "nn", 2.0, 1, False, 50),  # infeasible costs never set the best
+            ("i2", "s", "random", 1.0, 1, True, 200),
+        ]
+    )
     best = stats.best_known(table)
     assert best.loc[("d", "i1")] == 100 and best.loc[("d", "i2")] == 200
     merged = stats.best_known(table, {"i2": 160.0, "other": 1.0})
@@ -105,11 +126,16 @@ def test_best_known_gap_and_external_merge():
 
 
 def test_mean_gap_excludes_instances_where_any_method_failed():
-    table = rows([
-        ("i1", "s", "random", 1.0, 1, True, 110), ("i1", "s", "nn", 1.0, 1, True, 100),
-        ("i2", "s", "random", 1.0, 1, True, 100), ("i2", "s", "nn", 1.0, 1, True, 120),
-        ("i3", "s", "random", 1.0, 1, True, 100), ("i3", "s", "nn", 1.0, 1, False, None),  # excluded
-    ])
+    table = rows(
+        [
+            ("i1", "s", "random", 1.0, 1, True, 110),
+            ("i1", "s", "nn", 1.0, 1, True, 100),
+            ("i2", "s", "random", 1.0, 1, True, 100),
+            ("i2", "s", "nn", 1.0, 1, True, 120),
+            ("i3", "s", "random", 1.0, 1, True, 100),
+            ("i3", "s", "nn", 1.0, 1, False, None),  # excluded
+        ]
+    )
     table = stats.add_gaps(table, stats.best_known(table))
     out = stats.mean_gaps(table, scope=("budget_s",), by=("method",)).set_index("method")
     assert out["n_instances"].tolist() == [2, 2] and out["excluded"].tolist() == [1, 1]
@@ -118,17 +144,27 @@ def test_mean_gap_excludes_instances_where_any_method_failed():
 
 
 def test_paired_differences_pair_instances_and_compare_the_own_start_at_longer_budgets():
-    table = rows([
-        ("i1", "s", "earli", 1.0, 1, True, 100), ("i1", "s", "nn", 1.0, 1, True, 110),
-        ("i2", "s", "earli", 1.0, 1, True, 105), ("i2", "s", "nn", 1.0, 1, True, 100),
-        ("i3", "s", "earli", 1.0, 1, True, 100), ("i3", "s", "nn", 1.0, 1, False, None),  # unpaired: dropped
-        ("i1", "s", "none", 1.0, 1, True, 120), ("i2", "s", "none", 1.0, 1, True, 120), ("i3", "s", "none", 1.0, 1, True, 120),
-        ("i1", "s", "none", 2.0, 1, True, 100), ("i2", "s", "none", 2.0, 1, True, 100), ("i3", "s", "none", 2.0, 1, True, 100),
-        ("i1", "s", "nn", 2.0, 1, True, 100), ("i2", "s", "nn", 2.0, 1, True, 100),  # a longer nn run: not compared
-    ])
+    table = rows(
+        [
+            ("i1", "s", "earli", 1.0, 1, True, 100),
+            ("i1", "s", "nn", 1.0, 1, True, 110),
+            ("i2", "s", "earli", 1.0, 1, True, 105),
+            ("i2", "s", "nn", 1.0, 1, True, 100),
+            ("i3", "s", "earli", 1.0, 1, True, 100),
+            ("i3", "s", "nn", 1.0, 1, False, None),  # unpaired: dropped
+            ("i1", "s", "none", 1.0, 1, True, 120),
+            ("i2", "s", "none", 1.0, 1, True, 120),
+            ("i3", "s", "none", 1.0, 1, True, 120),
+            ("i1", "s", "none", 2.0, 1, True, 100),
+            ("i2", "s", "none", 2.0, 1, True, 100),
+            ("i3", "s", "none", 2.0, 1, True, 100),
+            ("i1", "s", "nn", 2.0, 1, True, 100),
+            ("i2", "s", "nn", 2.0, 1, True, 100),  # a longer nn run: not compared
+        ]
+    )
     table = stats.add_gaps(table, stats.best_known(table))  # best 100 on every instance
     out = stats.paired_differences(table, "earli", scope=("solver",))
-    pairs = {(a, b): r for a, b, r in zip(out["against"], out["against_budget_s"], out.itertuples())}
+    pairs = {(a, b): r for a, b, r in zip(out["against"], out["against_budget_s"], out.itertuples(), strict=False)}
     assert set(pairs) == {("nn", 1.0), ("none", 1.0), ("none", 2.0)}
     nn = pairs[("nn", 1.0)]
     assert nn.n_instances == 2 and (nn.better, nn.worse, nn.level) == (1, 1, 0)
@@ -142,10 +178,14 @@ def test_paired_differences_pair_instances_and_compare_the_own_start_at_longer_b
 
 
 def test_cost_reduction_and_feasibility():
-    table = rows([
-        ("i1", "s", "random", 1.0, 1, True, 100), ("i1", "s", "earli", 1.0, 1, True, 90),
-        ("i2", "s", "random", 1.0, 1, False, None), ("i2", "s", "earli", 1.0, 1, True, 90),
-    ])
+    table = rows(
+        [
+            ("i1", "s", "random", 1.0, 1, True, 100),
+            ("i1", "s", "earli", 1.0, 1, True, 90),
+            ("i2", "s", "random", 1.0, 1, False, None),
+            ("i2", "s", "earli", 1.0, 1, True, 90),
+        ]
+    )
     red = stats.cost_reduction(table)
     assert len(red) == 1 and red.iloc[0]["reduction"] == pytest.approx(0.1)
     feas = stats.feasibility(table, scope=("method", "budget_s")).set_index("method")
@@ -172,7 +212,9 @@ def test_read_best_known_formats_and_errors(tmp_path, cvrplib_dir):
 
 
 def _write_sol(path: Path, routes: list[list[int]], cost: int) -> Path:
-    path.write_text("".join(f"Route #{k + 1}: {' '.join(map(str, r))}\n" for k, r in enumerate(routes)) + f"Cost {cost}\n")
+    path.write_text(
+        "".join(f"Route #{k + 1}: {' '.join(map(str, r))}\n" for k, r in enumerate(routes)) + f"Cost {cost}\n"
+    )
     return path
 
 
@@ -184,7 +226,9 @@ def test_best_known_sol_is_checked_against_its_instance(tmp_path):
     assert stats.read_best_known(good, {"tiny": inst}) == {"tiny": float(true_cost)}
     (tmp_path / "twice").mkdir()
     twice = _write_sol(tmp_path / "twice" / "tiny.sol", [[1, 2, 3], [3, 4, 5, 6, 7]], true_cost)
-    with pytest.raises(ValueError, match=r"twice/tiny\.sol: not a feasible solution of tiny: customers visited more than once: \[3\]"):
+    with pytest.raises(
+        ValueError, match=r"twice/tiny\.sol: not a feasible solution of tiny: customers visited more than once: \[3\]"
+    ):
         stats.read_best_known(twice, {"tiny": inst})
     heavy = inst.replace(capacity=int(inst.demand[[4, 5, 6, 7]].sum()) - 1, fleet=8)
     with pytest.raises(ValueError, match=r"route 1 carries \d+ > capacity"):
@@ -222,10 +266,33 @@ def _results_of(tmp_path: Path, dataset: Path, name: str) -> Path:
     from olistvrp.evaluation.store import COLUMNS, ResultStore
 
     row = {c: None for c in COLUMNS}
-    row.update(dataset=str(dataset), instance=name, solver="pyvrp", initializer="random", budget_s=1.0, seed=1, tags="{}",
-               city="synthetic", split="test", size=8, capacity=50, fleet=4, fleet_lower_bound=1, cost_unit="u",
-               provenance="{}", cost=10**6, feasible=True, n_routes=2, verified=True, trace_derived=False, run_budget_s=1.0,
-               errors="[]", notes="[]", trace="[[0.1, 1000000]]", versions="{}")
+    row.update(
+        dataset=str(dataset),
+        instance=name,
+        solver="pyvrp",
+        initializer="random",
+        budget_s=1.0,
+        seed=1,
+        tags="{}",
+        city="synthetic",
+        split="test",
+        size=8,
+        capacity=50,
+        fleet=4,
+        fleet_lower_bound=1,
+        cost_unit="u",
+        provenance="{}",
+        cost=10**6,
+        feasible=True,
+        n_routes=2,
+        verified=True,
+        trace_derived=False,
+        run_budget_s=1.0,
+        errors="[]",
+        notes="[]",
+        trace="[[0.1, 1000000]]",
+        versions="{}",
+    )
     store = ResultStore(tmp_path / "results.parquet")
     store.append([row], "one")
     store.compact()
@@ -255,8 +322,14 @@ def test_primal_integral_by_hand():
     assert stats.primal_integral(times, costs, 10.0, 100.0) == pytest.approx(8.0)
     assert stats.primal_integral(np.array([0.0]), np.array([100.0]), 10.0, 100.0) == pytest.approx(0.0)
     assert stats.primal_integral(np.array([]), np.array([]), 10.0, 100.0) == pytest.approx(10.0)
-    table = pd.DataFrame({"trace": ["[[2, 120], [5, 100]]", "[]", "[]"], "budget_s": [10.0] * 3,
-                          "best_cost": [100.0, 100.0, 100.0], "feasible": [True, False, True]})
+    table = pd.DataFrame(
+        {
+            "trace": ["[[2, 120], [5, 100]]", "[]", "[]"],
+            "budget_s": [10.0] * 3,
+            "best_cost": [100.0, 100.0, 100.0],
+            "feasible": [True, False, True],
+        }
+    )
     got = stats.add_primal_integrals(table)["primal_integral"].tolist()
     assert got[:2] == pytest.approx([8.0, 10.0]) and np.isnan(got[2])  # a solution without a trace: unknown
     ttt = stats.time_to_target(table.assign(best_cost=[110.0, 100.0, 100.0]), 0.1)

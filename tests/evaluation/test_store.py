@@ -13,11 +13,38 @@ from olistvrp.evaluation.store import COLUMNS, KEY_COLUMNS, ResultStore, read_re
 
 def row(instance="i1", budget=1.0, cost=100, **changes):
     base = {c: None for c in COLUMNS}
-    base.update(dataset="d", instance=instance, solver="pyvrp", initializer="random", budget_s=budget, seed=1,
-                tags="{}", city="synthetic", split="test", size=8, capacity=50, fleet=2, fleet_lower_bound=2,
-                cost_unit="u", provenance="{}", cost=cost, feasible=cost is not None, n_routes=2, verified=True,
-                trace_derived=False, run_budget_s=budget, errors="[]", notes="[]", init_s=0.0, init_n_solutions=0,
-                init_meets_fleet=0, solver_s=budget, wall_s=budget, trace="[]", versions="{}")
+    base.update(
+        dataset="d",
+        instance=instance,
+        solver="pyvrp",
+        initializer="random",
+        budget_s=budget,
+        seed=1,
+        tags="{}",
+        city="synthetic",
+        split="test",
+        size=8,
+        capacity=50,
+        fleet=2,
+        fleet_lower_bound=2,
+        cost_unit="u",
+        provenance="{}",
+        cost=cost,
+        feasible=cost is not None,
+        n_routes=2,
+        verified=True,
+        trace_derived=False,
+        run_budget_s=budget,
+        errors="[]",
+        notes="[]",
+        init_s=0.0,
+        init_n_solutions=0,
+        init_meets_fleet=0,
+        solver_s=budget,
+        wall_s=budget,
+        trace="[]",
+        versions="{}",
+    )
     base.update(changes)
     return base
 

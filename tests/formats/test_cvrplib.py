@@ -37,17 +37,21 @@ def test_bad_solution_files_name_the_file_and_the_cause(tmp_path):
         read_cvrplib_solution(tmp_path / "missing.sol")
 
 
-@pytest.mark.parametrize("demand,says", [
-    ("1 0\n2 4\n3 0\n", r"DEMAND_SECTION node 3: demand 0 is not positive"),
-    ("1 0\n2 4\n3 99\n", r"DEMAND_SECTION node 3: demand 99 exceeds CAPACITY 10"),
-    ("1 2\n2 4\n3 1\n", r"DEMAND_SECTION node 1 \(the depot\) must have demand 0"),
-])
+@pytest.mark.parametrize(
+    "demand,says",
+    [
+        ("1 0\n2 4\n3 0\n", r"DEMAND_SECTION node 3: demand 0 is not positive"),
+        ("1 0\n2 4\n3 99\n", r"DEMAND_SECTION node 3: demand 99 exceeds CAPACITY 10"),
+        ("1 2\n2 4\n3 1\n", r"DEMAND_SECTION node 1 \(the depot\) must have demand 0"),
+    ],
+)
 def test_demand_errors_name_the_file_and_its_1_based_node(tmp_path, demand, says):
     from olistvrp.formats.cvrplib import read_cvrplib
 
     path = tmp_path / "tiny.vrp"
-    path.write_text("NAME : tiny\nTYPE : CVRP\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : EUC_2D\nCAPACITY : 10\n"
-                    "NODE_COORD_SECTION\n1 0 0\n2 3 4\n3 6 8\nDEMAND_SECTION\n" + demand +
-                    "DEPOT_SECTION\n1\n-1\nEOF\n")
+    path.write_text(
+        "NAME : tiny\nTYPE : CVRP\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : EUC_2D\nCAPACITY : 10\n"
+        "NODE_COORD_SECTION\n1 0 0\n2 3 4\n3 6 8\nDEMAND_SECTION\n" + demand + "DEPOT_SECTION\n1\n-1\nEOF\n"
+    )
     with pytest.raises(ValueError, match=r"tiny.vrp: " + says):
         read_cvrplib(path)

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import olistvrp
-from olistvrp.instances import synthetic
-from olistvrp.formats.earli_pickle import read_pickle, write_pickle
 from olistvrp.core.instance import instance_differences
+from olistvrp.formats.earli_pickle import read_pickle, write_pickle
+from olistvrp.instances import synthetic
 
 
 def test_round_trip_keeps_what_the_format_holds(tmp_path):
@@ -16,7 +16,7 @@ def test_round_trip_keeps_what_the_format_holds(tmp_path):
     assert sorted(payload) == ["capacities", "demands", "distance_matrix", "positions"]
     assert payload["positions"].shape == (4, 30, 2) and payload["distance_matrix"].shape == (4, 30, 30)
     back = olistvrp.load(path)
-    for a, b in zip(insts, back):
+    for a, b in zip(insts, back, strict=False):
         # name, city, split, cost unit, seed and provenance are not in the format.
         assert set(instance_differences(a, b)) <= {"name", "city", "split", "cost_unit", "seed", "provenance"}
         assert b.fleet == a.fleet  # rebuilt with the same rule
@@ -45,8 +45,16 @@ def test_refuses_code_and_bad_shapes(tmp_path):
     with pytest.raises(ValueError, match="refusing to load builtins.print"):
         read_pickle(evil)
     bad = tmp_path / "bad.pkl"
-    bad.write_bytes(pickle.dumps({"positions": np.zeros((2, 5, 2)), "distance_matrix": np.zeros((2, 5, 4)),
-                                  "demands": np.zeros((2, 5)), "capacities": np.ones(2)}))
+    bad.write_bytes(
+        pickle.dumps(
+            {
+                "positions": np.zeros((2, 5, 2)),
+                "distance_matrix": np.zeros((2, 5, 4)),
+                "demands": np.zeros((2, 5)),
+                "capacities": np.ones(2),
+            }
+        )
+    )
     with pytest.raises(ValueError, match=r"distance_matrix has shape \(2, 5, 4\), expected \(2, 5, 5\)"):
         read_pickle(bad)
     with pytest.raises(ValueError, match="missing key"):

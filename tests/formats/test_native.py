@@ -6,9 +6,9 @@ import pandas as pd
 import pytest
 
 import olistvrp
-from olistvrp.instances import synthetic
-from olistvrp.formats.native import load_native, read_native_meta, write_native
 from olistvrp.core.instance import instance_differences
+from olistvrp.formats.native import load_native, read_native_meta, write_native
+from olistvrp.instances import synthetic
 from tests.conftest import make_random_instance
 
 
@@ -20,11 +20,17 @@ def _city_instances(n=3, size=12):
     out = []
     for i in range(n):
         inst = make_random_instance(size, seed=i)
-        out.append(inst.replace(
-            name=f"sao-paulo-test-n{size}-{i:04d}", city="sao-paulo", cost_unit="s", seed=None if i == 1 else 5,
-            lat=-23.5 + inst.y / 100, lng=-46.6 + inst.x / 100,
-            provenance={"dataset": "sao-paulo", "customer_ids": [f"o{j}" for j in range(size - 1)], "note": None},
-        ))
+        out.append(
+            inst.replace(
+                name=f"sao-paulo-test-n{size}-{i:04d}",
+                city="sao-paulo",
+                cost_unit="s",
+                seed=None if i == 1 else 5,
+                lat=-23.5 + inst.y / 100,
+                lng=-46.6 + inst.x / 100,
+                provenance={"dataset": "sao-paulo", "customer_ids": [f"o{j}" for j in range(size - 1)], "note": None},
+            )
+        )
     return out
 
 
@@ -33,7 +39,7 @@ def test_round_trip_equal_instances_with_lat_lng_and_missing_seed(tmp_path):
     path = write_native(tmp_path, insts, meta={"stage": "test"})
     assert path.name == "instances-test-n12.npz"
     back = load_native(path)
-    assert [instance_differences(a, b) for a, b in zip(insts, back)] == [[], [], []]
+    assert [instance_differences(a, b) for a, b in zip(insts, back, strict=False)] == [[], [], []]
     assert back[1].seed is None and back[0].lat is not None
     assert read_native_meta(path)["stage"] == "test"
     index = pd.read_parquet(tmp_path / "instances-test-n12.parquet")
@@ -96,10 +102,9 @@ def test_streaming_writer_checks_counts_and_leaves_nothing_on_failure(tmp_path):
     with pytest.raises(ValueError, match="2 instances written, 3 announced"):
         with NativeWriter(tmp_path, "short", n=3, size=15) as writer:
             writer.add(insts[:2])
-    with pytest.raises(RuntimeError):
-        with NativeWriter(tmp_path, "boom", n=3, size=15) as writer:
-            writer.add(insts[:1])
-            raise RuntimeError("killed")
+    with pytest.raises(RuntimeError), NativeWriter(tmp_path, "boom", n=3, size=15) as writer:
+        writer.add(insts[:1])
+        raise RuntimeError("killed")
     big = insts[0].replace(cost=insts[0].cost * 10**6)
     with pytest.raises(ValueError, match="does not fit int32"):
         with NativeWriter(tmp_path, "big", n=1, size=15, cost_dtype=np.int32) as writer:

@@ -3,16 +3,20 @@ import pytest
 import vrplib
 
 import olistvrp
-from olistvrp.instances import synthetic
-from olistvrp.formats.vrplib import is_olistvrp_export, read_vrplib, write_vrplib, write_vrplib_folder
 from olistvrp.core.instance import instance_differences
+from olistvrp.formats.vrplib import is_olistvrp_export, read_vrplib, write_vrplib, write_vrplib_folder
+from olistvrp.instances import synthetic
 from tests.conftest import make_random_instance
 
 
 def test_round_trip_asymmetric_with_lat_lng(tmp_path):
     inst = make_random_instance(15, asymmetric=True).replace(
-        name="sao-paulo-test-n15-0003", city="sao-paulo", cost_unit="s", seed=4,
-        lat=np.linspace(-23.6, -23.5, 15), lng=np.linspace(-46.7, -46.6, 15),
+        name="sao-paulo-test-n15-0003",
+        city="sao-paulo",
+        cost_unit="s",
+        seed=4,
+        lat=np.linspace(-23.6, -23.5, 15),
+        lng=np.linspace(-46.7, -46.6, 15),
         provenance={"customer_ids": ["EOF", "x_SECTION: y", "123"], "depot_id": "0042", "fleet_method": "milp"},
     )
     assert not np.array_equal(inst.cost, inst.cost.T)

@@ -17,8 +17,15 @@ def random_instance(size: int, capacity: int, seed: int, fleet_slack: int = 0, m
     demand[0] = 0
     lb = max(1, -(-int(demand.sum()) // capacity))
     return Instance(
-        name=f"hyp-{size}-{capacity}-{seed}", cost=cost, demand=demand, capacity=capacity,
-        fleet=lb + fleet_slack, x=rng.random(size), y=rng.random(size), city="synthetic", seed=seed,
+        name=f"hyp-{size}-{capacity}-{seed}",
+        cost=cost,
+        demand=demand,
+        capacity=capacity,
+        fleet=lb + fleet_slack,
+        x=rng.random(size),
+        y=rng.random(size),
+        city="synthetic",
+        seed=seed,
     )
 
 

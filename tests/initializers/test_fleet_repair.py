@@ -3,8 +3,8 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from olistvrp.initializers.fleet_repair import repair_fleet
 from olistvrp.core.instance import Solution, check_solution
+from olistvrp.initializers.fleet_repair import repair_fleet
 from tests.initializers._instances import instances, random_instance
 
 

@@ -2,10 +2,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from olistvrp.core.instance import Instance, Solution
+from olistvrp.initializers import make_result
 from olistvrp.initializers.gating import gate
 from olistvrp.initializers.nearest import nearest_neighbour
-from olistvrp.initializers import make_result
-from olistvrp.core.instance import Instance, Solution
 
 
 def tight_instance(fleet: int) -> Instance:

@@ -5,9 +5,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from olistvrp.initializers.nearest import nearest_neighbour, nn_initializer, nn_population
-from olistvrp.initializers import verify_result
 from olistvrp.core.instance import Instance, check_solution
+from olistvrp.initializers import verify_result
+from olistvrp.initializers.nearest import nearest_neighbour, nn_initializer, nn_population
 from tests.initializers._instances import instances, random_instance
 
 
@@ -55,7 +55,7 @@ def test_randomised_variant_is_feasible_and_seeded(instance, seed, k, random_fir
     assert a == b
     assert check_solution(instance, a, respect_fleet=False) == []
     assert a.cost(instance) == sum(
-        int(instance.cost[p, q]) for route in a.routes for p, q in zip((0, *route), (*route, 0))
+        int(instance.cost[p, q]) for route in a.routes for p, q in zip((0, *route), (*route, 0), strict=False)
     )
 
 

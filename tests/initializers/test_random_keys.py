@@ -5,6 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from olistvrp.core.instance import check_solution
+from olistvrp.initializers import verify_result
 from olistvrp.initializers.random_keys import (
     cut_routes,
     decode,
@@ -18,8 +20,6 @@ from olistvrp.initializers.random_keys import (
     tnt_initializer,
     to_solution,
 )
-from olistvrp.initializers import verify_result
-from olistvrp.core.instance import check_solution
 from tests.initializers._instances import instances, random_instance
 
 
@@ -109,7 +109,7 @@ def test_filling_reduces_routes():
     # Many small and large demands: a plain cut wastes capacity that the fill recovers.
     instance = random_instance(200, 30, 5)
     _, info = random_keys_solutions(instance, 8, 0, "tnt")
-    assert all(a <= b for a, b in zip(info["routes_after_fill"], info["routes_before_fill"]))
+    assert all(a <= b for a, b in zip(info["routes_after_fill"], info["routes_before_fill"], strict=False))
     assert sum(info["routes_after_fill"]) < sum(info["routes_before_fill"])
 
 

@@ -5,6 +5,7 @@ import json
 import pytest
 
 from olistvrp import initializers
+from olistvrp.core.instance import Solution
 from olistvrp.initializers import (
     InitResult,
     available_initializers,
@@ -16,7 +17,6 @@ from olistvrp.initializers import (
     unavailable_initializers,
     verify_result,
 )
-from olistvrp.core.instance import Solution
 from tests.initializers._instances import random_instance
 
 
@@ -86,8 +86,8 @@ def test_result_validates_its_fields():
 @pytest.mark.realdata
 @pytest.mark.parametrize("stem", ["X-n101-k25", "X-n200-k36"])
 def test_baselines_on_cvrplib_never_beat_the_best_known(cvrplib_dir, stem):
-    from olistvrp.initializers.gating import gate
     from olistvrp.formats.cvrplib import read_cvrplib, read_cvrplib_solution
+    from olistvrp.initializers.gating import gate
 
     instance = read_cvrplib(cvrplib_dir / f"{stem}.vrp")
     _, best_known = read_cvrplib_solution(cvrplib_dir / f"{stem}.sol")

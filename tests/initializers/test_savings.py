@@ -5,16 +5,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from olistvrp.initializers.savings import clarke_wright, parallel_savings, savings_initializer, savings_matrix
-from olistvrp.initializers import verify_result
 from olistvrp.core.instance import Instance, check_solution
+from olistvrp.initializers import verify_result
+from olistvrp.initializers.savings import clarke_wright, parallel_savings, savings_initializer, savings_matrix
 from tests.initializers._instances import instances, random_instance
 
 
 def literal_savings(s: np.ndarray, demand, capacity: int) -> list[list[int]]:
     """The parallel rule written out: every positive pair by decreasing saving, routes as lists."""
     m = s.shape[0]
-    pairs = sorted(((-s[a, b], a + 1, b + 1) for a in range(m) for b in range(m) if a != b and s[a, b] > 0))
+    pairs = sorted((-s[a, b], a + 1, b + 1) for a in range(m) for b in range(m) if a != b and s[a, b] > 0)
     routes = {c: [c] for c in range(1, m + 1)}  # keyed by first customer
     for _, i, j in pairs:
         ri = next((r for r in routes.values() if r[-1] == i), None)
@@ -44,7 +44,9 @@ def test_savings_follow_the_driving_direction():
     assert clarke_wright(instance).routes == ((1, 2),)
     assert clarke_wright(instance.replace(cost=cost.T.copy())).routes == ((2, 1),)
     # No positive saving, no join.
-    far = Instance("far", [[0, 1, 1], [1, 0, 5], [1, 5, 0]], [0, 1, 1], capacity=2, fleet=2, x=np.zeros(3), y=np.zeros(3))
+    far = Instance(
+        "far", [[0, 1, 1], [1, 0, 5], [1, 5, 0]], [0, 1, 1], capacity=2, fleet=2, x=np.zeros(3), y=np.zeros(3)
+    )
     assert clarke_wright(far).n_routes == 2
 
 

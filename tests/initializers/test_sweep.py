@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from olistvrp.initializers.sweep import polar_angles, sweep, sweep_initializer, sweep_order
-from olistvrp.initializers import verify_result
 from olistvrp.core.instance import Instance, check_solution
+from olistvrp.initializers import verify_result
+from olistvrp.initializers.sweep import polar_angles, sweep, sweep_initializer, sweep_order
 from tests.initializers._instances import instances, random_instance
 
 
@@ -20,7 +20,7 @@ def test_routes_are_capacity_cuts_of_the_angular_order(instance, start, clockwis
     order = sweep_order(angles, start, clockwise).tolist()
     assert sorted(order) == list(range(1, instance.size))
     turned = [((start - angles[c]) if clockwise else (angles[c] - start)) % (2 * math.pi) for c in order]
-    assert all(a <= b + 1e-9 for a, b in zip(turned, turned[1:]))
+    assert all(a <= b + 1e-9 for a, b in zip(turned, turned[1:], strict=False))
     solution = sweep(instance, start, clockwise)
     assert check_solution(instance, solution, respect_fleet=False) == []
     # Literal greedy cut of the order; each route holds one piece (in its own visiting order).
@@ -38,8 +38,17 @@ def test_routes_are_capacity_cuts_of_the_angular_order(instance, start, clockwis
 def test_angles_fall_back_to_lat_lng():
     lat = np.array([0.0, 0.0, 1.0])
     lng = np.array([0.0, 1.0, 0.0])
-    instance = Instance("ll", np.ones((3, 3)) - np.eye(3), [0, 1, 1], capacity=1, fleet=2,
-                        x=np.zeros(3), y=np.zeros(3), lat=lat, lng=lng)
+    instance = Instance(
+        "ll",
+        np.ones((3, 3)) - np.eye(3),
+        [0, 1, 1],
+        capacity=1,
+        fleet=2,
+        x=np.zeros(3),
+        y=np.zeros(3),
+        lat=lat,
+        lng=lng,
+    )
     assert np.allclose(polar_angles(instance)[1:], [0.0, math.pi / 2])
     # Counter-clockwise from due east (just below 0): 1 (east) then 2 (north).
     assert sweep_order(polar_angles(instance), -1e-6).tolist() == [1, 2]

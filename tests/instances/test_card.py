@@ -15,8 +15,9 @@ def test_identity_follows_content_not_counts() -> None:
     params = {"seed": 0, "capacity": 160000, "fleet_search": "bnb", "counts": {"test": 4}}
     first = card.dataset_identity("sao-paulo", "osrm", inputs, params)
     assert first.id == "olist-sao-paulo-osrm-v1" and len(first.version) == 12
-    assert first == card.dataset_identity("sao-paulo", "osrm", dict(reversed(inputs.items())),
-                                          {**params, "counts": {"test": 256}})
+    assert first == card.dataset_identity(
+        "sao-paulo", "osrm", dict(reversed(inputs.items())), {**params, "counts": {"test": 256}}
+    )
     assert first != card.dataset_identity("sao-paulo", "osrm", inputs, {**params, "seed": 1})
     assert first != card.dataset_identity("sao-paulo", "osrm", {**inputs, "cost-test.npy": "c" * 64}, params)
     assert first.key == f"olist-sao-paulo-osrm-v1@{first.version}"
@@ -32,8 +33,14 @@ def test_build_writes_the_card_and_every_instance_carries_the_identity(sample_da
     assert (section["id"], section["version"]) == (identity.id, identity.version)
     assert section["id"] == "olist-sao-paulo-haversine-v1"
     text = (sample_dataset / card.CARD).read_text()
-    for needed in ("CC BY-NC-SA 4.0", "How to cite", "sha256", "olist_orders_dataset.csv.gz", identity.key,
-                   "deduplicated"):
+    for needed in (
+        "CC BY-NC-SA 4.0",
+        "How to cite",
+        "sha256",
+        "olist_orders_dataset.csv.gz",
+        identity.key,
+        "deduplicated",
+    ):
         assert needed in text
     assert card.CARD in section["files"] and "instances-test-n12.npz" in section["files"]
     # Portable: the sample's folder is named, no absolute path is stored.
@@ -41,7 +48,8 @@ def test_build_writes_the_card_and_every_instance_carries_the_identity(sample_da
     assert '"/' not in json.dumps(manifest)
     instances = olistvrp.load(sample_dataset / "instances-test-n12.npz")
     assert {(i.provenance["dataset_id"], i.provenance["dataset_version"]) for i in instances} == {
-        (identity.id, identity.version)}
+        (identity.id, identity.version)
+    }
     assert card.dataset_key("typed/path", instances) == identity.key
 
 

@@ -22,11 +22,14 @@ def test_identity_at_zero_and_points_stay_in_square(kind):
 def test_formulas_and_directions():
     a = 0.4
     # Pincushion fixes the corners and pulls the edge midpoints inward.
-    np.testing.assert_allclose(distort(np.array([[1.0, 1.0], [1.0, 0.5]]), "pincushion", a),
-                               [[1.0, 1.0], [0.5 + 0.5 * (1 + a) / (1 + 2 * a), 0.5]])
+    np.testing.assert_allclose(
+        distort(np.array([[1.0, 1.0], [1.0, 0.5]]), "pincushion", a),
+        [[1.0, 1.0], [0.5 + 0.5 * (1 + a) / (1 + 2 * a), 0.5]],
+    )
     # Barrel fixes the edge midpoints and pulls the corners inward.
-    np.testing.assert_allclose(distort(np.array([[1.0, 0.5], [1.0, 1.0]]), "barrel", a),
-                               [[1.0, 0.5], [0.5 + 0.5 * (1 + a) / (1 + 2 * a)] * 2])
+    np.testing.assert_allclose(
+        distort(np.array([[1.0, 0.5], [1.0, 1.0]]), "barrel", a), [[1.0, 0.5], [0.5 + 0.5 * (1 + a) / (1 + 2 * a)] * 2]
+    )
 
 
 def test_radial_order_is_kept_so_no_points_fold():

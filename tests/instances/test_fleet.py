@@ -3,10 +3,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from olistvrp.instances.fleet import (
-    first_fit_decreasing_batch, fleet_budget, fleet_budgets, lower_bound, martello_toth_l2,
-)
 from olistvrp.core.instance import Instance, Solution, check_solution
+from olistvrp.instances.fleet import (
+    first_fit_decreasing_batch,
+    fleet_budget,
+    fleet_budgets,
+    lower_bound,
+    martello_toth_l2,
+)
 
 
 def _nodes(demands):
@@ -20,8 +24,15 @@ def _assert_valid_packing(demand, capacity, fb):
     for b in fb.packing:
         assert demand[list(b)].sum() <= capacity
     # The packing is a feasible CVRP solution within the budget.
-    inst = Instance(name="t", cost=np.ones((len(demand), len(demand)), dtype=np.int64) - np.eye(len(demand), dtype=np.int64),
-                    demand=demand, capacity=capacity, fleet=fb.fleet, x=np.zeros(len(demand)), y=np.zeros(len(demand)))
+    inst = Instance(
+        name="t",
+        cost=np.ones((len(demand), len(demand)), dtype=np.int64) - np.eye(len(demand), dtype=np.int64),
+        demand=demand,
+        capacity=capacity,
+        fleet=fb.fleet,
+        x=np.zeros(len(demand)),
+        y=np.zeros(len(demand)),
+    )
     assert check_solution(inst, Solution(fb.packing)) == []
 
 
@@ -120,7 +131,7 @@ def test_random_batches_valid_and_at_least_bound():
     demand = rng.integers(1, 100_001, size=(40, 12))
     demand[:, 0] = 0
     budgets = fleet_budgets(demand, np.full(40, 160_000))
-    for row, fb in zip(demand, budgets):
+    for row, fb in zip(demand, budgets, strict=False):
         assert fb.fleet >= fb.lower_bound == lower_bound(row, 160_000)
         assert fb.fleet <= fb.ffd
         _assert_valid_packing(row, 160_000, fb)
@@ -129,7 +140,6 @@ def test_random_batches_valid_and_at_least_bound():
 def test_demand_above_capacity_rejected():
     with pytest.raises(ValueError, match="exceeds capacity"):
         fleet_budget(_nodes([11]), 10)
-
 
 
 @settings(max_examples=60, deadline=None)

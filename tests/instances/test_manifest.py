@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from olistvrp.instances import manifest
 from olistvrp.core import paths
+from olistvrp.instances import manifest
 
 
 def test_absolute_paths_become_portable(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -17,13 +17,22 @@ def test_absolute_paths_become_portable(tmp_path: Path, monkeypatch: pytest.Monk
     monkeypatch.setenv("OLISTVRP_CACHE", str(tmp_path / "cache"))
     folder = tmp_path / "datasets" / "d"
     folder.mkdir(parents=True)
-    payload = {"parameters": {"raw_dir": str(tmp_path / "data" / "olist"), "rule": "N-1 customers / 1 depot"},
-               "inputs": [str(tmp_path / "cache" / "olist" / "x.csv"), str(paths.SAMPLE_DIR / "olist"),
-                          str(tmp_path / "datasets" / "raw"), "relative/stays"], "n": 3}
+    payload = {
+        "parameters": {"raw_dir": str(tmp_path / "data" / "olist"), "rule": "N-1 customers / 1 depot"},
+        "inputs": [
+            str(tmp_path / "cache" / "olist" / "x.csv"),
+            str(paths.SAMPLE_DIR / "olist"),
+            str(tmp_path / "datasets" / "raw"),
+            "relative/stays",
+        ],
+        "n": 3,
+    }
     written = manifest.update_manifest(folder, "pools", payload)
     assert written["pools"] == {
         "parameters": {"raw_dir": "$OLISTVRP_DATA/olist", "rule": "N-1 customers / 1 depot"},
-        "inputs": ["$OLISTVRP_CACHE/olist/x.csv", "<sample>/olist", "../raw", "relative/stays"], "n": 3}
+        "inputs": ["$OLISTVRP_CACHE/olist/x.csv", "<sample>/olist", "../raw", "relative/stays"],
+        "n": 3,
+    }
     assert str(tmp_path) not in (folder / manifest.MANIFEST).read_text()
 
 

@@ -20,11 +20,18 @@ def make_pool(n_customers=300, n_depots=7, seed=0):
 
 def write_dataset(folder, split="test", **kw):
     cost, demand, xy, is_depot, ids = make_pool(**kw)
-    nodes = pd.DataFrame({
-        "kind": np.where(is_depot, "depot", "customer"), "id": ids,
-        "lat": -23.5 + xy[:, 1] / 110574, "lng": -46.6 + xy[:, 0] / 102000,
-        "x": xy[:, 0], "y": xy[:, 1], "demand": demand, "snap_m": np.zeros(len(ids)),
-    })
+    nodes = pd.DataFrame(
+        {
+            "kind": np.where(is_depot, "depot", "customer"),
+            "id": ids,
+            "lat": -23.5 + xy[:, 1] / 110574,
+            "lng": -46.6 + xy[:, 0] / 102000,
+            "x": xy[:, 0],
+            "y": xy[:, 1],
+            "demand": demand,
+            "snap_m": np.zeros(len(ids)),
+        }
+    )
     nodes.to_parquet(folder / f"nodes-{split}.parquet")
     np.save(folder / f"cost-{split}.npy", cost)
     return cost, nodes
@@ -67,8 +74,9 @@ def test_whole_pool_can_be_sampled_and_one_more_fails_with_pool_size():
 
 def test_instances_have_fleet_budgets_and_provenance():
     cost, demand, xy, is_depot, ids = make_pool()
-    sampler = PoolSampler(cost, demand, xy, is_depot, ids=ids, city="sao-paulo", split="test", cost_unit="s",
-                          dataset="sao-paulo")
+    sampler = PoolSampler(
+        cost, demand, xy, is_depot, ids=ids, city="sao-paulo", split="test", cost_unit="s", dataset="sao-paulo"
+    )
     insts = sampler.sample(5, 20, np.random.default_rng(2)).instances(seed=2)
     for i, inst in enumerate(insts):
         assert inst.name == f"sao-paulo-test-n20-{i:04d}"
@@ -79,7 +87,6 @@ def test_instances_have_fleet_budgets_and_provenance():
         assert inst.seed == 2 and inst.cost_unit == "s" and inst.city == "sao-paulo"
 
 
-
 def test_instances_stack_back_into_the_batch_they_came_from():
     cost, demand, xy, is_depot, ids = make_pool()
     batch = PoolSampler(cost, demand, xy, is_depot).sample(4, 12, np.random.default_rng(3))
@@ -88,9 +95,11 @@ def test_instances_stack_back_into_the_batch_they_came_from():
         assert np.array_equal(getattr(again, name), getattr(batch, name)), name
     assert again.nodes.tolist() == [list(range(12))] * 4
     with pytest.raises(ValueError, match="one size"):
-        SampledBatch.from_instances(batch.instances(fleet=[11] * 4)[:1]
-                                    + PoolSampler(cost, demand, xy, is_depot).sample(1, 9, np.random.default_rng(4))
-                                    .instances(fleet=[8]))
+        SampledBatch.from_instances(
+            batch.instances(fleet=[11] * 4)[:1]
+            + PoolSampler(cost, demand, xy, is_depot).sample(1, 9, np.random.default_rng(4)).instances(fleet=[8])
+        )
+
 
 def test_bad_pools_are_rejected_with_row_and_column():
     cost, demand, xy, is_depot, _ = make_pool(n_customers=10, n_depots=2)

@@ -18,7 +18,7 @@ def test_a_damaged_instance_file_is_rebuilt_not_kept(tmp_path, capsys):
     good = path.read_bytes()
     damaged = bytearray(good)
     middle = len(damaged) // 3
-    damaged[middle:middle + 64] = bytes(64)
+    damaged[middle : middle + 64] = bytes(64)
     path.write_bytes(bytes(damaged))
     section2, results = build_instance_sets(tmp_path, [10], counts, seed=1, progress=False)
     assert "is damaged" in capsys.readouterr().err and not results[0].reused

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from olistvrp.instances import synthetic
 from olistvrp.core.instance import Solution
+from olistvrp.instances import synthetic
 
 
 def test_paper_settings_n100():
@@ -35,7 +35,7 @@ def test_same_seed_same_instances_different_seed_differs():
 def test_distortion_keeps_demands_and_depot_moves_customers():
     plain = synthetic.generate(60, 2, seed=3)
     warped = synthetic.generate(60, 2, seed=3, distortion="barrel", alpha=0.4)
-    for p, w in zip(plain, warped):
+    for p, w in zip(plain, warped, strict=False):
         np.testing.assert_array_equal(p.demand, w.demand)
         assert (p.x[0], p.y[0]) == (w.x[0], w.y[0])
         assert not np.allclose(p.x[1:], w.x[1:])

@@ -29,8 +29,9 @@ def test_a_changed_byte_fails(copy: Path, capsys: pytest.CaptureFixture) -> None
     data[-1] ^= 1  # same size, different content
     target.write_bytes(bytes(data))
     verdict = verify_dataset(copy)
-    assert verdict.problems == ("cost-test.npy: sha256 differs from the manifest's "
-                                f"{verdict_sha(copy, 'cost-test.npy')[:12]}...",)
+    assert verdict.problems == (
+        f"cost-test.npy: sha256 differs from the manifest's {verdict_sha(copy, 'cost-test.npy')[:12]}...",
+    )
     assert main(["verify", str(copy)]) == 1
     assert "cost-test.npy: sha256 differs" in capsys.readouterr().out
 

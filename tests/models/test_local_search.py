@@ -3,19 +3,19 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pyvrp
 import pytest
+import pyvrp
 import torch
 from pyvrp import search
 
-from olistvrp.models.deepaco.ants import AntParams, construct, instance_tensors, log_weights
-from olistvrp.models.deepaco.model import heatmaps
 from olistvrp.core.instance import Solution, check_solution
-from olistvrp.models.local_search import DEEPACO_POLISH, EARLI_POLISH, PolishSearch, SearchParams
 from olistvrp.core.pyvrp_data import from_pyvrp, problem_data, to_pyvrp
 from olistvrp.instances.synthetic import generate
-from tests.initializers._instances import random_instance
+from olistvrp.models.deepaco.ants import AntParams, construct, instance_tensors, log_weights
+from olistvrp.models.deepaco.model import heatmaps
+from olistvrp.models.local_search import DEEPACO_POLISH, EARLI_POLISH, PolishSearch, SearchParams
 from tests.conftest import make_random_instance
+from tests.initializers._instances import random_instance
 
 
 def _ant_solutions(inst, n_ants, seed=0):
@@ -86,7 +86,11 @@ def _deepaco_before(inst, seed):
     return improve
 
 
-_CASES = [*generate(60, 2, seed=11), make_random_instance(40, seed=2, capacity=30), random_instance(25, 30, seed=8, fleet_slack=2)]
+_CASES = [
+    *generate(60, 2, seed=11),
+    make_random_instance(40, seed=2, capacity=30),
+    random_instance(25, 30, seed=8, fleet_slack=2),
+]
 
 
 @pytest.mark.parametrize("inst", _CASES, ids=lambda i: i.name)
@@ -160,7 +164,12 @@ def test_tiny_instances():
 
 def test_presets_record_their_parameters_and_bad_ones_are_refused():
     assert json.loads(json.dumps(EARLI_POLISH.record())) == {
-        "operators": "all", "neighbours": 20, "perturbation": True, "load_penalty": 1_000_000, "vehicles": "fleet"}
+        "operators": "all",
+        "neighbours": 20,
+        "perturbation": True,
+        "load_penalty": 1_000_000,
+        "vehicles": "fleet",
+    }
     assert DEEPACO_POLISH.record()["operators"] == "hgs" and DEEPACO_POLISH.record()["load_penalty"] == "max_cost_x_n"
     with pytest.raises(ValueError, match="operators"):
         SearchParams(operators="some")

@@ -9,13 +9,27 @@ from olistvrp.perf import deepaco_heatmap as deepaco
 
 
 def _row(instance, method, cost, budget=1.0, settings=None):
-    return {"settings": settings or {}, "instance": instance, "method": method, "budget_s": budget, "cost": cost,
-            "trace": [[0.1, cost]] if cost else [], "iterations": 3}
+    return {
+        "settings": settings or {},
+        "instance": instance,
+        "method": method,
+        "budget_s": budget,
+        "cost": cost,
+        "trace": [[0.1, cost]] if cost else [],
+        "iterations": 3,
+    }
 
 
 def test_summary_gaps_are_to_the_best_run_and_the_paired_difference_has_a_ci():
-    rows = [_row("a", "learned", 100), _row("a", "uniform", 110), _row("b", "learned", 200), _row("b", "uniform", 200),
-            _row("c", "learned", 300), _row("c", "uniform", 303), _row("c", "pyvrp", 297)]
+    rows = [
+        _row("a", "learned", 100),
+        _row("a", "uniform", 110),
+        _row("b", "learned", 200),
+        _row("b", "uniform", 200),
+        _row("c", "learned", 300),
+        _row("c", "uniform", 303),
+        _row("c", "pyvrp", 297),
+    ]
     s = deepaco.summarise(rows, seed=0)["1"]
     assert s["n_instances"] == 3
     assert s["learned"]["mean_gap_pct"] == pytest.approx((0 + 0 + 100 * (300 / 297 - 1)) / 3)

@@ -8,20 +8,35 @@ import json
 import pytest
 import torch
 
-from olistvrp.perf import earli_inference as bench_earli
 from olistvrp.models.earli.checkpoint import save_checkpoint
 from olistvrp.models.earli.policy import AttentionPolicy, PolicyConfig, init_weights
+from olistvrp.perf import earli_inference as bench_earli
 
 
 def _args(tmp_path, *extra):
     ckpt = tmp_path / "tiny.pt"
     if not ckpt.exists():
-        policy = init_weights(AttentionPolicy(PolicyConfig(width=16, heads=2, layers=1, ff=32)), torch.Generator().manual_seed(0))
+        policy = init_weights(
+            AttentionPolicy(PolicyConfig(width=16, heads=2, layers=1, ff=32)), torch.Generator().manual_seed(0)
+        )
         save_checkpoint(ckpt, policy, {"kind": "synthetic", "size": 20})
     parser = argparse.ArgumentParser()
     bench_earli.add_arguments(parser)
-    return parser.parse_args(["--sizes", "20,30", "--instances", "1", "--repeat", "1", "--checkpoint", str(ckpt),
-                              "--out", str(tmp_path), *extra])
+    return parser.parse_args(
+        [
+            "--sizes",
+            "20,30",
+            "--instances",
+            "1",
+            "--repeat",
+            "1",
+            "--checkpoint",
+            str(ckpt),
+            "--out",
+            str(tmp_path),
+            *extra,
+        ]
+    )
 
 
 def test_bench_writes_split_timings_json_and_plot(tmp_path, capsys):
@@ -50,7 +65,9 @@ def test_training_throughput_bench_runs_on_tiny_cases(tmp_path, capsys):
 
     parser = argparse.ArgumentParser()
     earli_train.add_arguments(parser)
-    args = parser.parse_args(["--sizes", "10", "--models", "16x1", "--threads", "1", "--iters", "1", "--out", str(tmp_path)])
+    args = parser.parse_args(
+        ["--sizes", "10", "--models", "16x1", "--threads", "1", "--iters", "1", "--out", str(tmp_path)]
+    )
     assert earli_train.run(args) == 0
     rows = json.loads((tmp_path / "bench-earli-train.json").read_text())["rows"]
     assert len(rows) == 1 and rows[0]["instances_per_s"] > 0

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from olistvrp.perf import etl
 from olistvrp.etl.raw import read_raw
+from olistvrp.perf import etl
 
 
 @pytest.mark.realdata
@@ -27,7 +27,9 @@ def test_generated_raw_folder_is_valid(data_root: Path, tmp_path: Path) -> None:
 def test_bench_runs_and_prints_steps(data_root: Path, capsys: pytest.CaptureFixture) -> None:
     parser = argparse.ArgumentParser()
     etl.add_arguments(parser)
-    args = parser.parse_args(["--source", str(data_root / "olist-full-partial"), "--scale", "0.02", "--geo-rows", "40000"])
+    args = parser.parse_args(
+        ["--source", str(data_root / "olist-full-partial"), "--scale", "0.02", "--geo-rows", "40000"]
+    )
     assert etl.run(args) == 0
     out = capsys.readouterr().out
     for step in ("read and validate", "locate orders", "write", "total pools stage", "stage / baseline"):

@@ -25,8 +25,16 @@ def test_bench_writes_table_json_and_plot(tmp_path, capsys):
     assert "ms/sol" in out and "tnt" in out and "qbl" in out
     stored = json.loads((tmp_path / "bench-init.json").read_text())
     rows = stored["rows"]
-    assert {(r["name"], r["n_solutions"]) for r in rows} == {("random", 8), ("nn", 1), ("nn", 8), ("tnt", 8), ("qbl", 8),
-                                                              ("savings", 1), ("savings", 8), ("sweep", 8)}
+    assert {(r["name"], r["n_solutions"]) for r in rows} == {
+        ("random", 8),
+        ("nn", 1),
+        ("nn", 8),
+        ("tnt", 8),
+        ("qbl", 8),
+        ("savings", 1),
+        ("savings", 8),
+        ("sweep", 8),
+    }
     assert all(r["size"] in (20, 30) for r in rows)
     nn1 = [r for r in rows if (r["name"], r["n_solutions"]) == ("nn", 1)]
     assert all(r["cost_vs_nn"] == 1.0 for r in nn1)
@@ -34,12 +42,15 @@ def test_bench_writes_table_json_and_plot(tmp_path, capsys):
     assert (tmp_path / "bench-init.png").stat().st_size > 0
 
 
-@pytest.mark.parametrize("option, value, message", [
-    ("cases", "nn", "NAME:N_SOLUTIONS"),
-    ("cases", "lhs:8", "unknown initializer"),
-    ("sizes", "a,b", "--sizes"),
-    ("sizes", "1", ">= 2"),
-])
+@pytest.mark.parametrize(
+    "option, value, message",
+    [
+        ("cases", "nn", "NAME:N_SOLUTIONS"),
+        ("cases", "lhs:8", "unknown initializer"),
+        ("sizes", "a,b", "--sizes"),
+        ("sizes", "1", ">= 2"),
+    ],
+)
 def test_bench_rejects_bad_options(tmp_path, option, value, message):
     with pytest.raises(ValueError, match=message):
         bench_init.run(_args(tmp_path, **{option: value}))

@@ -49,12 +49,32 @@ def test_two_evaluate_commands_with_different_grids_on_one_out_keep_every_row(tm
     out = tmp_path / "r.parquet"
 
     def command(budgets, seeds):
-        return [sys.executable, "-m", "olistvrp", "evaluate", "--dataset", str(tmp_path / "ds"), "--solvers", "pyvrp",
-                "--initializers", "random,nn", "--budgets", budgets, "--seeds", seeds, "--workers", "1",
-                "--out", str(out), "--no-progress"]
+        return [
+            sys.executable,
+            "-m",
+            "olistvrp",
+            "evaluate",
+            "--dataset",
+            str(tmp_path / "ds"),
+            "--solvers",
+            "pyvrp",
+            "--initializers",
+            "random,nn",
+            "--budgets",
+            budgets,
+            "--seeds",
+            seeds,
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
 
-    runs = [subprocess.Popen(command("0.1", "1,2"), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE),
-            subprocess.Popen(command("0.15", "3,4"), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)]
+    runs = [
+        subprocess.Popen(command("0.1", "1,2"), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE),
+        subprocess.Popen(command("0.15", "3,4"), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE),
+    ]
     for run in runs:
         assert run.wait(120) == 0, run.stderr.read().decode()
     df, meta = read_results(out)

@@ -16,14 +16,18 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import olistvrp
+from olistvrp.etl.raw import TABLE_FILES, read_raw
 from olistvrp.formats.native import write_native
 from olistvrp.formats.vrplib import write_vrplib
-from olistvrp.etl.raw import TABLE_FILES, read_raw
 from tests.conftest import make_random_instance
 from tests.olist_tables import write_raw
 
-FUZZ = settings(max_examples=int(__import__("os").environ.get("OLISTVRP_FUZZ_EXAMPLES", "60")), deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture],
-                derandomize=True)
+FUZZ = settings(
+    max_examples=int(__import__("os").environ.get("OLISTVRP_FUZZ_EXAMPLES", "60")),
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+    derandomize=True,
+)
 ACCEPTED = (ValueError, FileNotFoundError)
 
 
@@ -42,11 +46,11 @@ def _mutate(data: bytes, edits: list[tuple[float, int, bytes]], cut: float | Non
     for where, kind, payload in edits:
         i = int(where * max(len(out) - 1, 0))
         if kind == 0:
-            out[i:i + len(payload)] = payload  # overwrite
+            out[i : i + len(payload)] = payload  # overwrite
         elif kind == 1:
             out[i:i] = payload  # insert
         else:
-            del out[i:i + len(payload)]  # delete
+            del out[i : i + len(payload)]  # delete
     if cut is not None:
         out = out[: int(cut * len(out))]
     return bytes(out)
@@ -82,13 +86,34 @@ def test_mutated_vrplib_files_load_or_fail_in_one_line(tmp_path_factory, pristin
     _load_checked(path)
 
 
-CELLS = st.one_of(st.text(max_size=12), st.sampled_from(["", "nan", "inf", "-1", "1e309", "2017-10-02T10:56:33Z",
-                                                          "0000-00-00 00:00:00", '"', "a,b", "\r", "99999999999"]))
+CELLS = st.one_of(
+    st.text(max_size=12),
+    st.sampled_from(
+        [
+            "",
+            "nan",
+            "inf",
+            "-1",
+            "1e309",
+            "2017-10-02T10:56:33Z",
+            "0000-00-00 00:00:00",
+            '"',
+            "a,b",
+            "\r",
+            "99999999999",
+        ]
+    ),
+)
 
 
 @FUZZ
-@given(table=st.sampled_from(sorted(TABLE_FILES)), row=st.integers(0, 15), column=st.integers(0, 20), value=CELLS,
-       edits=st.lists(st.tuples(st.floats(0, 1), st.integers(0, 2), st.binary(min_size=1, max_size=4)), max_size=2))
+@given(
+    table=st.sampled_from(sorted(TABLE_FILES)),
+    row=st.integers(0, 15),
+    column=st.integers(0, 20),
+    value=CELLS,
+    edits=st.lists(st.tuples(st.floats(0, 1), st.integers(0, 2), st.binary(min_size=1, max_size=4)), max_size=2),
+)
 def test_mutated_raw_tables_read_or_fail_in_one_line(tmp_path_factory, pristine, table, row, column, value, edits):
     raw = tmp_path_factory.mktemp("r") / "raw"
     shutil.copytree(pristine["raw"], raw)

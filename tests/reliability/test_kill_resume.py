@@ -18,13 +18,32 @@ from tests.cli.test_instances_stage import _write_matrices_stage
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[2]
-ARGS = ["--stage", "instances", "--city", "sao-paulo", "--seed", "3", "--sizes", "20,30",
-        "--n-train", "300", "--n-val", "3", "--n-test", "4"]
+ARGS = [
+    "--stage",
+    "instances",
+    "--city",
+    "sao-paulo",
+    "--seed",
+    "3",
+    "--sizes",
+    "20,30",
+    "--n-train",
+    "300",
+    "--n-val",
+    "3",
+    "--n-test",
+    "4",
+]
 
 
 def _build(folder: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "olistvrp", "build", "--out", str(folder), *ARGS], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "olistvrp", "build", "--out", str(folder), *ARGS],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
 
 
 def _digests(folder: Path) -> dict[str, str]:
@@ -64,9 +83,13 @@ def test_instances_stage_killed_mid_write_resumes_to_the_same_files(tmp_path):
 
 
 def _pools(raw: Path, folder: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "olistvrp", "build", "--stage", "pools", "--raw-dir", str(raw),
-                             "--out", str(folder)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "olistvrp", "build", "--stage", "pools", "--raw-dir", str(raw), "--out", str(folder)],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
 
 
 def test_pools_stage_killed_mid_write_resumes_to_the_same_files(tmp_path):
@@ -101,8 +124,13 @@ train("synthetic", 12, sys.argv[1], seed=5, minutes=0, config=dataclasses.replac
 
 
 def _train(folder: Path, epochs: int) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-c", TRAIN, str(folder), str(epochs)], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, "-c", TRAIN, str(folder), str(epochs)],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
 
 
 def test_deepaco_training_killed_after_an_epoch_resumes_to_the_same_checkpoint(tmp_path):

@@ -80,8 +80,10 @@ def test_a_report_killed_between_its_renames_gets_its_old_folder_back(tmp_path):
 def test_the_best_known_writers_sweep_a_killed_writers_temporaries(tmp_path):
     from olistvrp.instances import best_known as bk
 
-    for write in (lambda: bk.merge_published(tmp_path, {}),
-                  lambda: bk.improve([], tmp_path, "pyvrp", 1.0, say=lambda m: None, progress=False)):
+    for write in (
+        lambda: bk.merge_published(tmp_path, {}),
+        lambda: bk.improve([], tmp_path, "pyvrp", 1.0, say=lambda m: None, progress=False),
+    ):
         left = _killed_writers_temporary(tmp_path / bk.TABLE)
         write()
         assert not left.exists() and not list(tmp_path.glob("*.tmp"))

@@ -20,9 +20,34 @@ from tests.reliability.test_kill_resume import _children_of
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[2]
-ARGS = ["train", "--method", "earli", "--sizes", "8,10", "--epochs", "2,2", "--val-n", "2", "--val-seconds", "0.1",
-        "--iters-per-epoch", "1", "--batch", "4", "--width", "16", "--heads", "2", "--layers", "1", "--ff", "32",
-        "--seed", "7", "--no-progress"]
+ARGS = [
+    "train",
+    "--method",
+    "earli",
+    "--sizes",
+    "8,10",
+    "--epochs",
+    "2,2",
+    "--val-n",
+    "2",
+    "--val-seconds",
+    "0.1",
+    "--iters-per-epoch",
+    "1",
+    "--batch",
+    "4",
+    "--width",
+    "16",
+    "--heads",
+    "2",
+    "--layers",
+    "1",
+    "--ff",
+    "32",
+    "--seed",
+    "7",
+    "--no-progress",
+]
 STAGES = ("earli-synthetic-8.pt", "earli-synthetic-10.pt")
 WALL_CLOCK = {"train_minutes", "seconds_trained"}  # the only fields that legitimately differ between runs
 
@@ -52,8 +77,13 @@ sys.exit(main(sys.argv[1:]))
 
 def _train(out: Path, *extra: str, script: str | None = None) -> subprocess.Popen:
     head = [sys.executable, "-c", script] if script else [sys.executable, "-m", "olistvrp"]
-    return subprocess.Popen([*head, *ARGS, "--out", str(out), *extra], cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, start_new_session=True)
+    return subprocess.Popen(
+        [*head, *ARGS, "--out", str(out), *extra],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
 
 
 def _without_wall_clock(value):

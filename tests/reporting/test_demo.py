@@ -18,13 +18,39 @@ def test_demo_builds_the_city_evaluates_and_reports(data_root, tmp_path, monkeyp
     osrm.install(quiet=True)  # no-op once `make setup` has run
     monkeypatch.setenv("OLISTVRP_DATA", str(data_root))
     out = tmp_path / "reports"
-    code = main(["demo", "--out", str(out), "--dataset-dir", str(tmp_path / "ds"), "--solvers", "pyvrp",
-                 "--initializers", "random,nn", "--budgets", "0.05,0.1", "--instances", "2", "--workers", "1",
-                 "--synth-solvers", "pyvrp", "--synth-budgets", "0.05", "--no-progress"])
+    code = main(
+        [
+            "demo",
+            "--out",
+            str(out),
+            "--dataset-dir",
+            str(tmp_path / "ds"),
+            "--solvers",
+            "pyvrp",
+            "--initializers",
+            "random,nn",
+            "--budgets",
+            "0.05,0.1",
+            "--instances",
+            "2",
+            "--workers",
+            "1",
+            "--synth-solvers",
+            "pyvrp",
+            "--synth-budgets",
+            "0.05",
+            "--no-progress",
+        ]
+    )
     printed = capsys.readouterr().out
     assert code == 0
-    for step in ("[demo 1/4] build Sao Paulo", "[demo 2/4] evaluate", "[demo 3/4] synthetic N=100",
-                 "[demo 4/4] report", "demo finished"):
+    for step in (
+        "[demo 1/4] build Sao Paulo",
+        "[demo 2/4] evaluate",
+        "[demo 3/4] synthetic N=100",
+        "[demo 4/4] report",
+        "demo finished",
+    ):
         assert step in printed
     df, meta = read_results(out / "results.parquet")
     city = df[df["city"] == "sao-paulo"]
@@ -36,8 +62,30 @@ def test_demo_builds_the_city_evaluates_and_reports(data_root, tmp_path, monkeyp
     assert df["feasible"].all() and "demo" in meta
     assert (out / "index.md").exists() and (out / "fig3_gap_vs_budget.png").exists()
     # A second demo reuses the dataset and the stored rows.
-    assert main(["demo", "--out", str(out), "--dataset-dir", str(tmp_path / "ds"), "--solvers", "pyvrp",
-                 "--initializers", "random,nn", "--budgets", "0.05,0.1", "--instances", "2", "--workers", "1",
-                 "--synth-solvers", "none", "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "demo",
+                "--out",
+                str(out),
+                "--dataset-dir",
+                str(tmp_path / "ds"),
+                "--solvers",
+                "pyvrp",
+                "--initializers",
+                "random,nn",
+                "--budgets",
+                "0.05,0.1",
+                "--instances",
+                "2",
+                "--workers",
+                "1",
+                "--synth-solvers",
+                "none",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     again = capsys.readouterr().out
     assert "reusing the built dataset" in again and "wrote 0 rows" in again and "(8 were already stored)" in again

@@ -23,17 +23,47 @@ def make_rows(rng: np.random.Generator) -> tuple[list[dict], dict]:
         name = f"{city}-n{size}-{k}"
         n = size - 1
         routes = [list(range(1, n // 2 + 1)), list(range(n // 2 + 1, n + 1))]
-        geometry[f"{dataset}::{name}"] = {"x": rng.random(size).round(3).tolist(), "y": rng.random(size).round(3).tolist()}
+        geometry[f"{dataset}::{name}"] = {
+            "x": rng.random(size).round(3).tolist(),
+            "y": rng.random(size).round(3).tolist(),
+        }
         row = {c: None for c in COLUMNS}
-        row.update(dataset=dataset, instance=name, solver=solver, initializer=init, budget_s=budget, seed=1, tags=tags,
-                   city=city, split="test", size=size, capacity=100, fleet=2, fleet_lower_bound=2, cost_unit="s",
-                   provenance=provenance, cost=int(cost) if feasible else None, feasible=feasible,
-                   n_routes=2 if feasible else None, verified=feasible, trace_derived=budget < 2, run_budget_s=2.0,
-                   errors="[]", notes="[]", init_s=0.01, init_n_solutions=1, init_meets_fleet=1, solver_s=budget,
-                   wall_s=budget, routes=json.dumps(routes) if feasible else None, versions="{}",
-                   trace=json.dumps([[0.01, int(cost * 1.05)], [budget / 2, int(cost)]]) if feasible else "[]",
-                   init_best_cost=extra.get("init_cost"), init_best_routes=extra.get("init_routes"),
-                   init_n_candidates=extra.get("n_candidates"))
+        row.update(
+            dataset=dataset,
+            instance=name,
+            solver=solver,
+            initializer=init,
+            budget_s=budget,
+            seed=1,
+            tags=tags,
+            city=city,
+            split="test",
+            size=size,
+            capacity=100,
+            fleet=2,
+            fleet_lower_bound=2,
+            cost_unit="s",
+            provenance=provenance,
+            cost=int(cost) if feasible else None,
+            feasible=feasible,
+            n_routes=2 if feasible else None,
+            verified=feasible,
+            trace_derived=budget < 2,
+            run_budget_s=2.0,
+            errors="[]",
+            notes="[]",
+            init_s=0.01,
+            init_n_solutions=1,
+            init_meets_fleet=1,
+            solver_s=budget,
+            wall_s=budget,
+            routes=json.dumps(routes) if feasible else None,
+            versions="{}",
+            trace=json.dumps([[0.01, int(cost * 1.05)], [budget / 2, int(cost)]]) if feasible else "[]",
+            init_best_cost=extra.get("init_cost"),
+            init_best_routes=extra.get("init_routes"),
+            init_n_candidates=extra.get("n_candidates"),
+        )
         if "meets" in extra:
             row["init_meets_fleet"] = extra["meets"]
         rows.append(row)
@@ -46,7 +76,17 @@ def make_rows(rng: np.random.Generator) -> tuple[list[dict], dict]:
                     shrink = 1 - 0.02 * np.log2(budget / 0.5)
                     for init, factor in (("random", 1.05), ("nn", 1.03), ("earli", 1.0)):
                         feasible = not (init == "random" and k == 0 and budget == 0.5)
-                        add(dataset, city, size, k, "pyvrp", init, budget, base * factor * shrink * rng.uniform(1, 1.01), feasible)
+                        add(
+                            dataset,
+                            city,
+                            size,
+                            k,
+                            "pyvrp",
+                            init,
+                            budget,
+                            base * factor * shrink * rng.uniform(1, 1.01),
+                            feasible,
+                        )
                     add(dataset, city, size, k, "deepaco", "none", budget, base * 1.2 * shrink)
     for alpha in (0.0, 0.5):
         prov = json.dumps({"distortion": "barrel" if alpha else None, "alpha": alpha})
@@ -56,14 +96,36 @@ def make_rows(rng: np.random.Generator) -> tuple[list[dict], dict]:
     for train_size in (40, 400):
         for k in range(5):
             tags = json.dumps({"train_size": train_size}, separators=(",", ":"))
-            add("sp", "sao-paulo", 21, k, "pyvrp", "earli", 1.0, 21000 * (1 + 0.1 * k) * (1.02 if train_size == 40 else 1.0), tags=tags)
+            add(
+                "sp",
+                "sao-paulo",
+                21,
+                k,
+                "pyvrp",
+                "earli",
+                1.0,
+                21000 * (1 + 0.1 * k) * (1.02 if train_size == 40 else 1.0),
+                tags=tags,
+            )
     for reg in ("capacity", "vehicle"):
         for lam in (0, 8):
             tags = json.dumps({"lambda": lam, "reg": reg}, sort_keys=True, separators=(",", ":"))
             for k in range(5):
-                add("sp", "sao-paulo", 21, k, "pyvrp", "earli", 1.0, 21000 * (1 + 0.1 * k), tags=tags,
-                    init_cost=int(23000 * (1 + 0.1 * k) * (1 + lam / 100)), init_routes=2,
-                    n_candidates=8, meets=8 - 4 * (lam == 0) - (reg == "vehicle"))
+                add(
+                    "sp",
+                    "sao-paulo",
+                    21,
+                    k,
+                    "pyvrp",
+                    "earli",
+                    1.0,
+                    21000 * (1 + 0.1 * k),
+                    tags=tags,
+                    init_cost=int(23000 * (1 + 0.1 * k) * (1 + lam / 100)),
+                    init_routes=2,
+                    n_candidates=8,
+                    meets=8 - 4 * (lam == 0) - (reg == "vehicle"),
+                )
     return rows, {"instances": geometry, "runs": [{"hand-made": True}], "skipped_solvers": {"cuopt": "no GPU"}}
 
 
@@ -91,7 +153,15 @@ def test_every_figure_with_data_is_written(report):
     index = (out / "index.md").read_text()
     for name in ALL:
         assert f"({name}.png)" in index
-    for table in ("mean_gap", "paired_difference", "primal_integral", "win_ratio", "feasibility", "cost_reduction", "best_known"):
+    for table in (
+        "mean_gap",
+        "paired_difference",
+        "primal_integral",
+        "win_ratio",
+        "feasibility",
+        "cost_reduction",
+        "best_known",
+    ):
         assert (out / f"{table}.csv").exists() and f"({table}.csv)" in index
     for name in ALL:  # vector versions beside every PNG
         assert (out / f"{name}.pdf").read_bytes().startswith(b"%PDF") and b"<svg" in (out / f"{name}.svg").read_bytes()
@@ -101,7 +171,9 @@ def test_every_figure_with_data_is_written(report):
 def test_tables_hold_the_statistics(report):
     out, _ = report
     gap = pd.read_csv(out / "mean_gap.csv")
-    pyvrp = gap[(gap["dataset"] == "sp") & (gap["customers"] == 20) & (gap["budget_s"] == 0.5) & (gap["solver"] == "pyvrp")]
+    pyvrp = gap[
+        (gap["dataset"] == "sp") & (gap["customers"] == 20) & (gap["budget_s"] == 0.5) & (gap["solver"] == "pyvrp")
+    ]
     # instance 0 has no feasible random start at 0.5 s: excluded for all three pyvrp methods
     assert set(pyvrp["n_instances"]) == {5} and set(pyvrp["excluded"]) == {1}
     by_method = pyvrp.set_index("method")["mean_gap"]
@@ -110,11 +182,21 @@ def test_tables_hold_the_statistics(report):
     earli = wins[(wins["tags"] == "{}") & (wins["initializer"] == "earli") & (wins["budget_s"] == 0.5)]
     # one row per (dataset, size), never pooled: 2 cities x 2 sizes, 6 instances each
     assert earli["win_ratio"].tolist() == [1.0] * 4 and earli["wins"].tolist() == [6] * 4
-    assert set(zip(earli["dataset"], earli["customers"])) == {("sp", 20), ("sp", 50), ("rio", 20), ("rio", 50)}
+    assert set(zip(earli["dataset"], earli["customers"], strict=False)) == {
+        ("sp", 20),
+        ("sp", 50),
+        ("rio", 20),
+        ("rio", 50),
+    }
     assert (out / "index.md").read_text().count("pyvrp+earli") >= 1
     paired = pd.read_csv(out / "paired_difference.csv")
-    against_nn = paired[(paired["dataset"] == "sp") & (paired["customers"] == 20) & (paired["solver"] == "pyvrp")
-                        & (paired["budget_s"] == 0.5) & (paired["against"] == "nn")]
+    against_nn = paired[
+        (paired["dataset"] == "sp")
+        & (paired["customers"] == 20)
+        & (paired["solver"] == "pyvrp")
+        & (paired["budget_s"] == 0.5)
+        & (paired["against"] == "nn")
+    ]
     assert len(against_nn) == 1 and against_nn["mean_diff"].iloc[0] < 0  # earli is the better start in these rows
     assert "## earli against each start, paired per instance" in (out / "index.md").read_text()
 
@@ -133,7 +215,9 @@ def test_the_paired_comparison_centres_on_the_start_asked_for(results, tmp_path)
 
 def test_report_skips_what_has_no_data_and_is_deterministic(tmp_path):
     rows, meta = make_rows(np.random.default_rng(1))
-    only = [r for r in rows if r["dataset"] == "sp" and r["tags"] == "{}" and r["size"] == 21 and r["initializer"] != "nn"]
+    only = [
+        r for r in rows if r["dataset"] == "sp" and r["tags"] == "{}" and r["size"] == 21 and r["initializer"] != "nn"
+    ]
     store = ResultStore(tmp_path / "small.parquet")
     store.append(only, "x")
     store.save_meta({"instances": meta["instances"]})
@@ -144,7 +228,13 @@ def test_report_skips_what_has_no_data_and_is_deterministic(tmp_path):
         assert isinstance(made_a[name], str) and not (tmp_path / "a" / f"{name}.png").exists()
     index = (tmp_path / "a" / "index.md").read_text()
     assert index.count("_Skipped:") == 4 and "fig3_gap_vs_budget.png" in index
-    for name in ("index.md", "mean_gap.csv", "fig3_gap_vs_budget.png", "fig3_gap_vs_budget.pdf", "fig3_gap_vs_budget.svg"):
+    for name in (
+        "index.md",
+        "mean_gap.csv",
+        "fig3_gap_vs_budget.png",
+        "fig3_gap_vs_budget.pdf",
+        "fig3_gap_vs_budget.svg",
+    ):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
 
 
@@ -236,12 +326,31 @@ def test_figure_7_does_not_count_synthetic_as_a_city(results):
 def _map_rows(spreads: dict[str, float]) -> tuple[pd.DataFrame, dict]:
     rows, geometry = [], {}
     for name, spread in spreads.items():
-        geometry[f"d::{name}"] = {"lat": [-23.55, -23.54, -23.56, -23.53, -23.57], "lng": [-46.63, -46.62, -46.64, -46.61, -46.65]}
+        geometry[f"d::{name}"] = {
+            "lat": [-23.55, -23.54, -23.56, -23.53, -23.57],
+            "lng": [-46.63, -46.62, -46.64, -46.61, -46.65],
+        }
         for init, factor in (("random", 1 + spread), ("nn", 1.0), ("earli", 1 + spread / 2)):
             row = {c: None for c in COLUMNS}
-            row.update(dataset="d", instance=name, solver="pyvrp", initializer=init, budget_s=1.0, seed=1, tags="{}",
-                       city="sao-paulo", size=5, cost=int(1000 * factor), feasible=True, cost_unit="s", trace="[]",
-                       routes=json.dumps([[1, 2], [3, 4]]), provenance="{}", errors="[]", notes="[]")
+            row.update(
+                dataset="d",
+                instance=name,
+                solver="pyvrp",
+                initializer=init,
+                budget_s=1.0,
+                seed=1,
+                tags="{}",
+                city="sao-paulo",
+                size=5,
+                cost=int(1000 * factor),
+                feasible=True,
+                cost_unit="s",
+                trace="[]",
+                routes=json.dumps([[1, 2], [3, 4]]),
+                provenance="{}",
+                errors="[]",
+                notes="[]",
+            )
             rows.append(row)
     return figures.prepare(pd.DataFrame(rows)), {"instances": geometry}
 
@@ -267,7 +376,7 @@ def test_figure_8_follows_cached_road_geometry(tmp_path):
         stops = points(route)
         # a road polyline with a bend between every pair of stops
         line = [list(stops[0])]
-        for (x0, y0), (x1, y1) in zip(stops, stops[1:]):
+        for (x0, y0), (x1, y1) in zip(stops, stops[1:], strict=False):
             line += [[x1, y0], [x1, y1]]
         cache[";".join(f"{x:.6f},{y:.6f}" for x, y in stops)] = line
     (tmp_path / "route-geometry.json").write_text(json.dumps(cache))

@@ -35,9 +35,25 @@ def test_figure_8_along_osrm_roads(server, tmp_path):  # noqa: F811
     rows = []
     for init, cost in (("random", 1300), ("nn", 1000)):
         row = {c: None for c in COLUMNS}
-        row.update(dataset="d", instance="sp", solver="pyvrp", initializer=init, budget_s=1.0, seed=1, tags="{}",
-                   city="sao-paulo", size=5, cost=cost, feasible=True, cost_unit="s", trace="[]", provenance="{}",
-                   routes=json.dumps([[1, 2], [3, 4]] if init == "nn" else [[1, 3], [2, 4]]), errors="[]", notes="[]")
+        row.update(
+            dataset="d",
+            instance="sp",
+            solver="pyvrp",
+            initializer=init,
+            budget_s=1.0,
+            seed=1,
+            tags="{}",
+            city="sao-paulo",
+            size=5,
+            cost=cost,
+            feasible=True,
+            cost_unit="s",
+            trace="[]",
+            provenance="{}",
+            routes=json.dumps([[1, 2], [3, 4]] if init == "nn" else [[1, 3], [2, 4]]),
+            errors="[]",
+            notes="[]",
+        )
         rows.append(row)
     meta = {"instances": {"d::sp": {"lng": [p[0] for p in STOPS], "lat": [p[1] for p in STOPS]}}}
     road = RoadGeometry(tmp_path / "route-geometry.json", server.url)

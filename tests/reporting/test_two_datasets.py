@@ -12,9 +12,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from olistvrp.core.machine import cpu_model
 from olistvrp.evaluation.store import read_results
 from olistvrp.formats.native import write_native
-from olistvrp.core.machine import cpu_model
 from olistvrp.reporting.index import write_report
 from tests.conftest import make_random_instance
 
@@ -30,9 +30,32 @@ def two_datasets(tmp_path_factory) -> Path:
         folder = root / name
         write_native(folder, [make_random_instance(size=size, seed=s).replace(name=f"{name}-{s}") for s in range(3)])
         done = subprocess.run(
-            [sys.executable, "-m", "olistvrp", "evaluate", "--dataset", str(folder), "--solvers", "pyvrp",
-             "--initializers", "random,nn", "--budgets", "0.2,0.4", "--seeds", "1,2", "--workers", "1",
-             "--out", str(out), "--no-progress"], cwd=ROOT, capture_output=True, text=True, timeout=240)
+            [
+                sys.executable,
+                "-m",
+                "olistvrp",
+                "evaluate",
+                "--dataset",
+                str(folder),
+                "--solvers",
+                "pyvrp",
+                "--initializers",
+                "random,nn",
+                "--budgets",
+                "0.2,0.4",
+                "--seeds",
+                "1,2",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+                "--no-progress",
+            ],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=240,
+        )
         assert done.returncode == 0, done.stderr
     return out
 

@@ -47,7 +47,9 @@ def geo_points(olist_dir: Path, server: osrm.OsrmServer) -> dict[str, np.ndarray
     lng, lat = geo["geolocation_lng"].to_numpy(), geo["geolocation_lat"].to_numpy()
     inside = (lng > DENSE[0]) & (lng < DENSE[2]) & (lat > DENSE[1]) & (lat < DENSE[3])
     city = PRESETS["sao-paulo"].in_area(lat, lng)
-    beyond = city & ((lng < EXTRACT[0] - 0.05) | (lng > EXTRACT[2] + 0.05) | (lat < EXTRACT[1] - 0.05) | (lat > EXTRACT[3] + 0.05))
+    beyond = city & (
+        (lng < EXTRACT[0] - 0.05) | (lng > EXTRACT[2] + 0.05) | (lat < EXTRACT[1] - 0.05) | (lat > EXTRACT[3] + 0.05)
+    )
     pts = np.column_stack([lng, lat])
     inside_pts = np.unique(pts[inside], axis=0)
     rng = np.random.default_rng(7)
@@ -57,8 +59,9 @@ def geo_points(olist_dir: Path, server: osrm.OsrmServer) -> dict[str, np.ndarray
     return {"inside": inside_pts, "outside": np.unique(pts[beyond], axis=0)[::7]}
 
 
-def write_pools(folder: Path, geo: dict[str, np.ndarray], sizes: dict[str, tuple[int, int]],
-                depots: tuple[int, int] = (4, 2)) -> Path:
+def write_pools(
+    folder: Path, geo: dict[str, np.ndarray], sizes: dict[str, tuple[int, int]], depots: tuple[int, int] = (4, 2)
+) -> Path:
     """pool-<split>.parquet and depots.parquet with the pools stage's columns (docs/contracts.md)."""
     city = PRESETS["sao-paulo"]
     folder.mkdir(parents=True, exist_ok=True)
@@ -67,7 +70,7 @@ def write_pools(folder: Path, geo: dict[str, np.ndarray], sizes: dict[str, tuple
 
     def take(n_in: int, n_out: int) -> np.ndarray:
         nonlocal used_in, used_out
-        part = np.vstack([inside[used_in:used_in + n_in], outside[used_out:used_out + n_out]])
+        part = np.vstack([inside[used_in : used_in + n_in], outside[used_out : used_out + n_out]])
         used_in, used_out = used_in + n_in, used_out + n_out
         return part
 
@@ -75,16 +78,28 @@ def write_pools(folder: Path, geo: dict[str, np.ndarray], sizes: dict[str, tuple
         pts = take(n_in, n_out)
         x, y = city.to_local(pts[:, 1], pts[:, 0])
         n = len(pts)
-        pd.DataFrame({
-            "order_id": [f"{split}-{i:04d}" for i in range(n)], "zip_prefix": "01000",
-            "lat": pts[:, 1], "lng": pts[:, 0], "x": x, "y": y,
-            "demand": np.arange(1, n + 1, dtype=np.int64) * 1000,
-            "date": pd.date_range("2017-03-01", periods=n, freq="D"),
-        }).to_parquet(folder / f"pool-{split}.parquet", index=False)
+        pd.DataFrame(
+            {
+                "order_id": [f"{split}-{i:04d}" for i in range(n)],
+                "zip_prefix": "01000",
+                "lat": pts[:, 1],
+                "lng": pts[:, 0],
+                "x": x,
+                "y": y,
+                "demand": np.arange(1, n + 1, dtype=np.int64) * 1000,
+                "date": pd.date_range("2017-03-01", periods=n, freq="D"),
+            }
+        ).to_parquet(folder / f"pool-{split}.parquet", index=False)
     pts = take(*depots)
     x, y = city.to_local(pts[:, 1], pts[:, 0])
-    pd.DataFrame({
-        "seller_id": [f"seller-{i:03d}" for i in range(len(pts))], "zip_prefix": "01000",
-        "lat": pts[:, 1], "lng": pts[:, 0], "x": x, "y": y,
-    }).to_parquet(folder / "depots.parquet", index=False)
+    pd.DataFrame(
+        {
+            "seller_id": [f"seller-{i:03d}" for i in range(len(pts))],
+            "zip_prefix": "01000",
+            "lat": pts[:, 1],
+            "lng": pts[:, 0],
+            "x": x,
+            "y": y,
+        }
+    ).to_parquet(folder / "depots.parquet", index=False)
     return folder

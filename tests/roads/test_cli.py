@@ -38,7 +38,9 @@ def _build_matrices(out: Path, *argv: str) -> int:
     return main(["build", "--stage", "matrices", "--city", "sao-paulo", "--out", str(out), *argv])
 
 
-def test_stage_with_an_osm_file_prints_the_funnel(tmp_cache: Path, tmp_path: Path, geo_points, centro_pbf: Path, capsys) -> None:
+def test_stage_with_an_osm_file_prints_the_funnel(
+    tmp_cache: Path, tmp_path: Path, geo_points, centro_pbf: Path, capsys
+) -> None:
     out = write_pools(tmp_path / "ds", geo_points, {"train": (8, 2), "val": (5, 1), "test": (5, 1)})
     assert _build_matrices(out, "--osm", str(centro_pbf), "--tile-size", "7") == 0
     text = capsys.readouterr().out
@@ -48,8 +50,9 @@ def test_stage_with_an_osm_file_prints_the_funnel(tmp_cache: Path, tmp_path: Pat
     assert list((tmp_cache / "osrm" / "graphs").glob("*/prepared.json"))  # prepared into the user cache
 
 
-def test_stage_uses_the_city_preset_extract(tmp_cache: Path, tmp_path: Path, geo_points, data_root: Path,
-                                            monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+def test_stage_uses_the_city_preset_extract(
+    tmp_cache: Path, tmp_path: Path, geo_points, data_root: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
     monkeypatch.setenv("OLISTVRP_DATA", str(data_root))
     out = write_pools(tmp_path / "ds", geo_points, {"train": (6, 1), "val": (4, 1), "test": (4, 1)})
     assert _build_matrices(out) == 0  # sao-paulo's extract: sao-paulo-centro
@@ -106,8 +109,13 @@ def test_osrm_install_command(capsys) -> None:
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
 def test_serve_runs_until_ctrl_c_and_stops_its_server(tmp_cache: Path, centro_pbf: Path, stop: signal.Signals) -> None:
     port = osrm.free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "olistvrp", "osrm", "serve", "--pbf", str(centro_pbf), "--port", str(port)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "olistvrp", "osrm", "serve", "--pbf", str(centro_pbf), "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=os.environ.copy(),
+    )
     try:
         line = proc.stdout.readline()
         assert f"at http://127.0.0.1:{port}" in line, line + proc.stderr.read()

@@ -14,8 +14,13 @@ from olistvrp.roads import extracts
 from tests.local_http import Behaviour, closed_port, serve
 
 
-def _table(tmp_path: Path, url: str, sha: str | None, clip: bool = False,
-           bbox: tuple[float, ...] = (-46.65, -23.57, -46.62, -23.54)) -> Path:
+def _table(
+    tmp_path: Path,
+    url: str,
+    sha: str | None,
+    clip: bool = False,
+    bbox: tuple[float, ...] = (-46.65, -23.57, -46.62, -23.54),
+) -> Path:
     path = tmp_path / "extracts.json"
     path.write_text(json.dumps({"town": {"url": url, "sha256": sha, "clip": clip, "bbox": list(bbox)}}))
     return path
@@ -63,7 +68,9 @@ def test_a_broken_download_resumes_with_a_range_request(tmp_path: Path) -> None:
 def test_offline_fails_at_once_saying_what_to_do(tmp_path: Path) -> None:
     port = closed_port()  # nothing listens: refused at once, as offline
     table = _table(tmp_path, f"http://127.0.0.1:{port}/sudeste-latest.osm.pbf", None, clip=True)
-    with pytest.raises(extracts.DownloadError, match=rf"cannot reach http://127.0.0.1:{port}/.*offline\? put the file at"):
+    with pytest.raises(
+        extracts.DownloadError, match=rf"cannot reach http://127.0.0.1:{port}/.*offline\? put the file at"
+    ):
         extracts.resolve("town", cache=tmp_path / "c", data=None, progress=False, table_path=table)
 
 

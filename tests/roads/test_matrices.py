@@ -38,7 +38,9 @@ def test_files_follow_the_contract(built, server: osrm.OsrmServer) -> None:
         assert cost.shape == metres.shape == (len(nodes), len(nodes))
         kinds = nodes["kind"].tolist()
         assert kinds == sorted(kinds, key=lambda k: k != "customer")  # customers first, then depots
-        assert (nodes.loc[nodes.kind == "depot", "demand"] == 0).all() and (nodes.loc[nodes.kind == "customer", "demand"] > 0).all()
+        assert (nodes.loc[nodes.kind == "depot", "demand"] == 0).all() and (
+            nodes.loc[nodes.kind == "customer", "demand"] > 0
+        ).all()
         assert (nodes["snap_m"] <= 200).all() and (nodes["snap_m"] >= 0).all()
         assert np.all(np.diag(cost) == 0) and (cost >= 0).all()
         pool = pd.read_parquet(folder / f"pool-{split}.parquet")
@@ -96,11 +98,14 @@ def test_same_inputs_give_identical_files(built, server: osrm.OsrmServer, tmp_pa
     assert not (other / ".matrix-tiles").exists()  # cleaned up once every split is stored
 
 
-def test_a_killed_server_is_reported_and_the_rerun_resumes(prepared: osrm.Prepared, tmp_path: Path, geo_points, built) -> None:
+def test_a_killed_server_is_reported_and_the_rerun_resumes(
+    prepared: osrm.Prepared, tmp_path: Path, geo_points, built
+) -> None:
     folder = write_pools(tmp_path / "ds", geo_points, SIZES)
     victim = osrm.OsrmServer(prepared)
     victim.start()
     try:
+
         def kill_after_five(done: int, total: int) -> None:
             if done == 5:
                 victim.process.kill()  # a real crash mid-build: SIGKILL, no goodbye
@@ -155,7 +160,9 @@ def test_missing_inputs_and_options(tmp_path: Path, geo_points) -> None:
     with pytest.raises(ValueError, match=r"pool-val.parquet: missing columns \['lat'\]"):
         build_matrices(folder, "haversine")
     pool.assign(lat=np.where(np.arange(len(pool)) == 3, 95.0, pool["lat"])).to_parquet(folder / "pool-val.parquet")
-    with pytest.raises(ValueError, match=r"pool-val.parquet: column 'lat' has invalid values at rows \[3\] \(first: 95.0\)"):
+    with pytest.raises(
+        ValueError, match=r"pool-val.parquet: column 'lat' has invalid values at rows \[3\] \(first: 95.0\)"
+    ):
         build_matrices(folder, "haversine")
     pool.assign(demand=np.where(np.arange(len(pool)) == 2, 0.5, pool["demand"])).to_parquet(folder / "pool-val.parquet")
     with pytest.raises(ValueError, match=r"column 'demand' must be non-negative integers .* rows \[2\]"):
@@ -204,12 +211,22 @@ def test_unroutable_points_are_dropped_not_zeroed(tmp_path: Path, osrm_bins: Pat
     for split in SPLITS:
         pts = np.array(west + east)
         x, y = city.to_local(pts[:, 1], pts[:, 0])
-        pd.DataFrame({"order_id": [f"{split}-{i}" for i in range(5)], "zip_prefix": "01000", "lat": pts[:, 1],
-                      "lng": pts[:, 0], "x": x, "y": y, "demand": np.full(5, 1000, dtype=np.int64),
-                      "date": pd.date_range("2017-03-01", periods=5)}).to_parquet(folder / f"pool-{split}.parquet")
+        pd.DataFrame(
+            {
+                "order_id": [f"{split}-{i}" for i in range(5)],
+                "zip_prefix": "01000",
+                "lat": pts[:, 1],
+                "lng": pts[:, 0],
+                "x": x,
+                "y": y,
+                "demand": np.full(5, 1000, dtype=np.int64),
+                "date": pd.date_range("2017-03-01", periods=5),
+            }
+        ).to_parquet(folder / f"pool-{split}.parquet")
     x, y = city.to_local(np.array([-23.5500]), np.array([-46.6380]))
-    pd.DataFrame({"seller_id": ["s0"], "zip_prefix": "01000", "lat": [-23.5500], "lng": [-46.6380], "x": x, "y": y}
-                 ).to_parquet(folder / "depots.parquet")
+    pd.DataFrame(
+        {"seller_id": ["s0"], "zip_prefix": "01000", "lat": [-23.5500], "lng": [-46.6380], "x": x, "y": y}
+    ).to_parquet(folder / "depots.parquet")
 
     result = build_matrices(folder, "osrm", pbf=pbf, cache=tmp_path / "cache", progress=False)
     for split in SPLITS:
@@ -227,8 +244,8 @@ def test_unroutable_points_are_dropped_not_zeroed(tmp_path: Path, osrm_bins: Pat
 
 
 def test_a_failed_extract_check_leaves_good_matrices_trusted(tmp_path: Path, geo_points) -> None:
-    from olistvrp.roads import RoadsError
     from olistvrp.instances.sampling import PoolSampler
+    from olistvrp.roads import RoadsError
 
     folder = write_pools(tmp_path / "ds", geo_points, SIZES)
     build_matrices(folder, "haversine", progress=False)

@@ -59,8 +59,11 @@ def test_sigkill_mid_build_leaves_nothing_behind_after_the_rerun(tmp_path, geo_p
     marker = tmp_path / "marker"
     others = set(routed_on(prepared.base))  # servers of live owners (this session's fixture): left alone
     cache = prepared.base.parents[3]  # <cache>/osrm/graphs/<key>/<name>.osrm
-    child = subprocess.Popen([sys.executable, "-c", CHILD, str(folder), str(centro_pbf), str(marker), str(cache)],
-                             cwd=ROOT, stderr=subprocess.PIPE)
+    child = subprocess.Popen(
+        [sys.executable, "-c", CHILD, str(folder), str(centro_pbf), str(marker), str(cache)],
+        cwd=ROOT,
+        stderr=subprocess.PIPE,
+    )
     try:
         deadline = time.monotonic() + 90
         while not marker.exists():

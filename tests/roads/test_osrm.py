@@ -27,8 +27,18 @@ def test_install_is_a_noop_when_present(osrm_bins: Path) -> None:
 def test_pip_command_is_the_pinned_one_and_uses_this_python(tmp_path: Path) -> None:
     cmd = osrm._pip_command(tmp_path)
     assert cmd[:3] == [sys.executable, "-m", "pip"]
-    assert cmd[3:] == ["install", "--no-deps", "--only-binary=:all:", "--python-version", "3.12",
-                       "--platform", "manylinux_2_28_x86_64", "--target", str(tmp_path), "osrm-bindings==26.10.0"]
+    assert cmd[3:] == [
+        "install",
+        "--no-deps",
+        "--only-binary=:all:",
+        "--python-version",
+        "3.12",
+        "--platform",
+        "manylinux_2_28_x86_64",
+        "--target",
+        str(tmp_path),
+        "osrm-bindings==26.10.0",
+    ]
 
 
 def test_missing_binaries_name_the_install_command(tmp_path: Path) -> None:
@@ -71,7 +81,9 @@ def test_not_a_pbf_is_refused_before_osrm_runs(tmp_path: Path) -> None:
     bad.write_bytes(b"<?xml version='1.0'?><osm></osm>" * 10)
     with pytest.raises(osrm.PrepareError, match="bad.osm.pbf is not an OSM PBF"):
         osrm.prepare(bad, cache=tmp_path)
-    assert not (tmp_path / "osrm" / "graphs").exists() or not list((tmp_path / "osrm" / "graphs").glob("*/prepared.json"))
+    assert not (tmp_path / "osrm" / "graphs").exists() or not list(
+        (tmp_path / "osrm" / "graphs").glob("*/prepared.json")
+    )
 
 
 def test_truncated_pbf_reports_the_failing_step(centro_pbf: Path, tmp_path: Path, osrm_bins: Path) -> None:
@@ -119,17 +131,18 @@ def test_given_free_port_is_used(prepared: osrm.Prepared) -> None:
     port = osrm.free_port()
     with osrm.OsrmServer(prepared, port=port) as server:
         assert server.port == port
-        assert requests.get(f"http://127.0.0.1:{port}/nearest/v1/driving/-46.63,-23.55", timeout=10).json()["code"] == "Ok"
+        assert (
+            requests.get(f"http://127.0.0.1:{port}/nearest/v1/driving/-46.63,-23.55", timeout=10).json()["code"] == "Ok"
+        )
     assert osrm.port_free(port)
 
 
 def test_server_is_stopped_on_errors(prepared: osrm.Prepared) -> None:
     server = osrm.OsrmServer(prepared)
-    with pytest.raises(RuntimeError, match="boom"):
-        with server:
-            process = server.process
-            port = server.port
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError, match="boom"), server:
+        process = server.process
+        port = server.port
+        raise RuntimeError("boom")
     assert process.poll() is not None  # the process it started is gone, reaped
     assert osrm.port_free(port)
     assert not server.running
@@ -137,10 +150,9 @@ def test_server_is_stopped_on_errors(prepared: osrm.Prepared) -> None:
 
 def test_server_is_stopped_on_ctrl_c(prepared: osrm.Prepared) -> None:
     server = osrm.OsrmServer(prepared)
-    with pytest.raises(KeyboardInterrupt):
-        with server:
-            process = server.process
-            raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt), server:
+        process = server.process
+        raise KeyboardInterrupt
     assert process.poll() is not None
 
 

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from olistvrp.roads import osrm
-from olistvrp.roads.table import (OsrmRequestError, OsrmUnavailable, TableClient, full_matrix, round_half_up,
-                                  to_int32)
+from olistvrp.roads.table import OsrmRequestError, OsrmUnavailable, TableClient, full_matrix, round_half_up, to_int32
 
 pytestmark = [pytest.mark.osrm, pytest.mark.realdata]
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from olistvrp.core.instance import Instance, Solution
+from olistvrp.instances.synthetic import generate
 from olistvrp.solvers import SOLVERS, get_solver, register_solver, solve
 from olistvrp.solvers.base import OVERSHOOT_NOTE_S, budget_tolerance_s
-from olistvrp.instances.synthetic import generate
 from tests.conftest import make_random_instance
 
 
@@ -87,7 +87,7 @@ def check_budget_accounting(name: str, budget: float = 0.5) -> None:
     late = over > budget_tolerance_s(budget)
     assert result.extra["over_budget"] is late
     assert any(n.startswith("budget overrun") for n in result.notes) is late
-    assert any("after the" in n for n in result.notes) is (OVERSHOOT_NOTE_S < over)
+    assert any("after the" in n for n in result.notes) is (over > OVERSHOOT_NOTE_S)
     assert result.verified and not result.errors, result.errors  # lateness is a flag, not an error
     assert all(t <= result.total_s + 1e-6 for t, _ in result.trace)
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from olistvrp.core.instance import Solution
+from olistvrp.core.registry import SolverFacts
 from olistvrp.solvers import (
     SOLVERS,
     SolveResult,
@@ -17,7 +18,6 @@ from olistvrp.solvers import (
     solver_status,
     verify,
 )
-from olistvrp.core.registry import SolverFacts
 from tests.conftest import make_random_instance
 
 

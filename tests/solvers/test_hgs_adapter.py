@@ -103,7 +103,7 @@ def test_a_seeded_run_records_the_population_size_it_used():
 
     inst = make_random_instance(301, seed=3, capacity=500)  # 300 customers
     nn = get_initializer("nn")(inst, 2, 0, None)
-    starts = [s for s, ok in zip(nn.solutions, nn.meets_fleet) if ok]
+    starts = [s for s, ok in zip(nn.solutions, nn.meets_fleet, strict=False) if ok]
     assert starts
     seeded = solve(inst, "hgs", 0.3, initial_solutions=starts, seed=0)
     assert seeded.extra["mu"] == 3 and seeded.extra["n_seeds"] == len(starts)

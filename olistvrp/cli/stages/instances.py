@@ -15,26 +15,54 @@ _sizes = comma_list(int, "sizes (nodes including the depot)", minimum=2)
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("stage instances")
-    g.add_argument("--sizes", type=_sizes, default=(100, 200, 500), metavar="N1,N2,...",
-                   help="instance sizes N, nodes including the depot (default 100,200,500)")
+    g.add_argument(
+        "--sizes",
+        type=_sizes,
+        default=(100, 200, 500),
+        metavar="N1,N2,...",
+        help="instance sizes N, nodes including the depot (default 100,200,500)",
+    )
     g.add_argument("--n-train", type=int, default=1000, help="train instances per size (default 1000)")
     g.add_argument("--n-val", type=int, default=64, help="validation instances per size (default 64)")
     g.add_argument("--n-test", type=int, default=256, help="test instances per size (default 256)")
-    g.add_argument("--capacity", type=int, default=DEFAULT_CAPACITY,
-                   help=f"vehicle capacity in mL (default {DEFAULT_CAPACITY}: 160 L)")
-    g.add_argument("--fleet-search", choices=EXACT_METHODS, default="bnb",
-                   help="exact search when first-fit decreasing misses the lower bound: bnb (branch and bound, "
-                   "deterministic; default), milp (scipy/HiGHS with a time cap) or none")
-    g.add_argument("--fleet-node-limit", type=int, default=DEFAULT_NODE_LIMIT,
-                   help=f"nodes per exact fleet search and K (default {DEFAULT_NODE_LIMIT})")
-    g.add_argument("--fleet-time-cap", type=float, default=DEFAULT_TIME_CAP_S,
-                   help=f"seconds per MILP fleet search and K (milp only; default {DEFAULT_TIME_CAP_S:g})")
+    g.add_argument(
+        "--capacity",
+        type=int,
+        default=DEFAULT_CAPACITY,
+        help=f"vehicle capacity in mL (default {DEFAULT_CAPACITY}: 160 L)",
+    )
+    g.add_argument(
+        "--fleet-search",
+        choices=EXACT_METHODS,
+        default="bnb",
+        help="exact search when first-fit decreasing misses the lower bound: bnb (branch and bound, "
+        "deterministic; default), milp (scipy/HiGHS with a time cap) or none",
+    )
+    g.add_argument(
+        "--fleet-node-limit",
+        type=int,
+        default=DEFAULT_NODE_LIMIT,
+        help=f"nodes per exact fleet search and K (default {DEFAULT_NODE_LIMIT})",
+    )
+    g.add_argument(
+        "--fleet-time-cap",
+        type=float,
+        default=DEFAULT_TIME_CAP_S,
+        help=f"seconds per MILP fleet search and K (milp only; default {DEFAULT_TIME_CAP_S:g})",
+    )
 
 
 def options(args: argparse.Namespace) -> InstanceOptions:
-    return InstanceOptions(sizes=args.sizes, n_train=args.n_train, n_val=args.n_val, n_test=args.n_test,
-                           capacity=args.capacity, fleet_search=args.fleet_search,
-                           fleet_node_limit=args.fleet_node_limit, fleet_time_cap_s=args.fleet_time_cap)
+    return InstanceOptions(
+        sizes=args.sizes,
+        n_train=args.n_train,
+        n_val=args.n_val,
+        n_test=args.n_test,
+        capacity=args.capacity,
+        fleet_search=args.fleet_search,
+        fleet_node_limit=args.fleet_node_limit,
+        fleet_time_cap_s=args.fleet_time_cap,
+    )
 
 
 def summary(result: BuildResult, options: InstanceOptions) -> None:

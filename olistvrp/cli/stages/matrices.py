@@ -11,20 +11,37 @@ from olistvrp.roads import ALGORITHMS, METRICS
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("stage matrices")
-    g.add_argument("--metric", choices=METRICS, default="osrm",
-                   help="osrm: driving seconds (default); haversine / euclidean: straight-line metres, an explicit choice")
-    g.add_argument("--osm", default=None, metavar="FILE|NAME",
-                   help="an .osm.pbf file, or a named extract from olistvrp/roads/extracts.json (default: the city preset's)")
-    g.add_argument("--max-snap-m", type=float, default=200.0,
-                   help="drop points farther than this from the road network (default 200 m)")
+    g.add_argument(
+        "--metric",
+        choices=METRICS,
+        default="osrm",
+        help="osrm: driving seconds (default); haversine / euclidean: straight-line metres, an explicit choice",
+    )
+    g.add_argument(
+        "--osm",
+        default=None,
+        metavar="FILE|NAME",
+        help="an .osm.pbf file, or a named extract from olistvrp/roads/extracts.json (default: the city preset's)",
+    )
+    g.add_argument(
+        "--max-snap-m",
+        type=float,
+        default=200.0,
+        help="drop points farther than this from the road network (default 200 m)",
+    )
     g.add_argument("--algorithm", choices=ALGORITHMS, default="mld", help="OSRM algorithm (default mld)")
-    g.add_argument("--tile-size", type=int, default=500,
-                   help="sources x destinations per Table request; finished tiles are kept for a resume (default 500)")
+    g.add_argument(
+        "--tile-size",
+        type=int,
+        default=500,
+        help="sources x destinations per Table request; finished tiles are kept for a resume (default 500)",
+    )
 
 
 def options(args: argparse.Namespace) -> MatrixOptions:
-    return MatrixOptions(metric=args.metric, osm=args.osm, max_snap_m=args.max_snap_m, algorithm=args.algorithm,
-                         tile_size=args.tile_size)
+    return MatrixOptions(
+        metric=args.metric, osm=args.osm, max_snap_m=args.max_snap_m, algorithm=args.algorithm, tile_size=args.tile_size
+    )
 
 
 def summary(result: BuildResult, options: MatrixOptions) -> None:
@@ -39,9 +56,13 @@ def summary(result: BuildResult, options: MatrixOptions) -> None:
         dropped = made.section["splits"][split.split].get("dropped")
         if dropped:
             off, bad = dropped["off-network"], dropped["unroutable"]
-            print(f"dropped as off-network (> {options.max_snap_m:g} m): {off['customer']:,} customers, "
-                  f"{off['depot']:,} depots; unroutable: {bad['customer']:,} customers, {bad['depot']:,} depots "
-                  f"(listed in dropped-{split.split}.parquet)")
+            print(
+                f"dropped as off-network (> {options.max_snap_m:g} m): {off['customer']:,} customers, "
+                f"{off['depot']:,} depots; unroutable: {bad['customer']:,} customers, {bad['depot']:,} depots "
+                f"(listed in dropped-{split.split}.parquet)"
+            )
         if split.tiles_reused:
-            print(f"resumed: {split.tiles_reused} of {split.tiles_computed + split.tiles_reused} tiles were kept "
-                  "from an earlier run")
+            print(
+                f"resumed: {split.tiles_reused} of {split.tiles_computed + split.tiles_reused} tiles were kept "
+                "from an earlier run"
+            )

@@ -17,17 +17,16 @@ sellers (as the order pools), [2] the demand draw, [3] the split permutation.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
 from olistvrp import __version__
-from olistvrp.etl.cities import City
 from olistvrp.core.io import sha256_file
-from olistvrp.instances.manifest import update_manifest
+from olistvrp.etl.cities import City
 from olistvrp.etl.pools.orders import (
     CLIP_ML,
     DemandStats,
@@ -42,6 +41,7 @@ from olistvrp.etl.pools.orders import (
 )
 from olistvrp.etl.raw import SPECS, TableSource, read_raw, read_table
 from olistvrp.etl.splits import DEFAULT_FRACTIONS, SPLITS
+from olistvrp.instances.manifest import update_manifest
 
 LOCATIONS_NOTE = (
     "customers are distinct geolocation points (zip-prefix locations of the geolocation tables), not orders; "
@@ -74,11 +74,13 @@ def distinct_points(tables: Sequence[pd.DataFrame], city: City) -> tuple[pd.Data
     funnel.append(("distinct points", len(rows)))
     rows = rows.sort_values(["zip_prefix", "lat", "lng"], kind="stable", ignore_index=True)
     rank = rows.groupby("zip_prefix", sort=False).cumcount().to_numpy()
-    rows.insert(0, "order_id", [f"geo-{p}-{k:04d}" for p, k in zip(rows["zip_prefix"], rank)])
+    rows.insert(0, "order_id", [f"geo-{p}-{k:04d}" for p, k in zip(rows["zip_prefix"], rank, strict=False)])
     return rows, funnel
 
 
-def city_volumes(raw, zips: ZipIndex, city: City, rng: np.random.Generator, clip_ml: int = CLIP_ML) -> tuple[np.ndarray, DemandStats]:
+def city_volumes(
+    raw, zips: ZipIndex, city: City, rng: np.random.Generator, clip_ml: int = CLIP_ML
+) -> tuple[np.ndarray, DemandStats]:
     """Demands (mL) of the real orders with items whose customer is located in the area
     (the order pools' zip-prefix draw and millilitre rule, every date), sorted by order_id."""
     orders = raw.orders.sort_values("order_id", kind="stable", ignore_index=True)
@@ -139,7 +141,9 @@ def build_geolocation_pools(
         pool = not_at_a_depot(pool, depots)
         funnel.append(("not at a depot", len(pool)))
         if pool.empty:
-            raise ValueError(f"no geolocation point lies in the area of {city.name}: check --city / --center / --box-km")
+            raise ValueError(
+                f"no geolocation point lies in the area of {city.name}: check --city / --center / --box-km"
+            )
         pool["demand"] = rng_demand.choice(volumes, size=len(pool))
         pool["date"] = pd.Series(pd.NaT, index=pool.index, dtype="datetime64[ns]")
         pool["x"], pool["y"] = city.to_local(pool["lat"].to_numpy(), pool["lng"].to_numpy())

@@ -23,9 +23,10 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -35,12 +36,12 @@ import pyarrow.parquet as pq
 from tqdm import tqdm
 
 from olistvrp import __version__
-from olistvrp.etl.cities import City
 from olistvrp.core.io import atomic_path, sha256_file
-from olistvrp.instances.manifest import update_manifest
 from olistvrp.core.plotting import save_figure
+from olistvrp.etl.cities import City
 from olistvrp.etl.raw import read_raw
 from olistvrp.etl.splits import DEFAULT_DAYS, DEFAULT_FRACTIONS, DEFAULT_START, SPLITS, WITHOUT_ITEMS_POLICIES
+from olistvrp.instances.manifest import update_manifest
 
 CLIP_ML = 100_000
 
@@ -148,7 +149,7 @@ class ZipIndex:
     lng: np.ndarray
 
     @classmethod
-    def from_geolocation(cls, geolocation: pd.DataFrame) -> "ZipIndex":
+    def from_geolocation(cls, geolocation: pd.DataFrame) -> ZipIndex:
         prefix = _prefix_codes(geolocation["geolocation_zip_code_prefix"])
         lat = geolocation["geolocation_lat"].to_numpy(dtype=np.float64)
         lng = geolocation["geolocation_lng"].to_numpy(dtype=np.float64)
@@ -157,14 +158,20 @@ class ZipIndex:
         uniq, starts, counts = np.unique(prefix, return_index=True, return_counts=True)
         return cls(uniq, starts, counts, lat, lng)
 
-    def draw(self, prefixes: pd.Series | np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def draw(
+        self, prefixes: pd.Series | np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One uniformly drawn (lat, lng) per query prefix: (lat, lng, found).
 
         Unfound prefixes get NaN and consume no random numbers."""
         codes = _prefix_codes(prefixes)
         k = np.searchsorted(self.prefixes, codes)
         k_clip = np.minimum(k, max(len(self.prefixes) - 1, 0))
-        found = (k < len(self.prefixes)) & (self.prefixes[k_clip] == codes) if len(self.prefixes) else np.zeros(len(codes), bool)
+        found = (
+            (k < len(self.prefixes)) & (self.prefixes[k_clip] == codes)
+            if len(self.prefixes)
+            else np.zeros(len(codes), bool)
+        )
         lat = np.full(len(codes), np.nan)
         lng = np.full(len(codes), np.nan)
         kf = k_clip[found]
@@ -176,7 +183,9 @@ class ZipIndex:
 
 def _prefix_codes(values: pd.Series | np.ndarray) -> np.ndarray:
     # Validated 5-digit strings -> integers: sorting and searching ints is fast.
-    array = pa.array(values) if isinstance(values, pd.Series) else pa.array(np.asarray(values, dtype=object), pa.string())
+    array = (
+        pa.array(values) if isinstance(values, pd.Series) else pa.array(np.asarray(values, dtype=object), pa.string())
+    )
     return pc.cast(array, pa.int64()).to_numpy(zero_copy_only=False).astype(np.int64)
 
 
@@ -216,7 +225,9 @@ def _check_fractions(fractions: Sequence[float]) -> tuple[float, float, float]:
 def assign_splits(dates: np.ndarray, d1: pd.Timestamp, d2: pd.Timestamp) -> np.ndarray:
     """0 = train, 1 = val, 2 = test."""
     dates = np.asarray(dates, dtype="datetime64[ns]")
-    return (dates >= np.datetime64(d1.as_unit("ns"))).astype(np.int8) + (dates >= np.datetime64(d2.as_unit("ns"))).astype(np.int8)
+    return (dates >= np.datetime64(d1.as_unit("ns"))).astype(np.int8) + (
+        dates >= np.datetime64(d2.as_unit("ns"))
+    ).astype(np.int8)
 
 
 def seeded_splits(n: int, fractions: Sequence[float], rng: np.random.Generator) -> np.ndarray:
@@ -240,7 +251,9 @@ def check_splits(part: np.ndarray, what: str, hint: str) -> list[tuple[str, int]
     return counts
 
 
-def write_pool_files(out_dir: str | Path, pool: pd.DataFrame, part: np.ndarray, depots: pd.DataFrame) -> dict[str, object]:
+def write_pool_files(
+    out_dir: str | Path, pool: pd.DataFrame, part: np.ndarray, depots: pd.DataFrame
+) -> dict[str, object]:
     """pool-<split>.parquet (rows where part == split index) and depots.parquet, atomically;
     returns the manifest's `outputs` (file -> rows, sha256)."""
     out_dir = Path(out_dir)
@@ -258,7 +271,9 @@ def first_at_each_location(lat: np.ndarray, lng: np.ndarray) -> np.ndarray:
     return ~frame.duplicated(keep="first").to_numpy()
 
 
-def locate_depots(sellers: pd.DataFrame, zips: ZipIndex, city: City, rng: np.random.Generator) -> tuple[pd.DataFrame, list[tuple[str, int]]]:
+def locate_depots(
+    sellers: pd.DataFrame, zips: ZipIndex, city: City, rng: np.random.Generator
+) -> tuple[pd.DataFrame, list[tuple[str, int]]]:
     """Sellers located by the same zip-prefix draw, kept inside the area, sorted by seller_id."""
     sellers = sellers.sort_values("seller_id", kind="stable", ignore_index=True)
     lat, lng, found = zips.draw(sellers["seller_zip_code_prefix"], rng)
@@ -302,9 +317,9 @@ def not_at_a_depot(pool: pd.DataFrame, depots: pd.DataFrame) -> pd.DataFrame:
     """The pool rows whose exact (lat, lng) is no depot's: one location twice in an instance would be a
     zero-cost pair the benchmark does not mean."""
     at_depot = pd.MultiIndex.from_arrays([pool["lat"], pool["lng"]]).isin(
-        pd.MultiIndex.from_arrays([depots["lat"], depots["lng"]]))
+        pd.MultiIndex.from_arrays([depots["lat"], depots["lng"]])
+    )
     return pool[~at_depot].reset_index(drop=True)
-
 
 
 @dataclass(frozen=True)
@@ -376,18 +391,35 @@ def build_pools(
         out_dir = Path(out_dir)
         outputs = write_pool_files(out_dir, pool, part, depots)
         cuts = (str(d1.date()), str(d2.date()))
-        parameters = {"raw_dir": str(raw_dir), "city": asdict(city), "seed": int(seed), "start": str(start_ts.date()),
-                      "days": int(days), "split_fractions": list(fractions) if explicit is None else None,
-                      "split_dates": list(split_dates) if split_dates is not None else None,
-                      "orders_without_items": without_items, "clip_ml": int(clip_ml)}
-        update_manifest(out_dir, "pools", _pools_section(parameters, start_ts, int(days), cuts, hashes, funnel,
-                                                         depot_funnel, stats, outputs))
+        parameters = {
+            "raw_dir": str(raw_dir),
+            "city": asdict(city),
+            "seed": int(seed),
+            "start": str(start_ts.date()),
+            "days": int(days),
+            "split_fractions": list(fractions) if explicit is None else None,
+            "split_dates": list(split_dates) if split_dates is not None else None,
+            "orders_without_items": without_items,
+            "clip_ml": int(clip_ml),
+        }
+        update_manifest(
+            out_dir,
+            "pools",
+            _pools_section(parameters, start_ts, int(days), cuts, hashes, funnel, depot_funnel, stats, outputs),
+        )
         step("write")
     finally:
         step.bar.close()
-    return PoolsResult(out_dir=out_dir, pools={name: out_dir / f"pool-{name}.parquet" for name in SPLITS},
-                       depots=out_dir / "depots.parquet", funnel=tuple(funnel), depot_funnel=tuple(depot_funnel),
-                       cuts=cuts, demand=stats, timings=tuple(step.timings))
+    return PoolsResult(
+        out_dir=out_dir,
+        pools={name: out_dir / f"pool-{name}.parquet" for name in SPLITS},
+        depots=out_dir / "depots.parquet",
+        funnel=tuple(funnel),
+        depot_funnel=tuple(depot_funnel),
+        cuts=cuts,
+        demand=stats,
+        timings=tuple(step.timings),
+    )
 
 
 def _orders_with_demands(raw, without_items: str, clip_ml: int):
@@ -403,8 +435,9 @@ def _orders_with_demands(raw, without_items: str, clip_ml: int):
     return orders, demands, stats, funnel
 
 
-def _located_orders(raw, orders: pd.DataFrame, demands: pd.DataFrame, zips: ZipIndex,
-                    rng: np.random.Generator) -> pd.DataFrame:
+def _located_orders(
+    raw, orders: pd.DataFrame, demands: pd.DataFrame, zips: ZipIndex, rng: np.random.Generator
+) -> pd.DataFrame:
     """One row per order whose customer's zip prefix has a geolocation row: a location drawn from those rows."""
     prefix = orders["customer_id"].map(raw.customers.set_index("customer_id")["customer_zip_code_prefix"])
     lat, lng, found = zips.draw(prefix, rng)
@@ -420,8 +453,9 @@ def _located_orders(raw, orders: pd.DataFrame, demands: pd.DataFrame, zips: ZipI
     )[found]
 
 
-def _in_area_and_window(pool: pd.DataFrame, city: City, start: pd.Timestamp,
-                        days: int) -> tuple[pd.DataFrame, list[tuple[str, int]]]:
+def _in_area_and_window(
+    pool: pd.DataFrame, city: City, start: pd.Timestamp, days: int
+) -> tuple[pd.DataFrame, list[tuple[str, int]]]:
     """The orders in the city's area and date window, the first one at each location, with local x, y."""
     kept = []
     pool = pool[city.in_area(pool["lat"].to_numpy(), pool["lng"].to_numpy())]
@@ -436,8 +470,13 @@ def _in_area_and_window(pool: pd.DataFrame, city: City, start: pd.Timestamp,
     return pool, kept
 
 
-def _split_by_date(pool: pd.DataFrame, city: City, funnel: Sequence[tuple[str, int]], fractions: Sequence[float],
-                   explicit: tuple[pd.Timestamp, pd.Timestamp] | None) -> tuple[np.ndarray, tuple[pd.Timestamp, pd.Timestamp]]:
+def _split_by_date(
+    pool: pd.DataFrame,
+    city: City,
+    funnel: Sequence[tuple[str, int]],
+    fractions: Sequence[float],
+    explicit: tuple[pd.Timestamp, pd.Timestamp] | None,
+) -> tuple[np.ndarray, tuple[pd.Timestamp, pd.Timestamp]]:
     """Each order's split (0 train, 1 val, 2 test) by its date, and the two cut dates; an empty split is an error."""
     if pool.empty:
         steps = ", ".join(f"{name} {n:,}" for name, n in funnel)
@@ -456,16 +495,38 @@ def _split_by_date(pool: pd.DataFrame, city: City, funnel: Sequence[tuple[str, i
     return part, (d1, d2)
 
 
-def _pools_section(parameters: dict[str, Any], start: pd.Timestamp, days: int, cuts: tuple[str, str],
-                   hashes: dict[str, str], funnel: Sequence[tuple[str, int]],
-                   depot_funnel: Sequence[tuple[str, int]], stats: DemandStats, outputs: dict) -> dict[str, Any]:
+def _pools_section(
+    parameters: dict[str, Any],
+    start: pd.Timestamp,
+    days: int,
+    cuts: tuple[str, str],
+    hashes: dict[str, str],
+    funnel: Sequence[tuple[str, int]],
+    depot_funnel: Sequence[tuple[str, int]],
+    stats: DemandStats,
+    outputs: dict,
+) -> dict[str, Any]:
     """The manifest's `pools` section: parameters, date ranges, input hashes, funnels, demand rules, outputs."""
     end = (start + pd.Timedelta(days=days)).date()
-    parameters = {**parameters, "items_without_dimensions": "item-median",
-                  "location_draw": "uniform over the zip prefix's geolocation rows (sorted by prefix, lat, lng), "
-                  "numpy SeedSequence(seed).spawn(2): [orders by order_id, sellers by seller_id]"}
-    order = ("raw_dir", "city", "seed", "start", "days", "split_fractions", "split_dates", "orders_without_items",
-             "items_without_dimensions", "clip_ml", "location_draw")
+    parameters = {
+        **parameters,
+        "items_without_dimensions": "item-median",
+        "location_draw": "uniform over the zip prefix's geolocation rows (sorted by prefix, lat, lng), "
+        "numpy SeedSequence(seed).spawn(2): [orders by order_id, sellers by seller_id]",
+    }
+    order = (
+        "raw_dir",
+        "city",
+        "seed",
+        "start",
+        "days",
+        "split_fractions",
+        "split_dates",
+        "orders_without_items",
+        "items_without_dimensions",
+        "clip_ml",
+        "location_draw",
+    )
     return {
         "package_version": __version__,
         "parameters": {key: parameters[key] for key in order},
@@ -540,7 +601,9 @@ def plot_pools(out_dir: str | Path, path: str | Path | None = None) -> Path:
         if pool["date"].notna().any():
             weekly = pool.set_index("date")["order_id"].resample("W").count()
             ax_time.plot(weekly.index, weekly.to_numpy(), c=colours[split], label=split)
-    ax_map.scatter(depots["x"] / 1000, depots["y"] / 1000, s=8, marker="^", c="black", label=f"depots ({len(depots):,})")
+    ax_map.scatter(
+        depots["x"] / 1000, depots["y"] / 1000, s=8, marker="^", c="black", label=f"depots ({len(depots):,})"
+    )
     ax_map.set(xlabel="x (km east of the centre)", ylabel="y (km north)", title="orders and depots")
     ax_map.set_aspect("equal")
     ax_map.legend(markerscale=3, fontsize=8)

@@ -15,9 +15,9 @@ a depot, is dropped and counted, so no location is twice in an instance.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -25,9 +25,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from olistvrp import __version__
-from olistvrp.etl.cities import METRES_PER_DEG_LAT, METRES_PER_DEG_LNG_EQUATOR, City
 from olistvrp.core.io import sha256_file
-from olistvrp.instances.manifest import update_manifest
+from olistvrp.etl.cities import METRES_PER_DEG_LAT, METRES_PER_DEG_LNG_EQUATOR, City
 from olistvrp.etl.pools.orders import (
     assign_splits,
     check_splits,
@@ -37,16 +36,25 @@ from olistvrp.etl.pools.orders import (
     split_cuts,
     write_pool_files,
 )
-from olistvrp.etl.raw import RawTableError, TableSpec, table_error, read_csv_text, TableSource, validate_table
+from olistvrp.etl.raw import RawTableError, TableSource, TableSpec, read_csv_text, table_error, validate_table
 from olistvrp.etl.splits import DEFAULT_FRACTIONS, SPLITS
+from olistvrp.instances.manifest import update_manifest
 
 ORDERS_SPEC = TableSpec(
-    "orders", required=("order_id", "lat", "lng", "demand"), optional=("date",), key=("order_id",),
-    not_null=("order_id", "lat", "lng", "demand"), timestamps=("date",), numbers=("lat", "lng", "demand"),
+    "orders",
+    required=("order_id", "lat", "lng", "demand"),
+    optional=("date",),
+    key=("order_id",),
+    not_null=("order_id", "lat", "lng", "demand"),
+    timestamps=("date",),
+    numbers=("lat", "lng", "demand"),
 )
 DEPOTS_SPEC = TableSpec(
-    "depots", required=("depot_id", "lat", "lng"), key=("depot_id",),
-    not_null=("depot_id", "lat", "lng"), numbers=("lat", "lng"),
+    "depots",
+    required=("depot_id", "lat", "lng"),
+    key=("depot_id",),
+    not_null=("depot_id", "lat", "lng"),
+    numbers=("lat", "lng"),
 )
 
 
@@ -59,8 +67,11 @@ def _read_text_table(path: Path, spec: TableSpec) -> pa.Table:
             raise RawTableError(path.name, f"cannot be read as parquet ({error})") from None
         missing = [c for c in spec.required if c not in table.column_names]
         if missing:
-            raise RawTableError(path.name, f"missing required column(s) {', '.join(repr(c) for c in missing)}; "
-                                f"found {table.column_names}", column=missing[0])
+            raise RawTableError(
+                path.name,
+                f"missing required column(s) {', '.join(repr(c) for c in missing)}; found {table.column_names}",
+                column=missing[0],
+            )
         use = [c for c in (*spec.required, *spec.optional) if c in table.column_names]
         return pa.table({c: table[c].cast(pa.string()) for c in use})
     return read_csv_text(TableSource(path.name, path), spec)
@@ -87,8 +98,9 @@ def read_user_table(path: str | Path, spec: TableSpec) -> pd.DataFrame:
     if "date" in frame:
         missing = frame["date"].isna().to_numpy()
         if missing.any() and not missing.all():
-            raise table_error(path.name, "date", "empty date(s) where other orders have one (give all or none)",
-                        text["date"], missing)
+            raise table_error(
+                path.name, "date", "empty date(s) where other orders have one (give all or none)", text["date"], missing
+            )
         if missing.all():
             frame = frame.drop(columns="date")
     for column in (spec.required[0],):
@@ -144,7 +156,9 @@ def build_user_pools(
     depot_funnel.append(("depots in area", len(depots)))
     if depots.empty:
         raise ValueError(f"{depots_path.name}: no depot lies in the area of {city.name}")
-    depots = pd.DataFrame({"seller_id": depots["depot_id"], "zip_prefix": "", "lat": depots["lat"], "lng": depots["lng"]})
+    depots = pd.DataFrame(
+        {"seller_id": depots["depot_id"], "zip_prefix": "", "lat": depots["lat"], "lng": depots["lng"]}
+    )
     depots["x"], depots["y"] = city.to_local(depots["lat"].to_numpy(), depots["lng"].to_numpy())
 
     pool = orders[city.in_area(orders["lat"].to_numpy(), orders["lng"].to_numpy())]
@@ -175,19 +189,35 @@ def build_user_pools(
 
     out_dir = Path(out_dir)
     outputs = write_pool_files(out_dir, pool, part, depots)
-    update_manifest(out_dir, "pools", {
-        "package_version": __version__,
-        "locations": "user",
-        "locations_note": f"customers are the orders of {orders_path.name} (the user's order ids), depots "
-                          f"those of {depots_path.name}; demands as given (mL)",
-        "parameters": {"orders": str(orders_path), "depots": str(depots_path), "city": asdict(city), "area": area,
-                       "seed": int(seed), "split_fractions": [float(f) for f in split_fractions],
-                       "split_rule": split_rule},
-        "ranges": None,
-        "inputs": {orders_path.name: sha256_file(orders_path), depots_path.name: sha256_file(depots_path)},
-        "funnel": [[step, int(n)] for step, n in funnel],
-        "depot_funnel": [[step, int(n)] for step, n in depot_funnel],
-        "outputs": outputs,
-    })
-    return UserPoolsResult(out_dir, city, {s: out_dir / f"pool-{s}.parquet" for s in SPLITS},
-                           tuple(funnel), tuple(depot_funnel), split_rule)
+    update_manifest(
+        out_dir,
+        "pools",
+        {
+            "package_version": __version__,
+            "locations": "user",
+            "locations_note": f"customers are the orders of {orders_path.name} (the user's order ids), depots "
+            f"those of {depots_path.name}; demands as given (mL)",
+            "parameters": {
+                "orders": str(orders_path),
+                "depots": str(depots_path),
+                "city": asdict(city),
+                "area": area,
+                "seed": int(seed),
+                "split_fractions": [float(f) for f in split_fractions],
+                "split_rule": split_rule,
+            },
+            "ranges": None,
+            "inputs": {orders_path.name: sha256_file(orders_path), depots_path.name: sha256_file(depots_path)},
+            "funnel": [[step, int(n)] for step, n in funnel],
+            "depot_funnel": [[step, int(n)] for step, n in depot_funnel],
+            "outputs": outputs,
+        },
+    )
+    return UserPoolsResult(
+        out_dir,
+        city,
+        {s: out_dir / f"pool-{s}.parquet" for s in SPLITS},
+        tuple(funnel),
+        tuple(depot_funnel),
+        split_rule,
+    )

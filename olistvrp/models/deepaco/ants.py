@@ -155,7 +155,7 @@ def update_pheromone(
     if not 0.0 < rho <= 1.0:
         raise ValueError(f"rho must lie in (0, 1], got {rho}")
     updated = pheromone * (1.0 - rho)
-    for solution, c in zip(solutions, costs):
+    for solution, c in zip(solutions, costs, strict=False):
         src, dst = solution_edges(solution)
         np.add.at(updated, (src, dst), reference_cost / max(float(c), 1e-12))
     return np.clip(updated, *bounds)

@@ -128,7 +128,9 @@ class HeatmapGNN(nn.Module):
             h_new = h + act(self.node_norm[layer](self.node_self[layer](h) + aggregated))
             e = e + act(
                 self.edge_norm[layer](
-                    self.edge_self[layer](e) + self.edge_from_src[layer](h)[batch.src] + self.edge_from_dst[layer](h)[batch.dst]
+                    self.edge_self[layer](e)
+                    + self.edge_from_src[layer](h)[batch.src]
+                    + self.edge_from_dst[layer](h)[batch.dst]
                 )
             )
             h = h_new

@@ -11,10 +11,10 @@ from typing import Any
 import numpy as np
 import torch
 
-from olistvrp.models.deepaco.gnn import GNNConfig, HeatmapGNN, build_batch, uniform_heatmap
-from olistvrp.models.deepaco.graph import default_k, knn_graph
 from olistvrp.core.instance import Instance
 from olistvrp.core.io import write_bytes_atomic
+from olistvrp.models.deepaco.gnn import GNNConfig, HeatmapGNN, build_batch, uniform_heatmap
+from olistvrp.models.deepaco.graph import default_k, knn_graph
 
 CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
 CHECKPOINT_FORMAT = "olistvrp-deepaco-1"
@@ -37,8 +37,10 @@ def heatmaps(model: HeatmapGNN | None, instances: list[Instance], *, k: int | No
     n = instances[0].size
     k = default_k(n, training=False) if k is None else k
     batch = graph_batch(
-        np.stack([i.cost for i in instances]), np.stack([i.demand for i in instances]),
-        np.array([i.capacity for i in instances]), k,
+        np.stack([i.cost for i in instances]),
+        np.stack([i.demand for i in instances]),
+        np.array([i.capacity for i in instances]),
+        k,
     )
     if model is None:
         return uniform_heatmap(batch)
@@ -57,7 +59,12 @@ def checkpoint_bytes(model: HeatmapGNN, metadata: dict[str, Any]) -> bytes:
     metadata = json.loads(json.dumps(metadata, sort_keys=True))
     buffer = io.BytesIO()
     torch.save(
-        {"format": CHECKPOINT_FORMAT, "config": model.config.to_dict(), "state_dict": model.state_dict(), "metadata": metadata},
+        {
+            "format": CHECKPOINT_FORMAT,
+            "config": model.config.to_dict(),
+            "state_dict": model.state_dict(),
+            "metadata": metadata,
+        },
         buffer,
     )
     return buffer.getvalue()
@@ -99,5 +106,7 @@ def shipped_checkpoints(folder: Path = CHECKPOINT_DIR) -> dict[int, Path]:
 def nearest_checkpoint(size: int, folder: Path = CHECKPOINT_DIR) -> Path:
     found = shipped_checkpoints(folder)
     if not found:
-        raise FileNotFoundError(f"{folder}: no DeepACO checkpoint shipped (train one with `olistvrp train --method deepaco`)")
+        raise FileNotFoundError(
+            f"{folder}: no DeepACO checkpoint shipped (train one with `olistvrp train --method deepaco`)"
+        )
     return found[min(found, key=lambda s: (abs(s - size), s))]

@@ -40,15 +40,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--aco-depth", type=int, default=d.depth, help=f"GNN layers (default {d.depth})")
     g.add_argument("--aco-width", type=int, default=d.width, help=f"GNN width (default {d.width})")
     g.add_argument("--aco-k", type=int, default=None, help="neighbours per node in training (default n // 10)")
-    g.add_argument("--aco-ls", choices=("after", "before"), default=d.ls,
-                   help="REINFORCE on costs after local search (default, as the reference) or before")
+    g.add_argument(
+        "--aco-ls",
+        choices=("after", "before"),
+        default=d.ls,
+        help="REINFORCE on costs after local search (default, as the reference) or before",
+    )
     g.add_argument("--aco-threads", type=int, default=d.threads, help=f"torch threads (default {d.threads})")
 
 
 def config_from_args(args: argparse.Namespace) -> TrainConfig:
     config = TrainConfig(
-        n_ants=args.aco_ants, batch=args.aco_batch, steps_per_epoch=args.aco_steps_per_epoch, epochs=args.aco_epochs,
-        lr=args.aco_lr, depth=args.aco_depth, width=args.aco_width, k=args.aco_k, ls=args.aco_ls, threads=args.aco_threads,
+        n_ants=args.aco_ants,
+        batch=args.aco_batch,
+        steps_per_epoch=args.aco_steps_per_epoch,
+        epochs=args.aco_epochs,
+        lr=args.aco_lr,
+        depth=args.aco_depth,
+        width=args.aco_width,
+        k=args.aco_k,
+        ls=args.aco_ls,
+        threads=args.aco_threads,
     )
     for field in ("n_ants", "batch", "steps_per_epoch", "epochs", "depth", "width", "threads"):
         if getattr(config, field) < 1:

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from olistvrp.models.deepaco.gnn import GNNConfig, GraphBatch, HeatmapGNN
 from olistvrp.core.instance import Instance
+from olistvrp.models.deepaco.gnn import GNNConfig, GraphBatch, HeatmapGNN
 
 _RENAMES = (
     (r"^emb_net\.v_lin0\.", "node_in."),
@@ -80,8 +80,15 @@ def published_batch(instance: Instance) -> GraphBatch:
     edge_x = dist[src, dst].astype(np.float32)[:, None]
     t = torch.from_numpy
     return GraphBatch(
-        n_graphs=1, n=n, node_x=t(node_x), edge_x=t(edge_x), src=t(src), dst=t(dst),
-        graph_of_edge=torch.zeros(src.shape[0], dtype=torch.int64), local_src=t(src), local_dst=t(dst),
+        n_graphs=1,
+        n=n,
+        node_x=t(node_x),
+        edge_x=t(edge_x),
+        src=t(src),
+        dst=t(dst),
+        graph_of_edge=torch.zeros(src.shape[0], dtype=torch.int64),
+        local_src=t(src),
+        local_dst=t(dst),
     )
 
 

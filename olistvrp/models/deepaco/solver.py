@@ -15,13 +15,14 @@ from __future__ import annotations
 
 import functools
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 import torch
 
+from olistvrp.core.instance import Instance, Solution, check_solution
 from olistvrp.models.deepaco.ants import (
     AntParams,
     construct,
@@ -30,7 +31,6 @@ from olistvrp.models.deepaco.ants import (
     update_pheromone,
 )
 from olistvrp.models.deepaco.model import heatmaps, load_checkpoint, nearest_checkpoint
-from olistvrp.core.instance import Instance, Solution, check_solution
 from olistvrp.models.local_search import DEEPACO_POLISH, PolishSearch
 
 
@@ -164,8 +164,16 @@ def run_aco(
                 pheromone, [winner, best], [winner_cost, best_cost], rho=params.rho, reference_cost=float(best_cost)
             )
     return AcoRun(
-        best=best, best_cost=best_cost, trace=trace, elapsed_s=time.perf_counter() - start, heatmap_s=heatmap_s,
-        iterations=iterations, ants=ants, repairs=search.repairs, failed_repairs=search.failed_repairs, heatmap=label,
+        best=best,
+        best_cost=best_cost,
+        trace=trace,
+        elapsed_s=time.perf_counter() - start,
+        heatmap_s=heatmap_s,
+        iterations=iterations,
+        ants=ants,
+        repairs=search.repairs,
+        failed_repairs=search.failed_repairs,
+        heatmap=label,
         info=info,
     )
 
@@ -219,14 +227,25 @@ def solve_deepaco(
     finally:
         torch.set_num_threads(threads)
     extra = {
-        "heatmap": run.heatmap, "heatmap_s": round(run.heatmap_s, 6), "iterations": run.iterations,
-        "ants": run.ants, "fleet_repairs": run.repairs, "failed_fleet_repairs": run.failed_repairs, **run.info,
+        "heatmap": run.heatmap,
+        "heatmap_s": round(run.heatmap_s, 6),
+        "iterations": run.iterations,
+        "ants": run.ants,
+        "fleet_repairs": run.repairs,
+        "failed_fleet_repairs": run.failed_repairs,
+        **run.info,
     }
     notes = ()
     if run.best is None:
-        notes = (f"deepaco found no solution within the fleet budget of {instance.fleet} routes "
-                 f"in {run.ants} ants ({run.failed_repairs} fleet repairs failed)",)
+        notes = (
+            f"deepaco found no solution within the fleet budget of {instance.fleet} routes "
+            f"in {run.ants} ants ({run.failed_repairs} fleet repairs failed)",
+        )
     return SolverRun(
-        solution=run.best, reported_cost=run.best_cost, trace=tuple(run.trace), version=version(),
-        extra=extra, notes=notes,
+        solution=run.best,
+        reported_cost=run.best_cost,
+        trace=tuple(run.trace),
+        version=version(),
+        extra=extra,
+        notes=notes,
     )

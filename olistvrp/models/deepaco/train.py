@@ -24,23 +24,24 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict, replace
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch
 
+from olistvrp.core.instance import Solution
+from olistvrp.core.io import sweep_temporaries, write_bytes_atomic, write_json_atomic
+from olistvrp.core.plotting import save_figure
+from olistvrp.instances.sampling import PoolSampler, SampledBatch
 from olistvrp.models.deepaco.ants import AntParams, construct, log_weights, tour_costs
 from olistvrp.models.deepaco.gnn import GNNConfig, HeatmapGNN
 from olistvrp.models.deepaco.graph import default_k
 from olistvrp.models.deepaco.model import graph_batch, save_checkpoint
 from olistvrp.models.deepaco.options import TrainConfig, add_arguments, config_from_args  # noqa: F401 (re-exported)
-from olistvrp.core.instance import Solution
-from olistvrp.core.io import sweep_temporaries, write_bytes_atomic, write_json_atomic
 from olistvrp.models.local_search import DEEPACO_POLISH, PolishSearch
-from olistvrp.core.plotting import save_figure
-from olistvrp.instances.sampling import PoolSampler, SampledBatch
 
 STATE_FILE = "deepaco-state.pt"
 
@@ -108,7 +109,9 @@ def validation_cost(model: HeatmapGNN, batch: SampledBatch, config: TrainConfig,
     """Mean over instances of the best ant cost after local search (fixed seed), eval mode."""
     model.eval()
     with torch.no_grad():
-        _, costs = sample_and_score(model, batch, replace(config, k=None), torch.Generator().manual_seed(seed), use_ls=True)
+        _, costs = sample_and_score(
+            model, batch, replace(config, k=None), torch.Generator().manual_seed(seed), use_ls=True
+        )
     model.train()
     return float(costs.min(axis=1).mean())
 
@@ -135,7 +138,9 @@ def training_source(
     if not folder.is_dir():
         folder = Path("datasets") / dataset
     if not folder.is_dir():
-        raise FileNotFoundError(f"{dataset}: neither 'synthetic' nor a dataset folder (looked in ./{dataset} and ./datasets/{dataset})")
+        raise FileNotFoundError(
+            f"{dataset}: neither 'synthetic' nor a dataset folder (looked in ./{dataset} and ./datasets/{dataset})"
+        )
     sampler = PoolSampler.from_dataset(folder, split)
 
     def draw_pool(n: int, rng: np.random.Generator) -> SampledBatch:
@@ -203,11 +208,19 @@ def train(
     elif resume:
         print(f"deepaco: --resume given but {state_path} does not exist; starting fresh", file=sys.stderr)
     if not history:
-        history.append({"epoch": 0, "step": 0, "train_s": 0.0, "val_cost": validation_cost(model, val_batch, config, seed)})
+        history.append(
+            {"epoch": 0, "step": 0, "train_s": 0.0, "val_cost": validation_cost(model, val_batch, config, seed)}
+        )
 
     deadline = time.monotonic() + minutes * 60.0 - train_s if minutes > 0 else float("inf")
     stopped_early = False
-    bar = tqdm(total=total_steps, initial=epoch * config.steps_per_epoch, desc=f"deepaco {name}", file=sys.stderr, disable=not progress)
+    bar = tqdm(
+        total=total_steps,
+        initial=epoch * config.steps_per_epoch,
+        desc=f"deepaco {name}",
+        file=sys.stderr,
+        disable=not progress,
+    )
     epochs_this_run = 0
     while epoch < config.epochs:
         if stop_after is not None and epochs_this_run >= stop_after:
@@ -226,28 +239,39 @@ def train(
         epoch += 1
         epochs_this_run += 1
         train_s += time.monotonic() - t0
-        history.append({
-            "epoch": epoch,
-            "step": epoch * config.steps_per_epoch,
-            "train_s": round(train_s, 3),
-            "loss": float(np.mean([s["loss"] for s in stats])),
-            "train_cost": float(np.mean([s["mean_cost"] for s in stats])),
-            "val_cost": validation_cost(model, val_batch, config, seed),
-            "lr": float(schedule.get_last_lr()[0]),
-        })
+        history.append(
+            {
+                "epoch": epoch,
+                "step": epoch * config.steps_per_epoch,
+                "train_s": round(train_s, 3),
+                "loss": float(np.mean([s["loss"] for s in stats])),
+                "train_cost": float(np.mean([s["mean_cost"] for s in stats])),
+                "val_cost": validation_cost(model, val_batch, config, seed),
+                "lr": float(schedule.get_last_lr()[0]),
+            }
+        )
         _write_state(state_path, model, optimizer, schedule, rng, generator, history, epoch, train_s, config, seed)
         write_json_atomic(out / f"{name}-history.json", history)
     bar.close()
     # No wall-clock figures in the checkpoint: same seed and epochs give the
     # same bytes. Timings live in <name>-history.json.
     metadata = {
-        "dataset": source["dataset"], "source": source["source"], "size": size, "seed": seed,
-        "epochs_done": epoch, "epochs_planned": config.epochs, "stopped_by_time_limit": stopped_early,
-        "config": asdict(config), "k_train": config.k if config.k is not None else default_k(size, training=True),
+        "dataset": source["dataset"],
+        "source": source["source"],
+        "size": size,
+        "seed": seed,
+        "epochs_done": epoch,
+        "epochs_planned": config.epochs,
+        "stopped_by_time_limit": stopped_early,
+        "config": asdict(config),
+        "k_train": config.k if config.k is not None else default_k(size, training=True),
         "history": [{k: v for k, v in h.items() if k != "train_s"} for h in history],
     }
     if stopped_early:
-        print(f"deepaco: time limit reached after {epoch}/{config.epochs} epochs (recorded in the checkpoint)", file=sys.stderr)
+        print(
+            f"deepaco: time limit reached after {epoch}/{config.epochs} epochs (recorded in the checkpoint)",
+            file=sys.stderr,
+        )
     final = out / f"{name}.pt"
     save_checkpoint(final, model, metadata)
     write_json_atomic(out / f"{name}-history.json", history)
@@ -263,19 +287,30 @@ def _read_state(path: Path) -> dict[str, Any]:
         return torch.load(path, map_location="cpu", weights_only=True)
     except (pickle.UnpicklingError, RuntimeError, EOFError, OSError) as error:
         first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise ValueError(f"{path}: not a DeepACO resume state of tensors and plain values ({first}); "
-                         "remove it or drop --resume") from None
+        raise ValueError(
+            f"{path}: not a DeepACO resume state of tensors and plain values ({first}); remove it or drop --resume"
+        ) from None
 
 
 def _write_state(path, model, optimizer, schedule, rng, generator, history, epoch, train_s, config, seed) -> None:
     import io
 
     buffer = io.BytesIO()
-    torch.save({
-        "model": model.state_dict(), "optimizer": optimizer.state_dict(), "schedule": schedule.state_dict(),
-        "rng": _rng_state(rng), "generator": generator.get_state(), "history": history, "epoch": epoch,
-        "train_s": train_s, "config": asdict(config), "seed": seed,
-    }, buffer)
+    torch.save(
+        {
+            "model": model.state_dict(),
+            "optimizer": optimizer.state_dict(),
+            "schedule": schedule.state_dict(),
+            "rng": _rng_state(rng),
+            "generator": generator.get_state(),
+            "history": history,
+            "epoch": epoch,
+            "train_s": train_s,
+            "config": asdict(config),
+            "seed": seed,
+        },
+        buffer,
+    )
     write_bytes_atomic(path, buffer.getvalue())
 
 
@@ -283,7 +318,6 @@ def plot_history(history: list[dict], path: Path, *, title: str, ls: str = "afte
     from olistvrp.core.plotting import pyplot
 
     plt = pyplot()
-
 
     fig, (left, right) = plt.subplots(1, 2, figsize=(8, 3.2))
     train_rows = [h for h in history if "train_cost" in h]
@@ -337,8 +371,14 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--sizes: DeepACO needs at least 3 nodes, got {size}")
         cfg = replace(config, epochs=epochs[i]) if epochs is not None else config
         path = train(
-            dataset, size, out, seed=seed, minutes=minutes / len(sizes) if minutes > 0 else 0.0, config=cfg,
-            resume=bool(getattr(args, "resume", False)), progress=not getattr(args, "no_progress", False),
+            dataset,
+            size,
+            out,
+            seed=seed,
+            minutes=minutes / len(sizes) if minutes > 0 else 0.0,
+            config=cfg,
+            resume=bool(getattr(args, "resume", False)),
+            progress=not getattr(args, "no_progress", False),
         )
         print(f"deepaco: wrote {path}")
     return 0

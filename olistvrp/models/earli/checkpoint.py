@@ -17,7 +17,7 @@ from __future__ import annotations
 import hashlib
 import math
 import pickle
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -63,8 +63,9 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
             payload = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as error:
         first = str(error).split("WeightsUnpickler error:")[-1].strip().splitlines()[0]
-        raise ValueError(f"{path}: refused: the file holds more than weights, config and metadata ({first}); "
-                         "nothing from it was run") from None
+        raise ValueError(
+            f"{path}: refused: the file holds more than weights, config and metadata ({first}); nothing from it was run"
+        ) from None
     except Exception as error:  # torch raises many types for a corrupt file
         raise ValueError(f"{path}: not a readable torch checkpoint ({type(error).__name__}: {error})") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
@@ -116,7 +117,7 @@ def checkpoint_kind(meta: dict[str, Any]) -> str:
     return "synthetic" if meta.get("kind") == "synthetic" else "road"
 
 
-@lru_cache(maxsize=None)
+@cache
 def _shipped(folder: str, stamp: tuple) -> tuple[tuple[str, str, int], ...]:
     found = []
     for path in sorted(Path(folder).glob("*.pt")):
@@ -143,7 +144,18 @@ def choose_checkpoint(instance: Instance, folder: str | Path | None = None) -> t
         return None, None
     kind = instance_kind(instance)
     penalty = math.log(KIND_MISMATCH_FACTOR)
-    path, found_kind, size = min(shipped, key=lambda s: (
-        abs(math.log(s[2] / instance.size)) + (penalty if s[1] != kind else 0.0), s[1] != kind, s[2], s[0]))
-    note = None if found_kind == kind else f"{kind} instance: used the {found_kind} checkpoint for N={size} (nearer in size)"
+    path, found_kind, size = min(
+        shipped,
+        key=lambda s: (
+            abs(math.log(s[2] / instance.size)) + (penalty if s[1] != kind else 0.0),
+            s[1] != kind,
+            s[2],
+            s[0],
+        ),
+    )
+    note = (
+        None
+        if found_kind == kind
+        else f"{kind} instance: used the {found_kind} checkpoint for N={size} (nearer in size)"
+    )
     return Path(path), note

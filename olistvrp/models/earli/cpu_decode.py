@@ -26,7 +26,6 @@ import torch
 from olistvrp.models.earli.data import TensorBatch
 from olistvrp.models.earli.policy import AttentionPolicy
 
-
 # Every so many steps the columns of nodes that every row has visited are dropped
 # from the tables, once they are at least 1/COMPACT_SHARE of the columns: a step's
 # work is proportional to the columns kept, and each drop copies the tables.
@@ -53,11 +52,12 @@ class DecoderTables:
     def heads(self) -> int:
         return int(self.k_glimpse.shape[0])
 
-    def columns(self, keep: np.ndarray) -> "DecoderTables":
+    def columns(self, keep: np.ndarray) -> DecoderTables:
         """The same tables over the columns `keep` (indices into the current columns)."""
         take = lambda a, axis: np.ascontiguousarray(np.take(a, keep, axis=axis))  # noqa: E731
-        return replace(self, k_glimpse=take(self.k_glimpse, 2), v_glimpse=take(self.v_glimpse, 1),
-                       k_logit=take(self.k_logit, 1))
+        return replace(
+            self, k_glimpse=take(self.k_glimpse, 2), v_glimpse=take(self.v_glimpse, 1), k_logit=take(self.k_logit, 1)
+        )
 
 
 def decoder_tables(policy: AttentionPolicy, batch: TensorBatch) -> DecoderTables:
@@ -81,8 +81,9 @@ def decoder_tables(policy: AttentionPolicy, batch: TensorBatch) -> DecoderTables
         )
 
 
-def step_logits(tables: DecoderTables, current: np.ndarray, context: np.ndarray, allowed: np.ndarray,
-                cols: np.ndarray | None = None) -> np.ndarray:
+def step_logits(
+    tables: DecoderTables, current: np.ndarray, context: np.ndarray, allowed: np.ndarray, cols: np.ndarray | None = None
+) -> np.ndarray:
     """Clipped logits (R,M) over the tables' columns (node ids `cols`, default all N), forbidden
     moves at -inf, for R rows at the nodes `current` with `context` (R,3); `allowed` is (R,M)."""
     r = current.shape[0]
@@ -155,7 +156,12 @@ def decode(
             keep[0] = True
             if keep.size - np.count_nonzero(keep) >= max(1, keep.size // COMPACT_SHARE):
                 keep = np.flatnonzero(keep)
-                tables, cols, col_demand, unvisited = tables.columns(keep), cols[keep], col_demand[keep], unvisited[:, keep]
+                tables, cols, col_demand, unvisited = (
+                    tables.columns(keep),
+                    cols[keep],
+                    col_demand[keep],
+                    unvisited[:, keep],
+                )
         allowed = unvisited & (col_demand <= remaining[:, None])
         may_close = current != 0
         if fleet is not None:

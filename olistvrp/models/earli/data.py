@@ -8,6 +8,7 @@ matrices look alike to it; the integer matrix is kept for exact costs.
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 import numpy as np
 import torch
 
@@ -38,7 +39,7 @@ class TensorBatch:
         return int(self.cost.shape[0])
 
     @classmethod
-    def from_sampled(cls, batch: SampledBatch, device: torch.device | str = "cpu") -> "TensorBatch":
+    def from_sampled(cls, batch: SampledBatch, device: torch.device | str = "cpu") -> TensorBatch:
         """The policy's view of a `SampledBatch`: exact int64 costs, costs over the
         per-instance scale, and coordinates normalised to [0,1] per instance."""
         cost = np.asarray(batch.cost)
@@ -64,13 +65,13 @@ class TensorBatch:
             scale=scale,
         ).to(device)
 
-    def to(self, device: torch.device | str) -> "TensorBatch":
+    def to(self, device: torch.device | str) -> TensorBatch:
         """The same batch on `device` (itself when already there)."""
         if self.cost.device == torch.device(device):
             return self
         return TensorBatch(*(getattr(self, f).to(device) for f in _FIELDS))
 
-    def repeat(self, k: int) -> "TensorBatch":
+    def repeat(self, k: int) -> TensorBatch:
         """Each instance k times in a row (instance-major), for K rollouts each."""
         if k == 1:
             return self

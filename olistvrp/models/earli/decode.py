@@ -40,8 +40,10 @@ class Rollout:
     def n_routes(self) -> torch.Tensor:
         return self.closed.sum(dim=1)
 
-    def select(self, rows: torch.Tensor) -> "Rollout":
-        return Rollout(**{f: None if getattr(self, f) is None else getattr(self, f)[rows] for f in self.__dataclass_fields__})
+    def select(self, rows: torch.Tensor) -> Rollout:
+        return Rollout(
+            **{f: None if getattr(self, f) is None else getattr(self, f)[rows] for f in self.__dataclass_fields__}
+        )
 
 
 def rollout(
@@ -115,10 +117,17 @@ def _rollout(policy, batch, n_per_instance, greedy, temperature, generator, with
     zeros = torch.zeros(actions.shape, device=dev)
     # Inference skips recording what only training reads (log-probs, loads, states).
     return Rollout(
-        actions=actions, logp=stack("lp") if record else zeros, values=stack("v"), step_cost=stack("c"),
-        closed_load=stack("cl") if record else zeros.long(), closed=stack("cd"),
-        opened=stack("op") if record else zeros.bool(), active=stack("ac"), current=stack("cur"),
-        context=stack("ctx"), mask=stack("m"),
+        actions=actions,
+        logp=stack("lp") if record else zeros,
+        values=stack("v"),
+        step_cost=stack("c"),
+        closed_load=stack("cl") if record else zeros.long(),
+        closed=stack("cd"),
+        opened=stack("op") if record else zeros.bool(),
+        active=stack("ac"),
+        current=stack("cur"),
+        context=stack("ctx"),
+        mask=stack("m"),
     )
 
 

@@ -63,8 +63,9 @@ class CVRPEnv:
         self._cost_offset = self.instance_of_row * (n * n)
         self._n = n
         # context() = [remaining cap, customers left, demand left] * these
-        self._context_scale = torch.stack([self._inv_q, torch.full_like(self._inv_q, 1.0 / max(n - 1, 1)),
-                                           self._inv_total], dim=1)
+        self._context_scale = torch.stack(
+            [self._inv_q, torch.full_like(self._inv_q, 1.0 / max(n - 1, 1)), self._inv_total], dim=1
+        )
         self.fleet = None
         if fleet is not None:
             fleet = torch.as_tensor(fleet, dtype=torch.long, device=dev)

@@ -27,20 +27,20 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
 
 import numpy as np
 import torch
 
 from olistvrp.core.io import write_bytes_atomic
+from olistvrp.instances.sampling import SampledBatch
 from olistvrp.models.earli.data import TensorBatch
 from olistvrp.models.earli.decode import Rollout
 from olistvrp.models.earli.env import CVRPEnv
 from olistvrp.models.earli.policy import AttentionPolicy
-from olistvrp.instances.sampling import SampledBatch
 
 EXPERTS = ("hgs", "pyvrp")
 
@@ -75,14 +75,25 @@ def solve_one(args: tuple[SampledBatch, int, str, float, int]) -> Label:
     (inst,) = one.instances(names=[f"train-{one.size}-{i}"])
     result = solve(inst, expert, seconds, seed=seed)
     if result.solution is None or not result.feasible:
-        raise RuntimeError(f"the {expert} expert found no feasible solution for training instance {i} in "
-                           f"{seconds:g} s: {'; '.join(result.errors) or 'no solution returned'}")
+        raise RuntimeError(
+            f"the {expert} expert found no feasible solution for training instance {i} in "
+            f"{seconds:g} s: {'; '.join(result.errors) or 'no solution returned'}"
+        )
     return Label(i, fingerprint(one, 0), int(result.cost), result.solution.routes)
 
 
 def _line(label: Label) -> str:
-    return json.dumps({"index": label.index, "fingerprint": label.fingerprint, "cost": label.cost,
-                       "routes": [list(r) for r in label.routes]}) + "\n"
+    return (
+        json.dumps(
+            {
+                "index": label.index,
+                "fingerprint": label.fingerprint,
+                "cost": label.cost,
+                "routes": [list(r) for r in label.routes],
+            }
+        )
+        + "\n"
+    )
 
 
 def read_labels(path: Path, batch: SampledBatch) -> dict[int, Label]:
@@ -93,8 +104,12 @@ def read_labels(path: Path, batch: SampledBatch) -> dict[int, Label]:
     for line in path.read_text().splitlines():
         try:
             d = json.loads(line)
-            label = Label(int(d["index"]), int(d["fingerprint"]), int(d["cost"]),
-                          tuple(tuple(int(c) for c in r) for r in d["routes"]))
+            label = Label(
+                int(d["index"]),
+                int(d["fingerprint"]),
+                int(d["cost"]),
+                tuple(tuple(int(c) for c in r) for r in d["routes"]),
+            )
         except (ValueError, KeyError, TypeError):
             continue
         if label.index < len(batch) and label.fingerprint == fingerprint(batch, label.index):
@@ -129,8 +144,9 @@ def expert_labels(
     if missing:
         path.parent.mkdir(parents=True, exist_ok=True)
         jobs = [(batch.take([i]), i, expert, seconds, seed + i) for i in missing]
-        bar = tqdm(total=len(jobs), desc=f"expert solutions ({expert} {seconds:g} s, N={batch.size})",
-                   disable=not progress)
+        bar = tqdm(
+            total=len(jobs), desc=f"expert solutions ({expert} {seconds:g} s, N={batch.size})", disable=not progress
+        )
 
         def keep(label: Label) -> None:
             labels[label.index] = label
@@ -151,18 +167,16 @@ def expert_labels(
     return [labels[i] for i in range(len(batch))]
 
 
-def teacher_actions(
-    labels: Sequence[Label], symmetric: Sequence[bool], rng: np.random.Generator
-) -> torch.Tensor:
+def teacher_actions(labels: Sequence[Label], symmetric: Sequence[bool], rng: np.random.Generator) -> torch.Tensor:
     """(B,T) the decoder's actions spelling each label: its routes in a random order, each reversed with
     probability 1/2 where its instance's matrix is symmetric, a depot move (0) after each route, padded
     with depot moves (what a finished row does)."""
     seqs = []
-    for label, sym in zip(labels, symmetric):
+    for label, sym in zip(labels, symmetric, strict=False):
         order = rng.permutation(len(label.routes))
         flips = rng.random(len(label.routes)) < 0.5
         seq: list[int] = []
-        for r, flip in zip(order, flips):
+        for r, flip in zip(order, flips, strict=False):
             route = label.routes[r]
             seq.extend(reversed(route) if (sym and flip) else route)
             seq.append(0)
@@ -200,9 +214,19 @@ def forced_rollout(batch: TensorBatch, actions: torch.Tensor) -> Rollout:
     if not env.all_finished():
         raise ValueError("a label does not serve every customer and return to the depot")
     s = {k: torch.stack(v, dim=1) for k, v in out.items()}
-    return Rollout(actions=actions, logp=torch.zeros(actions.shape, device=actions.device), values=None,
-                   step_cost=s["c"], closed_load=s["cl"], closed=s["cd"], opened=s["op"], active=s["ac"],
-                   current=s["cur"], context=s["ctx"], mask=s["m"])
+    return Rollout(
+        actions=actions,
+        logp=torch.zeros(actions.shape, device=actions.device),
+        values=None,
+        step_cost=s["c"],
+        closed_load=s["cl"],
+        closed=s["cd"],
+        opened=s["op"],
+        active=s["ac"],
+        current=s["cur"],
+        context=s["ctx"],
+        mask=s["m"],
+    )
 
 
 def box_symmetry(batch: TensorBatch, k: torch.Tensor | int) -> TensorBatch:
@@ -214,8 +238,9 @@ def box_symmetry(batch: TensorBatch, k: torch.Tensor | int) -> TensorBatch:
     y = torch.where((k & 2).bool(), 1.0 - y, y)
     swap = (k & 4).bool()
     x, y = torch.where(swap, y, x), torch.where(swap, x, y)
-    return TensorBatch(batch.cost, batch.cost_norm, batch.demand, batch.capacity, torch.stack([x, y], dim=-1),
-                       batch.scale)
+    return TensorBatch(
+        batch.cost, batch.cost_norm, batch.demand, batch.capacity, torch.stack([x, y], dim=-1), batch.scale
+    )
 
 
 def imitation_update(
@@ -240,9 +265,12 @@ def imitation_update(
     optimizer.step()
     with torch.no_grad():
         agree = ((logits.argmax(dim=2) == ro.actions) & act).sum() / n_act
-    return {"loss": float(loss.detach()), "agree": float(agree),
-            "cost": float((ro.total_cost.double() / batch.scale).mean()),
-            "routes": float(ro.n_routes.double().mean())}
+    return {
+        "loss": float(loss.detach()),
+        "agree": float(agree),
+        "cost": float((ro.total_cost.double() / batch.scale).mean()),
+        "routes": float(ro.n_routes.double().mean()),
+    }
 
 
 @dataclass(frozen=True)
@@ -254,18 +282,21 @@ class LabelledSet:
     symmetric: np.ndarray  # (K,) bool: cost[i, j] == cost[j, i] everywhere (its routes may be reversed)
 
     @classmethod
-    def of(cls, batch: SampledBatch, labels: Sequence[Label]) -> "LabelledSet":
+    def of(cls, batch: SampledBatch, labels: Sequence[Label]) -> LabelledSet:
         if len(labels) != len(batch):
             raise ValueError(f"{len(labels)} labels for {len(batch)} instances")
         sym = np.array([np.array_equal(c, c.T) for c in batch.cost])
         return cls(batch, tuple(labels), sym)
 
-    def draw(self, n: int, rng: np.random.Generator,
-             device: torch.device | str = "cpu") -> tuple[TensorBatch, torch.Tensor]:
+    def draw(
+        self, n: int, rng: np.random.Generator, device: torch.device | str = "cpu"
+    ) -> tuple[TensorBatch, torch.Tensor]:
         """n labelled instances drawn with replacement, each under a random box symmetry, and the actions of
         one random spelling of each one's expert solution."""
         idx = rng.integers(len(self.labels), size=n)
         actions = teacher_actions([self.labels[i] for i in idx], self.symmetric[idx], rng)
-        batch = box_symmetry(TensorBatch.from_sampled(self.batch.take(idx), device),
-                             torch.as_tensor(rng.integers(8, size=n), device=device))
+        batch = box_symmetry(
+            TensorBatch.from_sampled(self.batch.take(idx), device),
+            torch.as_tensor(rng.integers(8, size=n), device=device),
+        )
         return batch, actions.to(device)

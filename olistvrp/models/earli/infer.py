@@ -29,18 +29,25 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from olistvrp.initializers import InitResult, check_arguments, make_result
 from olistvrp.core.instance import Instance, Solution
+from olistvrp.initializers import InitResult, check_arguments, make_result
+from olistvrp.instances.sampling import SampledBatch
 from olistvrp.models.earli import checkpoint as checkpoints
 from olistvrp.models.earli import cpu_decode
 from olistvrp.models.earli.checkpoint import SHIPPED_DIR, checkpoint_identity, choose_checkpoint, load_checkpoint
 from olistvrp.models.earli.data import TensorBatch
 from olistvrp.models.earli.decode import rollout
 from olistvrp.models.earli.policy import AttentionPolicy
-from olistvrp.instances.sampling import SampledBatch
 
-__all__ = ["CHECKPOINT_ENV", "SHIPPED_DIR", "START_PROFILES", "StartProfile", "choose_checkpoint", "earli_initializer",
-           "sample_solutions"]
+__all__ = [
+    "CHECKPOINT_ENV",
+    "SHIPPED_DIR",
+    "START_PROFILES",
+    "StartProfile",
+    "choose_checkpoint",
+    "earli_initializer",
+    "sample_solutions",
+]
 
 TEMPERATURE = 0.3  # sampling temperature of the reference implementation
 DECODERS = ("auto", "numpy", "torch")
@@ -81,8 +88,14 @@ def resolve_device(device: str | None) -> torch.device:
 
 
 def sample_solutions(
-    policy: AttentionPolicy, instance: Instance, n_solutions: int, seed: int, temperature: float = TEMPERATURE,
-    device: torch.device | str = "cpu", fleet_aware: bool = False, decoder: str = "auto",
+    policy: AttentionPolicy,
+    instance: Instance,
+    n_solutions: int,
+    seed: int,
+    temperature: float = TEMPERATURE,
+    device: torch.device | str = "cpu",
+    fleet_aware: bool = False,
+    decoder: str = "auto",
 ) -> list[Solution]:
     """Row 0 greedy, rows 1.. sampled with an explicit generator seeded by `seed`.
     `fleet_aware` masks depot returns that would leave too much demand for the
@@ -95,16 +108,34 @@ def sample_solutions(
     batch = TensorBatch.from_sampled(SampledBatch.from_instances([instance]), device)
     if decoder == "numpy":
         tables = cpu_decode.decoder_tables(policy, batch)
-        tours = cpu_decode.decode(tables, instance.demand, instance.capacity, n_solutions, n_greedy=1,
-                                  temperature=temperature, rng=np.random.default_rng(int(seed)),
-                                  fleet=instance.fleet if fleet_aware else None)
+        tours = cpu_decode.decode(
+            tables,
+            instance.demand,
+            instance.capacity,
+            n_solutions,
+            n_greedy=1,
+            temperature=temperature,
+            rng=np.random.default_rng(int(seed)),
+            fleet=instance.fleet if fleet_aware else None,
+        )
     else:
         greedy = torch.zeros(n_solutions, dtype=torch.bool, device=device)
         greedy[0] = True
         gen = torch.Generator(device=device).manual_seed(int(seed))
         fleet = torch.tensor([instance.fleet], device=device) if fleet_aware else None
-        tours = rollout(policy, batch, n_per_instance=n_solutions, greedy=greedy, temperature=temperature,
-                        generator=gen, fleet=fleet).actions.cpu().tolist()
+        tours = (
+            rollout(
+                policy,
+                batch,
+                n_per_instance=n_solutions,
+                greedy=greedy,
+                temperature=temperature,
+                generator=gen,
+                fleet=fleet,
+            )
+            .actions.cpu()
+            .tolist()
+        )
     return [Solution.from_giant_tour(row) for row in tours]
 
 
@@ -197,13 +228,23 @@ def earli_initializer(
     path, source, note = _checkpoint_path(instance, checkpoint)
     dev = resolve_device(device)
     decoder = decoder_for(dev, decoder)
-    extra: dict = {"decoder": decoder, "repair": repair, "n_requested": int(n_solutions), "seed": int(seed),
-                   "temperature": temperature,
-                   "checkpoint_source": source, "device": str(dev), "fleet_aware": fleet_aware,
-                   "start_profile": {"start_use": start_use, "n_solutions": int(n_solutions), "polish": local_search}}
+    extra: dict = {
+        "decoder": decoder,
+        "repair": repair,
+        "n_requested": int(n_solutions),
+        "seed": int(seed),
+        "temperature": temperature,
+        "checkpoint_source": source,
+        "device": str(dev),
+        "fleet_aware": fleet_aware,
+        "start_profile": {"start_use": start_use, "n_solutions": int(n_solutions), "polish": local_search},
+    }
     if path is None or n_solutions == 0:
-        why = (f"earli: no checkpoint in {checkpoints.SHIPPED_DIR} (train one with `olistvrp train` or pass --checkpoint)"
-               if path is None else "earli: 0 solutions requested")
+        why = (
+            f"earli: no checkpoint in {checkpoints.SHIPPED_DIR} (train one with `olistvrp train` or pass --checkpoint)"
+            if path is None
+            else "earli: 0 solutions requested"
+        )
         if path is None:
             print(f"warning: {why}; the harness's gating rule decides the start", file=sys.stderr)
         return make_result("earli", instance, (), time.perf_counter() - start, fallback=why, extra=extra)
@@ -211,14 +252,30 @@ def earli_initializer(
     identity = checkpoint_identity(path)
     _helpers()
     setup_s = time.perf_counter() - start
-    extra.update({"checkpoint": str(path), "checkpoint_name": identity["name"], "checkpoint_sha256": identity["sha256"],
-                  "checkpoint_kind": meta["kind"], "checkpoint_size": meta["size"],
-                  "setup_s": setup_s, "setup_charged": False})
+    extra.update(
+        {
+            "checkpoint": str(path),
+            "checkpoint_name": identity["name"],
+            "checkpoint_sha256": identity["sha256"],
+            "checkpoint_kind": meta["kind"],
+            "checkpoint_size": meta["size"],
+            "setup_s": setup_s,
+            "setup_charged": False,
+        }
+    )
     if note:
         extra["checkpoint_note"] = note
     t_net = time.perf_counter()
-    decoded = sample_solutions(policy, instance, n_solutions, seed, temperature=temperature, device=dev,
-                               fleet_aware=fleet_aware, decoder=decoder)
+    decoded = sample_solutions(
+        policy,
+        instance,
+        n_solutions,
+        seed,
+        temperature=temperature,
+        device=dev,
+        fleet_aware=fleet_aware,
+        decoder=decoder,
+    )
     extra["network_s"] = time.perf_counter() - t_net
     extra["decoded_costs"] = [s.cost(instance) for s in decoded]
     extra["decoded_routes"] = [s.n_routes for s in decoded]
@@ -248,8 +305,9 @@ def _repair(instance: Instance, decoded: list[Solution], extra: dict) -> list[So
     return [sol for sol, _ in repaired]
 
 
-def _polish(instance: Instance, decoded: list[Solution], seed: int, start: float, time_cap_s: float | None,
-            extra: dict) -> list[Solution]:
+def _polish(
+    instance: Instance, decoded: list[Solution], seed: int, start: float, time_cap_s: float | None, extra: dict
+) -> list[Solution]:
     """PyVRP local search on the decoded solutions that keep within the fleet
     budget. The others are passed on as decoded: the gating rule drops them
     anyway, and the search does not remove routes, so polishing them would only

@@ -54,10 +54,13 @@ class Cache:
     cost_bias: torch.Tensor | None = None  # (B*N,N) softplus(logit_cost) * cost_norm, one row per (instance, node)
     row_offset: torch.Tensor | None = None  # (B*rows,) instance * N: row (instance, node) of the flat tables
 
-    def repeat(self, k: int) -> "Cache":
+    def repeat(self, k: int) -> Cache:
         """The same cache serving k decoding rows per instance (nothing is copied)."""
-        return replace(self, rows=self.rows * k, row_offset=None if self.row_offset is None else
-                       self.row_offset.repeat_interleave(k))
+        return replace(
+            self,
+            rows=self.rows * k,
+            row_offset=None if self.row_offset is None else self.row_offset.repeat_interleave(k),
+        )
 
 
 class EncoderLayer(nn.Module):
@@ -113,9 +116,15 @@ class AttentionPolicy(nn.Module):
         scale = 1.0 / math.sqrt(d // h)
         node_query = (fixed[:, None, :] + x @ self.project_step.weight[:, :d].t()) * scale
         return Cache(
-            nodes=x, fixed=fixed, node_query=node_query, graph=graph, k_glimpse=kg.transpose(1, 2).contiguous(),
-            v_glimpse=vg.view(b, n, h, d // h).transpose(1, 2).contiguous(), k_logit=kl.transpose(1, 2).contiguous(),
-            cost_norm=batch.cost_norm, w_context=self.project_step.weight[:, d:].t() * scale,
+            nodes=x,
+            fixed=fixed,
+            node_query=node_query,
+            graph=graph,
+            k_glimpse=kg.transpose(1, 2).contiguous(),
+            v_glimpse=vg.view(b, n, h, d // h).transpose(1, 2).contiguous(),
+            k_logit=kl.transpose(1, 2).contiguous(),
+            cost_norm=batch.cost_norm,
+            w_context=self.project_step.weight[:, d:].t() * scale,
         )
 
     def decoder_cache(self, batch: TensorBatch, rows: int = 1) -> Cache:
@@ -123,8 +132,12 @@ class AttentionPolicy(nn.Module):
         cache = self.encode(batch)
         b, n, _ = cache.nodes.shape
         offset = (torch.arange(b * rows, device=cache.nodes.device) // rows) * n
-        return replace(cache, rows=rows, cost_bias=(F.softplus(self.logit_cost) * cache.cost_norm).view(b * n, n),
-                       row_offset=offset)
+        return replace(
+            cache,
+            rows=rows,
+            cost_bias=(F.softplus(self.logit_cost) * cache.cost_norm).view(b * n, n),
+            row_offset=offset,
+        )
 
     def step(
         self, cache: Cache, current: torch.Tensor, context: torch.Tensor, mask: torch.Tensor, with_value: bool = False

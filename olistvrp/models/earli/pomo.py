@@ -88,8 +88,11 @@ def pomo_update(
     with torch.no_grad():
         approx_kl = float(((ro.logp - logp) * act).sum() / n_act)
     return {
-        "policy_loss": float(policy_loss.detach()), "value_loss": 0.0, "entropy": float(ent.detach()),
-        "clip_frac": 0.0, "approx_kl": approx_kl,
+        "policy_loss": float(policy_loss.detach()),
+        "value_loss": 0.0,
+        "entropy": float(ent.detach()),
+        "clip_frac": 0.0,
+        "approx_kl": approx_kl,
         "cost": float((ro.total_cost.double() / rows.scale).mean()),
         "routes": float(ro.n_routes.double().mean()),
     }

@@ -34,24 +34,25 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch
 
 from olistvrp.core.instance import Instance
 from olistvrp.core.io import sweep_temporaries, write_bytes_atomic, write_json_atomic
+from olistvrp.instances.sampling import SampledBatch
 from olistvrp.models.earli.checkpoint import read_checkpoint, save_checkpoint
-from olistvrp.models.earli.infer import resolve_device
 from olistvrp.models.earli.data import TensorBatch
 from olistvrp.models.earli.decode import rollout
 from olistvrp.models.earli.imitation import imitation_update
+from olistvrp.models.earli.infer import resolve_device
 from olistvrp.models.earli.policy import AttentionPolicy, PolicyConfig, init_weights
 from olistvrp.models.earli.pomo import pomo_update
 from olistvrp.models.earli.ppo import PPOConfig, ppo_update
-from olistvrp.instances.sampling import SampledBatch
 
 VAL_SEED = 20_240_000  # validation draws: fixed across runs, far from training seeds
 ALGOS = ("ppo", "pomo", "imitation")
@@ -104,8 +105,10 @@ class TrainConfig:
             if self.expert not in EXPERTS:
                 raise ValueError(f"unknown expert {self.expert!r}; choose from {', '.join(EXPERTS)}")
             if self.expert_seconds <= 0 or self.expert_workers < 1:
-                raise ValueError(f"expert_seconds must be > 0 and expert_workers >= 1, got "
-                                 f"{self.expert_seconds} and {self.expert_workers}")
+                raise ValueError(
+                    f"expert_seconds must be > 0 and expert_workers >= 1, got "
+                    f"{self.expert_seconds} and {self.expert_workers}"
+                )
 
     def instances_per_iteration(self, stage: Stage) -> int:
         """Instances drawn per iteration: the stage's batch for PPO and imitation, batch // pomo_k (at least 1)
@@ -122,7 +125,7 @@ class TrainConfig:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "TrainConfig":
+    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
         d = dict(d)
         d["stages"] = tuple(Stage(**s) for s in d["stages"])
         d["policy"] = PolicyConfig(**d["policy"])
@@ -148,7 +151,8 @@ def finite_set(source: Source, size: int, k: int, seed: int) -> SampledBatch:
     with its own `default_rng([seed, size, FINITE_SET_STREAM, i])`, so sets of different K nest
     (the first instances are the same) and none shares the batch rng's stream."""
     return SampledBatch.concat(
-        [source.sample(size, 1, np.random.default_rng([seed, size, FINITE_SET_STREAM, i])) for i in range(k)])
+        [source.sample(size, 1, np.random.default_rng([seed, size, FINITE_SET_STREAM, i])) for i in range(k)]
+    )
 
 
 def finite_source(source: Source, k: int, seed: int) -> Source:
@@ -171,11 +175,17 @@ def make_source(dataset: str) -> Source:
     if dataset == "synthetic":
         from olistvrp.instances import synthetic
 
-        return Source("synthetic", "synthetic", synthetic.sample_batch,
-                      lambda size, n, rng: synthetic.sample_batch(size, n, rng, split="val"))
+        return Source(
+            "synthetic",
+            "synthetic",
+            synthetic.sample_batch,
+            lambda size, n, rng: synthetic.sample_batch(size, n, rng, split="val"),
+        )
     folder = Path(dataset)
     if not folder.is_dir():
-        raise FileNotFoundError(f"{folder}: dataset folder not found (build it with `olistvrp build`, or use --dataset synthetic)")
+        raise FileNotFoundError(
+            f"{folder}: dataset folder not found (build it with `olistvrp build`, or use --dataset synthetic)"
+        )
     from olistvrp.instances.sampling import PoolSampler
 
     train = PoolSampler.from_dataset(folder, "train")
@@ -184,8 +194,12 @@ def make_source(dataset: str) -> Source:
     except FileNotFoundError as error:
         raise FileNotFoundError(f"{folder}: the validation pool is missing ({error})") from error
     # PoolSampler.sample takes (n_instances, size, rng); Source callables take (size, n, rng).
-    return Source("city", folder.name, lambda size, n, rng: train.sample(n, size, rng),
-                  lambda size, n, rng: val.sample(n, size, rng))
+    return Source(
+        "city",
+        folder.name,
+        lambda size, n, rng: train.sample(n, size, rng),
+        lambda size, n, rng: val.sample(n, size, rng),
+    )
 
 
 # ---------------------------------------------------------------- validation
@@ -204,10 +218,17 @@ def _val_instances(sampled: Any) -> list[Instance]:
     out = []
     for i in range(len(sampled)):
         n = sampled.cost.shape[1]
-        out.append(Instance(
-            name=f"val-{n}-{i}", cost=sampled.cost[i], demand=sampled.demand[i], capacity=int(sampled.capacity[i]),
-            fleet=n - 1, x=sampled.xy[i, :, 0], y=sampled.xy[i, :, 1],
-        ))
+        out.append(
+            Instance(
+                name=f"val-{n}-{i}",
+                cost=sampled.cost[i],
+                demand=sampled.demand[i],
+                capacity=int(sampled.capacity[i]),
+                fleet=n - 1,
+                x=sampled.xy[i, :, 0],
+                y=sampled.xy[i, :, 1],
+            )
+        )
     return out
 
 
@@ -232,12 +253,25 @@ def validation_set(source: Source, size: int, n: int, seconds: float, cache_dir:
             sol = reference_solve(inst, seconds, seed=0)
             costs.append(sol.cost(inst))
             routes.append(sol.n_routes)
-        cached = {"dataset": source.name, "size": size, "n": n, "seconds": seconds, "solver": "pyvrp 0.14.1 solve",
-                  "fingerprint": fingerprint, "costs": costs, "routes": routes}
+        cached = {
+            "dataset": source.name,
+            "size": size,
+            "n": n,
+            "seconds": seconds,
+            "solver": "pyvrp 0.14.1 solve",
+            "fingerprint": fingerprint,
+            "costs": costs,
+            "routes": routes,
+        }
         write_json_atomic(path, cached)
     lb = np.array([inst.fleet_lower_bound for inst in instances])
-    return ValSet(size, TensorBatch.from_sampled(sampled), np.array(cached["costs"], dtype=np.float64), lb,
-                  np.array(cached["routes"]))
+    return ValSet(
+        size,
+        TensorBatch.from_sampled(sampled),
+        np.array(cached["costs"], dtype=np.float64),
+        lb,
+        np.array(cached["routes"]),
+    )
 
 
 def validate(policy: AttentionPolicy, val: ValSet) -> dict[str, float]:
@@ -270,7 +304,7 @@ def _plot_curve(curve: list[dict], path: Path) -> None:
         t = [p[0] for p in pts]
         a1.plot(t, [p[1]["gap_pct"] for p in pts], marker=".", label=f"val N={size}")
         a2.plot(t, [100 * p[1]["fleet_bound_rate"] for p in pts], marker=".", label=f"val N={size}")
-    for e0, e1 in zip(curve, curve[1:]):
+    for e0, e1 in zip(curve, curve[1:], strict=False):
         if e1["stage_size"] != e0["stage_size"]:
             for ax in (a1, a2):
                 ax.axvline(e0["train_minutes"], color="grey", lw=0.8, ls="--")
@@ -286,8 +320,10 @@ def _plot_curve(curve: list[dict], path: Path) -> None:
 def _init_from(policy: AttentionPolicy, state: dict, cfg: TrainConfig, log: Callable) -> None:
     payload = read_checkpoint(cfg.init_from)
     if PolicyConfig(**payload["policy_config"]) != cfg.policy:
-        raise ValueError(f"{cfg.init_from}: its model {payload['policy_config']} differs from the requested "
-                         f"{cfg.policy.to_dict()} (pass the same --width/--heads/--layers/--ff)")
+        raise ValueError(
+            f"{cfg.init_from}: its model {payload['policy_config']} differs from the requested "
+            f"{cfg.policy.to_dict()} (pass the same --width/--heads/--layers/--ff)"
+        )
     policy.load_state_dict(payload["state_dict"])
     meta = payload["meta"]
     # Time and instances already spent count towards this model's training budget.
@@ -296,10 +332,16 @@ def _init_from(policy: AttentionPolicy, state: dict, cfg: TrainConfig, log: Call
     state["rows"] = int(meta.get("rows_seen", state["instances"]))
     state["epochs_total"] = int(meta.get("epochs", 0))
     state["curve"] = list(meta.get("curve", []))
-    state["init_from"] = {"path": str(cfg.init_from), "kind": meta.get("kind"), "dataset": meta.get("dataset"),
-                          "size": meta.get("size")}
-    log(f"initialised from {cfg.init_from} ({meta.get('kind')} N={meta.get('size')}, "
-        f"{state['seconds'] / 60:.1f} min trained)")
+    state["init_from"] = {
+        "path": str(cfg.init_from),
+        "kind": meta.get("kind"),
+        "dataset": meta.get("dataset"),
+        "size": meta.get("size"),
+    }
+    log(
+        f"initialised from {cfg.init_from} ({meta.get('kind')} N={meta.get('size')}, "
+        f"{state['seconds'] / 60:.1f} min trained)"
+    )
 
 
 def _meta(cfg: TrainConfig, source: Source, stage_index: int, state: dict) -> dict[str, Any]:
@@ -348,24 +390,39 @@ def _log_up_to(path: Path, epochs: int, log: Callable[[str], None]) -> None:
         log(f"{path}: dropped {dropped} line(s) past the saved state (epoch {epochs}); those epochs run again")
 
 
-def _labelled_set(cfg: TrainConfig, source: Source, size: int, out: Path, progress: bool,
-                  log: Callable[[str], None]):
+def _labelled_set(cfg: TrainConfig, source: Source, size: int, out: Path, progress: bool, log: Callable[[str], None]):
     """The finite training set of `size` drawn from `source` with its expert solutions (solved once, cached
     in `out`)."""
     from olistvrp.models.earli.imitation import LabelledSet, expert_labels
 
     train_set = finite_set(source, size, cfg.train_instances, cfg.seed)
     path = out / "labels" / f"n{size}-k{cfg.train_instances}-{cfg.expert}-{cfg.expert_seconds:g}s-fleet.jsonl"
-    labels = expert_labels(train_set, path, expert=cfg.expert, seconds=cfg.expert_seconds, seed=cfg.seed,
-                           workers=cfg.expert_workers, progress=progress, log=log)
+    labels = expert_labels(
+        train_set,
+        path,
+        expert=cfg.expert,
+        seconds=cfg.expert_seconds,
+        seed=cfg.seed,
+        workers=cfg.expert_workers,
+        progress=progress,
+        log=log,
+    )
     costs = np.array([lab.cost for lab in labels], dtype=np.float64)
-    log(f"imitating {len(labels)} {cfg.expert} solutions of N={size} ({cfg.expert_seconds:g} s each, "
-        f"mean cost {costs.mean():.1f}, {np.mean([len(lab.routes) for lab in labels]):.1f} routes)")
+    log(
+        f"imitating {len(labels)} {cfg.expert} solutions of N={size} ({cfg.expert_seconds:g} s each, "
+        f"mean cost {costs.mean():.1f}, {np.mean([len(lab.routes) for lab in labels]):.1f} routes)"
+    )
     return LabelledSet.of(train_set, labels)
 
 
-def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Callable[[str], None] = print,
-          progress: bool = True) -> list[Path]:
+def train(
+    cfg: TrainConfig,
+    out: str | Path,
+    *,
+    resume: bool = False,
+    log: Callable[[str], None] = print,
+    progress: bool = True,
+) -> list[Path]:
     """Run (or continue) the curriculum; returns the per-stage checkpoint paths."""
     from tqdm import tqdm
 
@@ -385,22 +442,37 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
     gen = torch.Generator(device=dev).manual_seed(cfg.seed)
     init_weights(policy, torch.Generator().manual_seed(cfg.seed))  # explicit generator, not torch's global RNG
     policy.to(dev)
-    state: dict[str, Any] = {"stage": 0, "stage_epochs": 0, "stage_seconds": 0.0, "seconds": 0.0,
-                             "epochs_total": 0, "instances": 0, "rows": 0, "curve": []}
+    state: dict[str, Any] = {
+        "stage": 0,
+        "stage_epochs": 0,
+        "stage_seconds": 0.0,
+        "seconds": 0.0,
+        "epochs_total": 0,
+        "instances": 0,
+        "rows": 0,
+        "curve": [],
+    }
     optim_state = None
     if resume and state_path.exists():
         payload = read_checkpoint(state_path)
         saved = TrainConfig.from_dict(payload["meta"]["train_config"])
         if saved.policy != cfg.policy or saved.dataset != cfg.dataset:
-            raise ValueError(f"{state_path}: resuming needs the same model and dataset as the saved run "
-                             f"(saved {saved.policy}, dataset {saved.dataset!r})")
+            raise ValueError(
+                f"{state_path}: resuming needs the same model and dataset as the saved run "
+                f"(saved {saved.policy}, dataset {saved.dataset!r})"
+            )
         for name in ("algo", "pomo_k", "train_instances", "expert", "expert_seconds"):
-            relevant = {"pomo_k": cfg.algo == "pomo", "expert": cfg.algo == "imitation",
-                        "expert_seconds": cfg.algo == "imitation"}.get(name, True)
+            relevant = {
+                "pomo_k": cfg.algo == "pomo",
+                "expert": cfg.algo == "imitation",
+                "expert_seconds": cfg.algo == "imitation",
+            }.get(name, True)
             if getattr(saved, name) != getattr(cfg, name) and relevant:
-                raise ValueError(f"{state_path}: resuming needs the same {name} as the saved run "
-                                 f"(saved {getattr(saved, name)!r}, now {getattr(cfg, name)!r}); "
-                                 "start a new run with --init to change it")
+                raise ValueError(
+                    f"{state_path}: resuming needs the same {name} as the saved run "
+                    f"(saved {getattr(saved, name)!r}, now {getattr(cfg, name)!r}); "
+                    "start a new run with --init to change it"
+                )
         policy.load_state_dict(payload["state_dict"])
         state = payload["train_state"]
         state.setdefault("rows", state["instances"])  # states written before rows were counted (PPO: one each)
@@ -408,8 +480,10 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
         gen.set_state(payload["torch_rng"])
         optim_state = payload["optimizer"]
         _log_up_to(out / "log.jsonl", state["epochs_total"], log)
-        log(f"resuming from {state_path}: stage {state['stage']} (N={cfg.stages[min(state['stage'], len(cfg.stages) - 1)].size}), "
-            f"{state['stage_epochs']} epochs, {state['seconds'] / 60:.1f} min trained")
+        log(
+            f"resuming from {state_path}: stage {state['stage']} (N={cfg.stages[min(state['stage'], len(cfg.stages) - 1)].size}), "
+            f"{state['stage_epochs']} epochs, {state['seconds'] / 60:.1f} min trained"
+        )
     else:
         if resume:
             log(f"--resume: no {state_path} yet; starting a new run")
@@ -435,10 +509,17 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
         budget_s = None if stage.minutes is None else stage.minutes * 60
         if budget_s is None and stage.epochs is None:
             raise ValueError(f"stage N={stage.size} has neither minutes nor epochs")
-        bar = tqdm(total=stage.epochs if stage.epochs is not None else round(budget_s), initial=(
-            state["stage_epochs"] if stage.epochs is not None else min(round(state["stage_seconds"]), round(budget_s))),
-            desc=f"stage {si + 1}/{len(cfg.stages)} N={stage.size}", unit="ep" if stage.epochs is not None else "s",
-            disable=not progress)
+        bar = tqdm(
+            total=stage.epochs if stage.epochs is not None else round(budget_s),
+            initial=(
+                state["stage_epochs"]
+                if stage.epochs is not None
+                else min(round(state["stage_seconds"]), round(budget_s))
+            ),
+            desc=f"stage {si + 1}/{len(cfg.stages)} N={stage.size}",
+            unit="ep" if stage.epochs is not None else "s",
+            disable=not progress,
+        )
         while True:
             done_by_epochs = stage.epochs is not None and state["stage_epochs"] >= stage.epochs
             done_by_time = budget_s is not None and state["stage_seconds"] >= budget_s
@@ -466,8 +547,15 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
             state["stage_epochs"] += 1
             state["epochs_total"] += 1
             mean = {k: float(np.mean([s[k] for s in stats])) for k in stats[0]}
-            entry = {"epoch": state["epochs_total"], "stage_size": stage.size, "train_minutes": state["seconds"] / 60,
-                     "instances": state["instances"], "rows": state["rows"], "train": mean, "val": vals}
+            entry = {
+                "epoch": state["epochs_total"],
+                "stage_size": stage.size,
+                "train_minutes": state["seconds"] / 60,
+                "instances": state["instances"],
+                "rows": state["rows"],
+                "train": mean,
+                "val": vals,
+            }
             state["curve"].append(entry)
             here = next(v for v in vals if v["size"] == stage.size)
             bar.set_postfix(gap=f"{here['gap_pct']:.1f}%", fleet=f"{100 * here['fleet_bound_rate']:.0f}%")
@@ -476,18 +564,36 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, log: Calla
                 fh.write(json.dumps(entry) + "\n")
             meta = _meta(cfg, source, si, state)
             save_checkpoint(paths[si], policy, meta)
-            save_checkpoint(state_path, policy, meta, extra={
-                "train_state": state, "optimizer": optimizer.state_dict(), "numpy_rng": rng.bit_generator.state,
-                "torch_rng": gen.get_state()})
+            save_checkpoint(
+                state_path,
+                policy,
+                meta,
+                extra={
+                    "train_state": state,
+                    "optimizer": optimizer.state_dict(),
+                    "numpy_rng": rng.bit_generator.state,
+                    "torch_rng": gen.get_state(),
+                },
+            )
             _plot_curve(state["curve"], out / "curve.png")
         bar.close()
-        log(f"stage N={stage.size} done: {state['stage_epochs']} epochs, {state['stage_seconds'] / 60:.1f} min -> {paths[si]}")
+        log(
+            f"stage N={stage.size} done: {state['stage_epochs']} epochs, {state['stage_seconds'] / 60:.1f} min -> {paths[si]}"
+        )
         state["stage"] += 1
         state["stage_epochs"] = 0
         state["stage_seconds"] = 0.0
         meta = _meta(cfg, source, si, state)
         # The next stage starts a fresh optimizer (its own learning rate), so none is stored here.
-        save_checkpoint(state_path, policy, meta, extra={
-            "train_state": state, "optimizer": None, "numpy_rng": rng.bit_generator.state,
-            "torch_rng": gen.get_state()})
+        save_checkpoint(
+            state_path,
+            policy,
+            meta,
+            extra={
+                "train_state": state,
+                "optimizer": None,
+                "numpy_rng": rng.bit_generator.state,
+                "torch_rng": gen.get_state(),
+            },
+        )
     return paths

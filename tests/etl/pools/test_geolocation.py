@@ -28,9 +28,13 @@ def extra(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """An extra geolocation file: 30 new points near the centre, 5 repeats of the raw table's, as .csv.gz."""
     rng = np.random.default_rng(11)
     geo = make_tables()["geolocation"]
-    new = pd.DataFrame({"geolocation_zip_code_prefix": "1500",  # leading zero lost, as in Kaggle's CSVs
-                        "geolocation_lat": -23.53 + rng.normal(0, 0.02, 30),
-                        "geolocation_lng": -46.62 + rng.normal(0, 0.02, 30)})
+    new = pd.DataFrame(
+        {
+            "geolocation_zip_code_prefix": "1500",  # leading zero lost, as in Kaggle's CSVs
+            "geolocation_lat": -23.53 + rng.normal(0, 0.02, 30),
+            "geolocation_lng": -46.62 + rng.normal(0, 0.02, 30),
+        }
+    )
     frame = pd.concat([new, geo.iloc[:5, :3]], ignore_index=True)
     path = tmp_path_factory.mktemp("extra") / "more_geolocation.csv.gz"
     frame.to_csv(path, index=False, compression="gzip")
@@ -39,8 +43,15 @@ def extra(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="module")
 def built(raw_dir: Path, extra: Path, tmp_path_factory: pytest.TempPathFactory):
-    return build_geolocation_pools(raw_dir, tmp_path_factory.mktemp("out"), SP, seed=5, geolocation_files=[extra],
-                                   split_fractions=(0.4, 0.3, 0.3), progress=False)
+    return build_geolocation_pools(
+        raw_dir,
+        tmp_path_factory.mktemp("out"),
+        SP,
+        seed=5,
+        geolocation_files=[extra],
+        split_fractions=(0.4, 0.3, 0.3),
+        progress=False,
+    )
 
 
 def test_points_are_distinct_in_area_and_not_at_a_depot(built, raw_dir: Path, extra: Path) -> None:
@@ -55,7 +66,9 @@ def test_points_are_distinct_in_area_and_not_at_a_depot(built, raw_dir: Path, ex
     assert funnel["geolocation rows read"] == len(raw_geo) + 35
     # The 5 repeated rows and the 3 Manaus rows do not count; the 30 new points do.
     inside = SP.in_area(raw_geo["geolocation_lat"].to_numpy(), raw_geo["geolocation_lng"].to_numpy())
-    assert funnel["distinct points"] == len(raw_geo[inside].drop_duplicates(["geolocation_lat", "geolocation_lng"])) + 30
+    assert (
+        funnel["distinct points"] == len(raw_geo[inside].drop_duplicates(["geolocation_lat", "geolocation_lng"])) + 30
+    )
     assert funnel["not at a depot"] == len(pool) <= funnel["distinct points"]
     assert (pool["zip_prefix"] == "01500").sum() == 30
     assert pool["date"].isna().all()
@@ -86,14 +99,29 @@ def test_manifest_says_geolocation_points_and_the_demand_rule(built, extra: Path
     assert section["funnel"][-3:] == [[s, dict(built.funnel)[s]] for s in SPLITS]
 
 
-def test_same_seed_same_bytes_other_seed_other_demands(raw_dir: Path, extra: Path, built,
-                                                       tmp_path_factory: pytest.TempPathFactory) -> None:
-    again = build_geolocation_pools(raw_dir, tmp_path_factory.mktemp("again"), SP, seed=5, geolocation_files=[extra],
-                                    split_fractions=(0.4, 0.3, 0.3), progress=False)
+def test_same_seed_same_bytes_other_seed_other_demands(
+    raw_dir: Path, extra: Path, built, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    again = build_geolocation_pools(
+        raw_dir,
+        tmp_path_factory.mktemp("again"),
+        SP,
+        seed=5,
+        geolocation_files=[extra],
+        split_fractions=(0.4, 0.3, 0.3),
+        progress=False,
+    )
     for name in [*FILES, "manifest.json"]:
         assert (built.out_dir / name).read_bytes() == (again.out_dir / name).read_bytes(), name
-    other = build_geolocation_pools(raw_dir, tmp_path_factory.mktemp("other"), SP, seed=6,
-                                    geolocation_files=[extra], split_fractions=(0.4, 0.3, 0.3), progress=False)
+    other = build_geolocation_pools(
+        raw_dir,
+        tmp_path_factory.mktemp("other"),
+        SP,
+        seed=6,
+        geolocation_files=[extra],
+        split_fractions=(0.4, 0.3, 0.3),
+        progress=False,
+    )
     a = pd.concat([read_pool(built.out_dir, s).assign(split=s) for s in SPLITS])
     b = pd.concat([read_pool(other.out_dir, s).assign(split=s) for s in SPLITS])
     common = a.merge(b, on="order_id")
@@ -116,7 +144,9 @@ def test_bad_extra_file_names_it_and_writes_nothing(raw_dir: Path, tmp_path: Pat
     out = tmp_path / "out"
     with pytest.raises(RawTableError, match=r"geo\.csv: column 'geolocation_lng'"):
         build_geolocation_pools(raw_dir, out, SP, seed=0, geolocation_files=[bad], progress=False)
-    bad.write_text("geolocation_zip_code_prefix,geolocation_lat,geolocation_lng\n01000,-23.5,-46.6\n01000,north,-46.6\n")
+    bad.write_text(
+        "geolocation_zip_code_prefix,geolocation_lat,geolocation_lng\n01000,-23.5,-46.6\n01000,north,-46.6\n"
+    )
     with pytest.raises(RawTableError, match=r"geo\.csv: column 'geolocation_lat'.*line 3: 'north'"):
         build_geolocation_pools(raw_dir, out, SP, seed=0, geolocation_files=[bad], progress=False)
     with pytest.raises(FileNotFoundError, match="nowhere.csv"):
@@ -135,8 +165,9 @@ def test_seeded_splits() -> None:
 @pytest.mark.realdata
 def test_real_sample_funnel(olist_dir: Path, data_root: Path, tmp_path: Path) -> None:
     extra = data_root / "olist-full-partial" / "olist_geolocation_first_per_zip_prefix.csv.gz"
-    result = build_geolocation_pools(olist_dir, tmp_path, SP, seed=0, geolocation_files=[extra],
-                                     split_fractions=(0.4, 0.3, 0.3), progress=False)
+    result = build_geolocation_pools(
+        olist_dir, tmp_path, SP, seed=0, geolocation_files=[extra], split_fractions=(0.4, 0.3, 0.3), progress=False
+    )
     funnel = dict(result.funnel)
     assert funnel["distinct points"] > 10_000  # the 100 km box; the centro extract keeps a few hundred
     assert result.volumes > 1000

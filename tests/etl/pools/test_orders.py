@@ -11,8 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from olistvrp.etl.cities import PRESETS, City
 from olistvrp.cli.stages import pools as stage
+from olistvrp.etl.cities import PRESETS, City
 from olistvrp.etl.pools.orders import (
     SPLITS,
     ZipIndex,
@@ -72,7 +72,7 @@ def _demand_inputs():
 def test_demand_policies() -> None:
     orders, items, products = _demand_inputs()
     frame, stats = order_demands(orders, items, products)
-    demand = dict(zip(frame["order_id"], frame["demand"]))
+    demand = dict(zip(frame["order_id"], frame["demand"], strict=False))
     assert demand["a"] == 2000  # two items of 10x10x10 cm3 = 2 L = 2000 mL
     assert demand["b"] == 100_000  # 200 L, clipped to 100 L
     known_items = np.array([1000, 1000, 200_000, 0, 10.5])
@@ -118,8 +118,8 @@ def test_draw_stays_in_prefix_and_is_seeded() -> None:
     assert np.isnan(lat[450]) and np.isnan(lng[450])
     for prefix in ("01000", "02000", "03000"):
         rows = geo[geo["geolocation_zip_code_prefix"] == prefix]
-        allowed = set(zip(rows["geolocation_lat"], rows["geolocation_lng"]))
-        picked = set(zip(lat[query == prefix], lng[query == prefix]))
+        allowed = set(zip(rows["geolocation_lat"], rows["geolocation_lng"], strict=False))
+        picked = set(zip(lat[query == prefix], lng[query == prefix], strict=False))
         assert picked <= allowed
     # With replacement and uniform: 400 draws from 50 rows reach most of them.
     assert len(set(lat[:400])) > 35
@@ -149,12 +149,17 @@ def test_draw_property(counts: list[int], queries: list[int], seed: int) -> None
     # Prefixes 0..len(counts)-1 exist (with `counts` rows each); larger ones do not.
     prefixes = np.repeat([f"{k:05d}" for k in range(len(counts))], counts)
     rng = np.random.default_rng(seed)
-    geo = pd.DataFrame({"geolocation_zip_code_prefix": prefixes,
-                        "geolocation_lat": rng.random(prefixes.size), "geolocation_lng": rng.random(prefixes.size)})
+    geo = pd.DataFrame(
+        {
+            "geolocation_zip_code_prefix": prefixes,
+            "geolocation_lat": rng.random(prefixes.size),
+            "geolocation_lng": rng.random(prefixes.size),
+        }
+    )
     query = np.array([f"{q:05d}" for q in queries], dtype=object)
     lat, lng, found = ZipIndex.from_geolocation(geo).draw(query, np.random.default_rng(seed))
     assert found.tolist() == [q < len(counts) for q in queries]
-    for q, a, b, ok in zip(queries, lat, lng, found):
+    for q, a, b, ok in zip(queries, lat, lng, found, strict=False):
         if ok:
             rows = geo[geo["geolocation_zip_code_prefix"] == f"{q:05d}"]
             assert ((rows["geolocation_lat"] == a) & (rows["geolocation_lng"] == b)).any()
@@ -163,8 +168,11 @@ def test_draw_property(counts: list[int], queries: list[int], seed: int) -> None
 
 
 @settings(max_examples=40, deadline=None)
-@given(dims=st.lists(st.tuples(*[st.one_of(st.none(), st.floats(0, 500))] * 3), min_size=1, max_size=6),
-       n_orders=st.integers(1, 8), seed=st.integers(0, 1000))
+@given(
+    dims=st.lists(st.tuples(*[st.one_of(st.none(), st.floats(0, 500))] * 3), min_size=1, max_size=6),
+    n_orders=st.integers(1, 8),
+    seed=st.integers(0, 1000),
+)
 def test_demand_property(dims, n_orders: int, seed: int) -> None:
     rng = np.random.default_rng(seed)
     products = pd.DataFrame(
@@ -173,8 +181,9 @@ def test_demand_property(dims, n_orders: int, seed: int) -> None:
     )
     orders = pd.DataFrame({"order_id": [f"o{k}" for k in range(n_orders)]})
     n_items = int(rng.integers(1, 12))
-    items = pd.DataFrame({"order_id": rng.choice(orders["order_id"], n_items),
-                          "product_id": rng.choice(products["product_id"], n_items)})
+    items = pd.DataFrame(
+        {"order_id": rng.choice(orders["order_id"], n_items), "product_id": rng.choice(products["product_id"], n_items)}
+    )
     known = products[["product_length_cm", "product_height_cm", "product_width_cm"]].notna().all(axis=1)
     if not products.loc[known, "product_id"].isin(items["product_id"]).any():
         with pytest.raises(ValueError, match="no item has product dimensions"):
@@ -231,7 +240,7 @@ def test_outputs_follow_the_contract(built) -> None:
         x, y = SP.to_local(pool["lat"].to_numpy(), pool["lng"].to_numpy())
         np.testing.assert_allclose(pool["x"], x)
         np.testing.assert_allclose(pool["y"], y)
-        keys = list(zip(pool["date"], pool["order_id"]))
+        keys = list(zip(pool["date"], pool["order_id"], strict=False))
         assert keys == sorted(keys)
         assert not set(pool["zip_prefix"]) & {UNLOCATED, FAR}
         total += len(pool)
@@ -256,7 +265,16 @@ def test_manifest(built, raw_dir: Path) -> None:
     assert section["inputs"] == {p.name: _sha(p) for p in sorted(raw_dir.iterdir())}
     assert section["funnel"] == [list(row) for row in built.funnel]
     assert [row[0] for row in section["funnel"]] == [
-        "read", "with items or median", "located", "in area", "in window", "deduplicated", "train", "val", "test"]
+        "read",
+        "with items or median",
+        "located",
+        "in area",
+        "in window",
+        "deduplicated",
+        "train",
+        "val",
+        "test",
+    ]
     assert section["parameters"]["seed"] == 3 and section["parameters"]["days"] == 540
     assert section["parameters"]["city"]["box_km"] == 100.0
     for name in FILES:
@@ -264,8 +282,9 @@ def test_manifest(built, raw_dir: Path) -> None:
     assert section["ranges"]["val"][0] == built.cuts[0]
 
 
-def test_same_seed_same_bytes_other_seed_other_locations(raw_dir: Path, built, tmp_path: Path,
-                                                         tmp_path_factory: pytest.TempPathFactory) -> None:
+def test_same_seed_same_bytes_other_seed_other_locations(
+    raw_dir: Path, built, tmp_path: Path, tmp_path_factory: pytest.TempPathFactory
+) -> None:
     # Beside `built`: the manifest stores the raw folder relative to the dataset folder.
     again = build_pools(raw_dir, tmp_path_factory.mktemp("again"), SP, seed=3, progress=False)
     for name in [*FILES, "manifest.json"]:
@@ -345,10 +364,37 @@ def test_drop_policy_changes_the_funnel(raw_dir: Path, tmp_path: Path) -> None:
 def test_stage_prints_the_funnel(raw_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     from olistvrp.cli import main
 
-    assert main(["build", "--stage", "pools", "--city", "sao-paulo", "--raw-dir", str(raw_dir), "--out", str(tmp_path),
-                 "--split-fractions", "0.5,0.25,0.25"]) == 0
+    assert (
+        main(
+            [
+                "build",
+                "--stage",
+                "pools",
+                "--city",
+                "sao-paulo",
+                "--raw-dir",
+                str(raw_dir),
+                "--out",
+                str(tmp_path),
+                "--split-fractions",
+                "0.5,0.25,0.25",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
-    for step in ("read", "with items or median", "located", "in area", "in window", "deduplicated", "train", "val", "test", "depots in area"):
+    for step in (
+        "read",
+        "with items or median",
+        "located",
+        "in area",
+        "in window",
+        "deduplicated",
+        "train",
+        "val",
+        "test",
+        "depots in area",
+    ):
         assert step in out
     manifest = json.loads((tmp_path / "manifest.json").read_text())
     assert manifest["pools"]["parameters"]["split_fractions"] == [0.5, 0.25, 0.25]
@@ -367,7 +413,9 @@ def test_stage_rejects_bad_fractions(raw_dir: Path) -> None:
 
 
 @pytest.mark.realdata
-@pytest.mark.parametrize(("city", "window", "depots"), [("sao-paulo", (1700, 2100), (300, 900)), ("rio", (700, 900), (40, 200))])
+@pytest.mark.parametrize(
+    ("city", "window", "depots"), [("sao-paulo", (1700, 2100), (300, 900)), ("rio", (700, 900), (40, 200))]
+)
 def test_real_sample_counts(olist_dir: Path, tmp_path: Path, city: str, window, depots) -> None:
     result = build_pools(olist_dir, tmp_path, PRESETS[city], seed=0, progress=False)
     funnel = dict(result.funnel)

@@ -9,18 +9,21 @@ import pytest
 
 from olistvrp.etl.cities import PRESETS
 from olistvrp.etl.pools.orders import read_depots, read_pool
+from olistvrp.etl.pools.user import bounding_city, build_user_pools
 from olistvrp.etl.raw import RawTableError
 from olistvrp.etl.splits import SPLITS
-from olistvrp.etl.pools.user import bounding_city, build_user_pools
 
 
 def _orders(n: int = 60, seed: int = 0, dated: bool = False) -> pd.DataFrame:
     rng = np.random.default_rng(seed)
-    frame = pd.DataFrame({
-        "order_id": [f"A{k:03d}" for k in range(n)],
-        "lat": -30.03 + rng.normal(0, 0.01, n), "lng": -51.21 + rng.normal(0, 0.01, n),
-        "demand": rng.integers(100, 20_000, n),
-    })
+    frame = pd.DataFrame(
+        {
+            "order_id": [f"A{k:03d}" for k in range(n)],
+            "lat": -30.03 + rng.normal(0, 0.01, n),
+            "lng": -51.21 + rng.normal(0, 0.01, n),
+            "demand": rng.integers(100, 20_000, n),
+        }
+    )
     if dated:
         frame["date"] = pd.Timestamp("2024-01-01") + pd.to_timedelta(rng.integers(0, 60, n), unit="D")
     return frame
@@ -79,16 +82,24 @@ def test_city_area_drops_points_outside(tmp_path: Path) -> None:
     assert dict(result.funnel)["in area"] == 50
 
 
-@pytest.mark.parametrize(("table", "column", "value", "message"), [
-    ("orders", "lat", None, r"orders\.csv: column 'lat': missing required column"),
-    ("orders", "demand", "lots", r"orders\.csv: column 'demand': 1 value\(s\) are not numbers: line 4: 'lots'"),
-    ("orders", "demand", -5, r"orders\.csv: column 'demand': 1 value\(s\) are not positive whole millilitres: line 4"),
-    ("orders", "demand", 2.5, r"orders\.csv: column 'demand': .*whole millilitres: line 4"),
-    ("orders", "lat", 123.0, r"orders\.csv: column 'lat': 1 value\(s\) outside \[-90, 90\]: line 4"),
-    ("orders", "order_id", "A000", r"orders\.csv: column 'order_id': 2 row\(s\) repeat a key"),
-    ("depots", "depot_id", None, r"depots\.csv: column 'depot_id': missing required column"),
-    ("depots", "lng", "", r"depots\.csv: column 'lng': 1 empty value\(s\)"),
-])
+@pytest.mark.parametrize(
+    ("table", "column", "value", "message"),
+    [
+        ("orders", "lat", None, r"orders\.csv: column 'lat': missing required column"),
+        ("orders", "demand", "lots", r"orders\.csv: column 'demand': 1 value\(s\) are not numbers: line 4: 'lots'"),
+        (
+            "orders",
+            "demand",
+            -5,
+            r"orders\.csv: column 'demand': 1 value\(s\) are not positive whole millilitres: line 4",
+        ),
+        ("orders", "demand", 2.5, r"orders\.csv: column 'demand': .*whole millilitres: line 4"),
+        ("orders", "lat", 123.0, r"orders\.csv: column 'lat': 1 value\(s\) outside \[-90, 90\]: line 4"),
+        ("orders", "order_id", "A000", r"orders\.csv: column 'order_id': 2 row\(s\) repeat a key"),
+        ("depots", "depot_id", None, r"depots\.csv: column 'depot_id': missing required column"),
+        ("depots", "lng", "", r"depots\.csv: column 'lng': 1 empty value\(s\)"),
+    ],
+)
 def test_bad_files_are_refused_naming_file_column_and_rows(tmp_path: Path, table, column, value, message) -> None:
     orders, depots = _orders(), _depots()
     frame = orders if table == "orders" else depots
@@ -119,8 +130,24 @@ def test_build_options_that_do_not_go_together(tmp_path: Path, capsys: pytest.Ca
     out = tmp_path / "out"
     assert main(["build", "--orders", str(o), "--stage", "pools", "--out", str(out)]) == 2
     assert "--orders FILE and --depots FILE go together" in capsys.readouterr().err
-    assert main(["build", "--orders", str(o), "--depots", str(d), "--locations", "geolocation", "--stage", "pools",
-                 "--out", str(out)]) == 2
+    assert (
+        main(
+            [
+                "build",
+                "--orders",
+                str(o),
+                "--depots",
+                str(d),
+                "--locations",
+                "geolocation",
+                "--stage",
+                "pools",
+                "--out",
+                str(out),
+            ]
+        )
+        == 2
+    )
     assert "drop --locations geolocation" in capsys.readouterr().err
     assert main(["build", "--geolocation", str(o), "--stage", "pools", "--out", str(out)]) == 2
     assert "--geolocation FILE needs --locations geolocation" in capsys.readouterr().err

@@ -4,12 +4,18 @@ import numpy as np
 import pytest
 import torch
 
-from olistvrp.models.deepaco.ants import (AntParams, construct, instance_tensors, log_weights, tour_costs,
-                                    update_pheromone)
-from olistvrp.models.deepaco.model import heatmaps
 from olistvrp.core.instance import Solution, check_solution
-from tests.initializers._instances import random_instance
+from olistvrp.models.deepaco.ants import (
+    AntParams,
+    construct,
+    instance_tensors,
+    log_weights,
+    tour_costs,
+    update_pheromone,
+)
+from olistvrp.models.deepaco.model import heatmaps
 from tests.conftest import make_random_instance
+from tests.initializers._instances import random_instance
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -49,11 +55,12 @@ def test_strong_heatmap_is_followed():
     inst = make_random_instance(10, seed=6, capacity=1000)
     order = [0, 4, 2, 9, 1, 7, 3, 8, 5, 6, 0]
     heat = torch.full((1, 10, 10), 1e-6)
-    for i, j in zip(order[:-1], order[1:]):
+    for i, j in zip(order[:-1], order[1:], strict=False):
         heat[0, i, j] = 1.0
     cost, demand, capacity = instance_tensors([inst])
-    ants = construct(log_weights(heat, cost, AntParams(alpha=5.0, beta=0.0)), demand, capacity, 5,
-                     torch.Generator().manual_seed(0))
+    ants = construct(
+        log_weights(heat, cost, AntParams(alpha=5.0, beta=0.0)), demand, capacity, 5, torch.Generator().manual_seed(0)
+    )
     assert all(s == Solution.from_giant_tour(order) for s in ants.solutions(0))
 
 

@@ -11,8 +11,11 @@ from tests.conftest import make_random_instance
 
 
 def _arrays(instances):
-    return (np.stack([i.cost for i in instances]), np.stack([i.demand for i in instances]),
-            np.array([i.capacity for i in instances]))
+    return (
+        np.stack([i.cost for i in instances]),
+        np.stack([i.demand for i in instances]),
+        np.array([i.capacity for i in instances]),
+    )
 
 
 def test_heatmap_is_dense_with_values_exactly_on_graph_edges():
@@ -41,7 +44,7 @@ def test_same_seed_same_weights_and_global_rng_untouched():
     before = torch.random.get_rng_state()
     a, b = init_model(GNNConfig(depth=2), 7), init_model(GNNConfig(depth=2), 7)
     assert torch.equal(torch.random.get_rng_state(), before)
-    for (ka, va), (kb, vb) in zip(a.state_dict().items(), b.state_dict().items()):
+    for (ka, va), (kb, vb) in zip(a.state_dict().items(), b.state_dict().items(), strict=False):
         assert ka == kb and torch.equal(va, vb)
     c = init_model(GNNConfig(depth=2), 8)
     assert not torch.equal(a.head[0].weight, c.head[0].weight)

@@ -10,7 +10,7 @@ from tests.initializers._instances import random_instance
 def test_knn_edges_match_brute_force_and_depot_edges_go_both_ways():
     inst = random_instance(30, 20, seed=3)
     graph = knn_graph(inst.cost, 5)
-    edges = set(zip(graph.src.tolist(), graph.dst.tolist()))
+    edges = set(zip(graph.src.tolist(), graph.dst.tolist(), strict=False))
     for i in range(1, inst.size):
         others = [j for j in range(1, inst.size) if j != i]
         by_cost = sorted(others, key=lambda j: (inst.cost[i, j], j))[:5]
@@ -25,9 +25,16 @@ def test_k_larger_than_customers_is_capped_and_tiny_graphs_work():
     cost = np.array([[0, 3, 4], [3, 0, 5], [4, 5, 0]])
     graph = knn_graph(cost, 10)
     assert graph.k == 1
-    assert set(zip(graph.src.tolist(), graph.dst.tolist())) == {(0, 1), (0, 2), (1, 0), (2, 0), (1, 2), (2, 1)}
+    assert set(zip(graph.src.tolist(), graph.dst.tolist(), strict=False)) == {
+        (0, 1),
+        (0, 2),
+        (1, 0),
+        (2, 0),
+        (1, 2),
+        (2, 1),
+    }
     single = knn_graph(np.array([[0, 1], [1, 0]]), 3)
-    assert set(zip(single.src.tolist(), single.dst.tolist())) == {(0, 1), (1, 0)}
+    assert set(zip(single.src.tolist(), single.dst.tolist(), strict=False)) == {(0, 1), (1, 0)}
 
 
 def test_bad_input_is_rejected_with_a_reason():

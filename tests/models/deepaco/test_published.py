@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from olistvrp.models.deepaco.published import load_published, published_heatmap, rename_state_dict
 from olistvrp.instances.synthetic import generate
+from olistvrp.models.deepaco.published import load_published, published_heatmap, rename_state_dict
 
 WEIGHTS = Path(__file__).resolve().parents[4] / "shared" / "reference" / "deepaco-pretrained" / "cvrp100_nls.pt"
 

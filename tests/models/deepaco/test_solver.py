@@ -4,14 +4,14 @@ import time
 
 import pytest
 
+from olistvrp.core.instance import check_solution
+from olistvrp.instances.synthetic import generate
 from olistvrp.models.deepaco.gnn import GNNConfig
 from olistvrp.models.deepaco.model import save_checkpoint, shipped_checkpoints
 from olistvrp.models.deepaco.solver import AcoParams, run_aco, solve_deepaco
 from olistvrp.models.deepaco.train import init_model
-from olistvrp.core.instance import check_solution
 from olistvrp.models.local_search import DEEPACO_POLISH
 from olistvrp.solvers import solve
-from olistvrp.instances.synthetic import generate
 from tests.initializers._instances import random_instance
 
 
@@ -37,7 +37,7 @@ def test_budget_is_respected_roughly_and_the_trace_is_monotone(instance, tiny_ch
     assert 0.6 <= res.solver_s < 0.6 + 1.0 and wall < 3.0
     times = [t for t, _ in res.trace]
     costs = [c for _, c in res.trace]
-    assert times == sorted(times) and all(a > b for a, b in zip(costs, costs[1:]))
+    assert times == sorted(times) and all(a > b for a, b in zip(costs, costs[1:], strict=False))
     assert costs[-1] == res.cost == res.solution.cost(instance)
     assert res.extra["iterations"] >= 1 and res.extra["heatmap"] == str(tiny_checkpoint)
     assert res.extra["local_search"] == DEEPACO_POLISH.record()

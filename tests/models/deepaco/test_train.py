@@ -6,15 +6,14 @@ import numpy as np
 import pytest
 import torch
 
+from olistvrp.instances.sampling import SampledBatch
 from olistvrp.models.deepaco.ants import AntParams, construct, log_weights
 from olistvrp.models.deepaco.gnn import GNNConfig
 from olistvrp.models.deepaco.model import graph_batch, load_checkpoint
 from olistvrp.models.deepaco.train import TrainConfig, init_model, reinforce_loss, train, train_step
-from olistvrp.instances.sampling import SampledBatch
 from tests.conftest import make_random_instance
 
-TINY = TrainConfig(n_ants=16, batch=1, steps_per_epoch=2, epochs=2, lr=3e-3, depth=2, k=4, ls="before",
-                   val_instances=2)
+TINY = TrainConfig(n_ants=16, batch=1, steps_per_epoch=2, epochs=2, lr=3e-3, depth=2, k=4, ls="before", val_instances=2)
 
 
 def _expected_cost(model, arrays: SampledBatch, config: TrainConfig, n_ants: int = 400) -> float:
@@ -23,8 +22,13 @@ def _expected_cost(model, arrays: SampledBatch, config: TrainConfig, n_ants: int
     with torch.no_grad():
         heat = model(graph_batch(arrays.cost, arrays.demand, arrays.capacity, config.k))
         w = log_weights(heat, torch.from_numpy(arrays.cost.astype(np.float32)), AntParams())
-        ants = construct(w, torch.from_numpy(arrays.demand), torch.from_numpy(arrays.capacity), n_ants,
-                         torch.Generator().manual_seed(123))
+        ants = construct(
+            w,
+            torch.from_numpy(arrays.demand),
+            torch.from_numpy(arrays.capacity),
+            n_ants,
+            torch.Generator().manual_seed(123),
+        )
     model.train()
     from olistvrp.models.deepaco.ants import tour_costs
 
@@ -40,7 +44,9 @@ def test_training_steps_change_the_weights_and_lower_the_expected_cost():
     gen = torch.Generator().manual_seed(0)
     losses = [train_step(model, opt, arrays, TINY, gen) for _ in range(40)]
     after = _expected_cost(model, arrays, TINY)
-    changed = [k for k, v in model.state_dict().items() if v.dtype.is_floating_point and not torch.equal(v, before_w[k])]
+    changed = [
+        k for k, v in model.state_dict().items() if v.dtype.is_floating_point and not torch.equal(v, before_w[k])
+    ]
     assert "head.2.weight" in changed and len(changed) > len(before_w) // 2
     assert after < 0.97 * before, (before, after)
     assert all(np.isfinite(s["loss"]) and s["grad_norm"] >= 0 for s in losses)
@@ -51,7 +57,9 @@ def test_one_step_with_local_search_costs_runs_and_moves_the_head():
     model = init_model(GNNConfig(depth=2), seed=0)
     w0 = model.head[2].weight.clone()
     opt = torch.optim.AdamW(model.parameters(), lr=1e-3)
-    stats = train_step(model, opt, arrays, TrainConfig(n_ants=6, depth=2, k=4, ls="after"), torch.Generator().manual_seed(1))
+    stats = train_step(
+        model, opt, arrays, TrainConfig(n_ants=6, depth=2, k=4, ls="after"), torch.Generator().manual_seed(1)
+    )
     assert not torch.equal(model.head[2].weight, w0)
     # After local search costs are no larger than the raw tours' (measured on the same arrays).
     assert stats["mean_cost"] > 0
@@ -101,8 +109,9 @@ def test_cli_hook_reads_the_common_options(tmp_path):
 
     parser = argparse.ArgumentParser()
     deepaco_train.add_arguments(parser)
-    args = parser.parse_args(["--aco-ants", "4", "--aco-batch", "1", "--aco-steps-per-epoch", "1", "--aco-depth", "2",
-                              "--aco-ls", "before"])
+    args = parser.parse_args(
+        ["--aco-ants", "4", "--aco-batch", "1", "--aco-steps-per-epoch", "1", "--aco-depth", "2", "--aco-ls", "before"]
+    )
     args.dataset, args.sizes, args.minutes, args.epochs = "synthetic", [10, 12], 5.0, [1]
     args.out, args.seed, args.resume, args.no_progress = tmp_path, 3, False, True
     assert deepaco_train.run(args) == 0

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import torch
 
+from olistvrp.instances.sampling import SampledBatch
 from olistvrp.models.earli.data import TensorBatch
 from olistvrp.models.earli.policy import AttentionPolicy, PolicyConfig, init_weights
-from olistvrp.instances.sampling import SampledBatch
 
 TINY = PolicyConfig(width=32, heads=4, layers=1, ff=64)
 

@@ -56,16 +56,22 @@ def test_training_state_files_still_load(tmp_path):
 
     policy = tiny_policy(seed=1)
     optimizer = torch.optim.Adam(policy.parameters())
-    path = save_checkpoint(tmp_path / "state.pt", policy, {"kind": "synthetic", "size": 8, "torch": torch.__version__},
-                           extra={"optimizer": optimizer.state_dict(), "torch_rng": torch.Generator().get_state(),
-                                  "numpy_rng": {"state": {"state": 2**100, "inc": 7}}})
+    path = save_checkpoint(
+        tmp_path / "state.pt",
+        policy,
+        {"kind": "synthetic", "size": 8, "torch": torch.__version__},
+        extra={
+            "optimizer": optimizer.state_dict(),
+            "torch_rng": torch.Generator().get_state(),
+            "numpy_rng": {"state": {"state": 2**100, "inc": 7}},
+        },
+    )
     payload = read_checkpoint(path)
     assert payload["numpy_rng"]["state"]["state"] == 2**100 and payload["meta"]["torch"] == torch.__version__
 
 
 def test_checkpoint_choice_by_kind_and_size(tmp_path):
     from olistvrp.models.earli.checkpoint import choose_checkpoint, instance_kind
-
     from tests.conftest import make_random_instance
 
     for kind, size in (("synthetic", 50), ("synthetic", 100), ("city", 30)):
@@ -78,8 +84,9 @@ def test_checkpoint_choice_by_kind_and_size(tmp_path):
     assert choose_checkpoint(road, tmp_path)[0].name == "city-30.pt", "N=80 on roads: the road model, 2.7x off"
     big_road = make_random_instance(200, seed=3).replace(city="unknown", cost_unit="s")
     path, note = choose_checkpoint(big_road, tmp_path)
-    assert path.name == "synthetic-100.pt" and "road instance: used the synthetic checkpoint for N=100" in note, \
+    assert path.name == "synthetic-100.pt" and "road instance: used the synthetic checkpoint for N=100" in note, (
         "N=200 on roads: the road N=30 model is 6.7x off, more than 2x times the kind factor 3"
+    )
     small_road = make_random_instance(30, seed=1).replace(city="sao-paulo", cost_unit="s")
     path, note = choose_checkpoint(small_road, tmp_path)
     assert path.name == "city-30.pt" and note is None
@@ -94,7 +101,6 @@ def test_kind_of_a_file_without_city_or_unit_comes_from_the_matrix():
     import numpy as np
 
     from olistvrp.models.earli.checkpoint import instance_kind
-
     from tests.conftest import make_random_instance
 
     inst = make_random_instance(12, seed=2).replace(city="unknown", cost_unit="unknown")

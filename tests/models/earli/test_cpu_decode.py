@@ -7,8 +7,8 @@ from olistvrp.models.earli import cpu_decode
 from olistvrp.models.earli.decode import rollout
 from olistvrp.models.earli.env import CVRPEnv
 from olistvrp.models.earli.infer import decoder_for, sample_solutions
-
 from tests.conftest import make_random_instance
+
 from .conftest import random_batch, tiny_policy
 
 
@@ -53,12 +53,18 @@ def test_greedy_tours_equal_the_torch_rollout(fleet_aware):
 def test_sampled_tours_are_feasible_seeded_and_unchanged_by_dropping_columns(monkeypatch):
     policy = tiny_policy(seed=2)
     inst = make_random_instance(45, seed=6, capacity=35)
-    from olistvrp.models.earli.data import TensorBatch
     from olistvrp.instances.sampling import SampledBatch
+    from olistvrp.models.earli.data import TensorBatch
 
     tables = cpu_decode.decoder_tables(policy, TensorBatch.from_sampled(SampledBatch.from_instances([inst])))
-    run = lambda seed: cpu_decode.decode(tables, inst.demand, inst.capacity, 6, temperature=0.5,  # noqa: E731
-                                         rng=np.random.default_rng(seed))
+    run = lambda seed: cpu_decode.decode(
+        tables,
+        inst.demand,
+        inst.capacity,
+        6,
+        temperature=0.5,  # noqa: E731
+        rng=np.random.default_rng(seed),
+    )
     a, b, c = run(0), run(0), run(1)
     assert a == b and a != c
     for tour in a + c:
@@ -81,5 +87,9 @@ def test_sample_solutions_picks_numpy_on_cpu_and_both_decoders_agree_on_the_gree
     with pytest.raises(ValueError, match="numpy decoder runs on the CPU"):
         decoder_for("cuda", "numpy")
     with pytest.raises(ValueError, match="explicit rng"):
-        cpu_decode.decode(cpu_decode.decoder_tables(policy, _one(random_batch(10, 1, seed=0), 0)),
-                          np.r_[0, np.ones(9, dtype=int)], 20, 2)
+        cpu_decode.decode(
+            cpu_decode.decoder_tables(policy, _one(random_batch(10, 1, seed=0), 0)),
+            np.r_[0, np.ones(9, dtype=int)],
+            20,
+            2,
+        )

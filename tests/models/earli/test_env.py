@@ -10,8 +10,15 @@ from .conftest import random_batch, tensors
 
 def _instance(batch, i: int) -> Instance:
     n = batch.size
-    return Instance(name=f"t{i}", cost=batch.cost[i].numpy(), demand=batch.demand[i].numpy(),
-                    capacity=int(batch.capacity[i]), fleet=n - 1, x=np.zeros(n), y=np.zeros(n))
+    return Instance(
+        name=f"t{i}",
+        cost=batch.cost[i].numpy(),
+        demand=batch.demand[i].numpy(),
+        capacity=int(batch.capacity[i]),
+        fleet=n - 1,
+        x=np.zeros(n),
+        y=np.zeros(n),
+    )
 
 
 def test_random_moves_within_the_mask_give_feasible_tours_and_exact_costs():

@@ -4,14 +4,21 @@ import numpy as np
 import pytest
 import torch
 
-from olistvrp.instances.fleet import fleet_budgets
 from olistvrp.core.instance import Instance, Solution
+from olistvrp.instances.fleet import fleet_budgets
+from olistvrp.instances.synthetic import sample_batch
 from olistvrp.models.earli.data import TensorBatch
 from olistvrp.models.earli.imitation import (
-    Label, LabelledSet, box_symmetry, expert_labels, fingerprint, forced_rollout, imitation_update, read_labels,
+    Label,
+    LabelledSet,
+    box_symmetry,
+    expert_labels,
+    fingerprint,
+    forced_rollout,
+    imitation_update,
+    read_labels,
     teacher_actions,
 )
-from olistvrp.instances.synthetic import sample_batch
 
 from .conftest import random_batch, tiny_policy
 
@@ -41,7 +48,7 @@ def test_routes_keep_their_direction_on_an_asymmetric_matrix_and_rows_pad_with_d
         first = actions[0].tolist()
         for route in ROUTES:  # each route appears as given, never reversed
             start = first.index(route[0])
-            assert tuple(first[start:start + len(route)]) == route
+            assert tuple(first[start : start + len(route)]) == route
         assert actions[1].tolist() == [1, 2, 3, 4, 5, 6, 0] + [0] * (actions.shape[1] - 7)
 
 
@@ -49,22 +56,33 @@ def test_forced_rollout_follows_the_label_and_its_cost_is_the_solution_cost():
     batch = random_batch(7, 1, seed=2, capacity=30)
     actions = teacher_actions([_label()], [False], np.random.default_rng(0))
     ro = forced_rollout(batch, actions)
-    inst = Instance(name="t", cost=batch.cost[0].numpy(), demand=batch.demand[0].numpy(), capacity=30, fleet=6,
-                    x=np.zeros(7), y=np.zeros(7))
+    inst = Instance(
+        name="t",
+        cost=batch.cost[0].numpy(),
+        demand=batch.demand[0].numpy(),
+        capacity=30,
+        fleet=6,
+        x=np.zeros(7),
+        y=np.zeros(7),
+    )
     assert int(ro.total_cost[0]) == Solution(ROUTES).cost(inst)
     assert int(ro.n_routes[0]) == 3 and int(ro.active.sum()) == 9
     assert ro.mask.shape == (1, actions.shape[1], 7) and bool(ro.mask.gather(2, ro.actions[:, :, None]).all())
 
 
-@pytest.mark.parametrize("routes, message", [
-    (((1, 2, 3), (3, 4, 5), (6,)), "not allowed"),  # customer 3 twice
-    (((1, 2, 3), (4, 5)), "does not serve every customer"),  # customer 6 missed
-    (((1, 2, 3, 4, 5, 6),), "not allowed"),  # over capacity
-])
+@pytest.mark.parametrize(
+    "routes, message",
+    [
+        (((1, 2, 3), (3, 4, 5), (6,)), "not allowed"),  # customer 3 twice
+        (((1, 2, 3), (4, 5)), "does not serve every customer"),  # customer 6 missed
+        (((1, 2, 3, 4, 5, 6),), "not allowed"),  # over capacity
+    ],
+)
 def test_a_label_the_environment_refuses_is_named(routes, message):
     batch = random_batch(7, 1, seed=2, capacity=12)
-    batch = TensorBatch(batch.cost, batch.cost_norm, torch.tensor([[0, 2, 2, 2, 3, 3, 3]]), batch.capacity,
-                        batch.xy, batch.scale)
+    batch = TensorBatch(
+        batch.cost, batch.cost_norm, torch.tensor([[0, 2, 2, 2, 3, 3, 3]]), batch.capacity, batch.xy, batch.scale
+    )
     with pytest.raises(ValueError, match=message):
         forced_rollout(batch, teacher_actions([_label(routes)], [False], np.random.default_rng(0)))
 
@@ -78,8 +96,9 @@ def test_the_eight_box_symmetries_keep_distances_and_differ():
         seen.append(xy)
     assert torch.equal(seen[0], batch.xy[0])
     assert all(not torch.equal(seen[i], seen[j]) for i in range(8) for j in range(i))
-    two = TensorBatch(*(torch.cat([t, t]) for t in (batch.cost, batch.cost_norm, batch.demand, batch.capacity,
-                                                     batch.xy, batch.scale)))
+    two = TensorBatch(
+        *(torch.cat([t, t]) for t in (batch.cost, batch.cost_norm, batch.demand, batch.capacity, batch.xy, batch.scale))
+    )
     per_row = box_symmetry(two, torch.tensor([0, 5]))
     assert torch.equal(per_row.xy[0], seen[0]) and torch.equal(per_row.xy[1], seen[5])
 
@@ -101,8 +120,15 @@ def test_expert_labels_are_feasible_cached_and_only_missing_ones_solved(tmp_path
     labels = expert_labels(batch.take([0, 1]), path, expert="pyvrp", seconds=0.1, progress=False)
     budgets = fleet_budgets(batch.demand, batch.capacity)
     for i, label in enumerate(labels):
-        inst = Instance(name="t", cost=batch.cost[i], demand=batch.demand[i], capacity=int(batch.capacity[i]),
-                        fleet=budgets[i].fleet, x=batch.xy[i, :, 0], y=batch.xy[i, :, 1])
+        inst = Instance(
+            name="t",
+            cost=batch.cost[i],
+            demand=batch.demand[i],
+            capacity=int(batch.capacity[i]),
+            fleet=budgets[i].fleet,
+            x=batch.xy[i, :, 0],
+            y=batch.xy[i, :, 1],
+        )
         # within the benchmark's fleet budget, as the evaluation asks
         assert Solution(label.routes).is_feasible(inst) and label.cost == Solution(label.routes).cost(inst)
         assert label.fingerprint == fingerprint(batch, i)

@@ -2,12 +2,12 @@ import pytest
 import torch
 
 from olistvrp.initializers import get_initializer, verify_result
-from olistvrp.models.local_search import EARLI_POLISH
 from olistvrp.models.earli import checkpoint as checkpoint_module
 from olistvrp.models.earli import infer
 from olistvrp.models.earli.checkpoint import save_checkpoint
-
+from olistvrp.models.local_search import EARLI_POLISH
 from tests.conftest import make_random_instance
+
 from .conftest import tiny_policy
 
 
@@ -143,7 +143,9 @@ def test_start_use_fits_the_number_and_polish_to_the_solver(checkpoint):
     best = infer.earli_initializer(inst, 12, seed=0, checkpoint=checkpoint, start_use="best")
     assert best.n_solutions == infer.START_PROFILES["best"].max_solutions == 8 and best.extra["local_search_s"] > 0
     # An explicit local_search wins over the profile; no start use keeps the plain behaviour.
-    forced = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, start_use="population", local_search="true")
+    forced = infer.earli_initializer(
+        inst, 8, seed=0, checkpoint=checkpoint, start_use="population", local_search="true"
+    )
     assert forced.extra["start_profile"]["polish"] is True and forced.extra["local_search_s"] > 0
     plain = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint)
     assert plain.n_solutions == 8 and plain.extra["start_profile"]["start_use"] is None

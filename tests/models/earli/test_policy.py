@@ -27,8 +27,9 @@ def test_sampling_is_reproducible_from_the_generator_and_varies_with_seed(policy
 def test_mixed_greedy_rows_match_a_pure_greedy_decode(policy):
     batch = random_batch(20, 1, seed=6)
     greedy = torch.tensor([True, False, False, False])
-    mixed = rollout(policy, batch, n_per_instance=4, greedy=greedy, temperature=0.3,
-                    generator=torch.Generator().manual_seed(0))
+    mixed = rollout(
+        policy, batch, n_per_instance=4, greedy=greedy, temperature=0.3, generator=torch.Generator().manual_seed(0)
+    )
     pure = rollout(policy, batch, greedy=True)
     t = pure.actions.shape[1]
     assert torch.equal(mixed.actions[0, :t], pure.actions[0])

@@ -35,8 +35,9 @@ def test_pomo_update_changes_the_weights_and_reports_ppos_statistics():
     policy = tiny_policy()
     before = {k: v.clone() for k, v in policy.state_dict().items()}
     optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
-    stats = pomo_update(policy, optimizer, random_batch(10, 3, seed=2), PPOConfig(lam=1.0),
-                        torch.Generator().manual_seed(0), k=4)
+    stats = pomo_update(
+        policy, optimizer, random_batch(10, 3, seed=2), PPOConfig(lam=1.0), torch.Generator().manual_seed(0), k=4
+    )
     assert set(stats) == PPO_KEYS
     assert stats["value_loss"] == 0.0 and stats["clip_frac"] == 0.0 and abs(stats["approx_kl"]) < 1e-4
     assert stats["cost"] > 0 and stats["routes"] >= 1

@@ -12,9 +12,13 @@ def _handmade_rollout() -> Rollout:
     # One row: 0 -> 1 -> 0 -> 2 -> 0 (loads 3 and 4 of capacity 10), then one padding step.
     t = lambda v, dt=torch.long: torch.tensor([v], dtype=dt)  # noqa: E731
     return Rollout(
-        actions=t([1, 0, 2, 0, 0]), logp=torch.zeros(1, 5), values=None,
-        step_cost=t([10, 10, 20, 20, 0]), closed_load=t([0, 3, 0, 4, 0]),
-        closed=t([False, True, False, True, False], torch.bool), opened=t([True, False, True, False, False], torch.bool),
+        actions=t([1, 0, 2, 0, 0]),
+        logp=torch.zeros(1, 5),
+        values=None,
+        step_cost=t([10, 10, 20, 20, 0]),
+        closed_load=t([0, 3, 0, 4, 0]),
+        closed=t([False, True, False, True, False], torch.bool),
+        opened=t([True, False, True, False, False], torch.bool),
         active=t([True, True, True, True, False], torch.bool),
     )
 

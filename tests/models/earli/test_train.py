@@ -13,8 +13,13 @@ from .conftest import TINY
 
 def _config(**changes) -> TrainConfig:
     base = dict(
-        dataset="synthetic", stages=(Stage(8, epochs=2, batch=8), Stage(10, epochs=1, batch=8, lam=1.0)), seed=3,
-        iters_per_epoch=2, policy=TINY, val_n=2, val_seconds=0.05,
+        dataset="synthetic",
+        stages=(Stage(8, epochs=2, batch=8), Stage(10, epochs=1, batch=8, lam=1.0)),
+        seed=3,
+        iters_per_epoch=2,
+        policy=TINY,
+        val_n=2,
+        val_seconds=0.05,
     )
     base.update(changes)
     return TrainConfig(**base)
@@ -59,8 +64,12 @@ def test_same_seed_gives_the_same_weights_and_resume_continues(tmp_path):
 
 def test_init_from_carries_weights_and_history(tmp_path):
     first = train(_config(stages=(Stage(8, epochs=1, batch=8),)), tmp_path / "a", log=_quiet, progress=False)[0]
-    paths = train(_config(stages=(Stage(10, epochs=1, batch=8),), init_from=str(first)), tmp_path / "b",
-                  log=_quiet, progress=False)
+    paths = train(
+        _config(stages=(Stage(10, epochs=1, batch=8),), init_from=str(first)),
+        tmp_path / "b",
+        log=_quiet,
+        progress=False,
+    )
     meta = read_checkpoint(paths[0])["meta"]
     assert meta["epochs"] == 2 and len(meta["curve"]) == 2
     assert meta["init_from"]["size"] == 8
@@ -85,13 +94,21 @@ def test_trains_on_a_city_dataset_folder_through_the_pool_sampler(tmp_path):
     folder.mkdir()
     write_dataset(folder, "train", n_customers=40, n_depots=3, seed=1)
     write_dataset(folder, "val", n_customers=15, n_depots=2, seed=2)
-    paths = train(_config(dataset=str(folder), stages=(Stage(12, epochs=1, batch=8),)), tmp_path / "out",
-                  log=_quiet, progress=False)
+    paths = train(
+        _config(dataset=str(folder), stages=(Stage(12, epochs=1, batch=8),)),
+        tmp_path / "out",
+        log=_quiet,
+        progress=False,
+    )
     meta = read_checkpoint(paths[0])["meta"]
     assert paths[0].name == "earli-city-12.pt" and meta["kind"] == "city" and meta["dataset"] == "mini-city"
     with pytest.raises(ValueError, match="only 15 customers"):
-        train(_config(dataset=str(folder), stages=(Stage(20, epochs=1, batch=8),)), tmp_path / "out2",
-              log=_quiet, progress=False)
+        train(
+            _config(dataset=str(folder), stages=(Stage(20, epochs=1, batch=8),)),
+            tmp_path / "out2",
+            log=_quiet,
+            progress=False,
+        )
 
 
 def test_the_device_option_selects_the_device_and_cpu_matches_the_default(tmp_path):
@@ -107,6 +124,7 @@ def test_the_device_option_selects_the_device_and_cpu_matches_the_default(tmp_pa
 
 
 # ---------------------------------------------------------------- POMO and finite training sets
+
 
 def _pomo(**changes) -> TrainConfig:
     stages = (Stage(8, epochs=1, batch=8), Stage(10, epochs=1, batch=8))
@@ -128,8 +146,15 @@ def test_pomo_runs_are_deterministic_and_resume_like_an_uninterrupted_run(tmp_pa
     assert meta["algo"] == "pomo" and meta["pomo_k"] == 4 and meta["train_config"]["algo"] == "pomo"
     # 8 // 4 = 2 instances x 4 rollouts per iteration: the rows PPO decodes with batch 8
     assert meta["instances_seen"] == 2 * 2 and meta["rows_seen"] == 2 * 8
-    assert set(meta["curve"][-1]["train"]) == {"policy_loss", "value_loss", "entropy", "clip_frac", "approx_kl",
-                                               "cost", "routes"}
+    assert set(meta["curve"][-1]["train"]) == {
+        "policy_loss",
+        "value_loss",
+        "entropy",
+        "clip_frac",
+        "approx_kl",
+        "cost",
+        "routes",
+    }
     ppo = train(_pomo(algo="ppo", stages=_pomo().stages[:1]), tmp_path / "p", log=_quiet, progress=False)[0]
     assert not torch.equal(_weights(ppo)["embed.weight"], _weights(tmp_path / "a" / ppo.name)["embed.weight"])
 
@@ -137,11 +162,19 @@ def test_pomo_runs_are_deterministic_and_resume_like_an_uninterrupted_run(tmp_pa
 def test_resume_refuses_another_algorithm_or_training_set(tmp_path):
     one = _pomo(stages=(Stage(8, epochs=1, batch=8),))
     train(one, tmp_path, log=_quiet, progress=False)
-    for change, name in (({"algo": "ppo"}, "algo"), ({"pomo_k": 2}, "pomo_k"),
-                         ({"train_instances": 3}, "train_instances")):
+    for change, name in (
+        ({"algo": "ppo"}, "algo"),
+        ({"pomo_k": 2}, "pomo_k"),
+        ({"train_instances": 3}, "train_instances"),
+    ):
         with pytest.raises(ValueError, match=f"same {name}"):
-            train(replace(one, stages=(Stage(8, epochs=2, batch=8),), **change), tmp_path, resume=True,
-                  log=_quiet, progress=False)
+            train(
+                replace(one, stages=(Stage(8, epochs=2, batch=8),), **change),
+                tmp_path,
+                resume=True,
+                log=_quiet,
+                progress=False,
+            )
 
 
 def test_older_configs_without_the_new_fields_load_as_ppo_on_fresh_draws():
@@ -152,10 +185,14 @@ def test_older_configs_without_the_new_fields_load_as_ppo_on_fresh_draws():
     assert (cfg.algo, cfg.pomo_k, cfg.train_instances) == ("ppo", 8, None) and cfg == _config()
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"algo": "a2c"}, "unknown training algorithm"), ({"pomo_k": 1}, "pomo_k"),
-    ({"train_instances": 0}, "train_instances"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"algo": "a2c"}, "unknown training algorithm"),
+        ({"pomo_k": 1}, "pomo_k"),
+        ({"train_instances": 0}, "train_instances"),
+    ],
+)
 def test_bad_algorithm_settings_are_refused(change, message):
     with pytest.raises(ValueError, match=message):
         _config(**change)
@@ -191,8 +228,9 @@ def test_training_with_two_instances_only_ever_sees_those_two(tmp_path, monkeypa
         return real(policy, optimizer, batch, *args)
 
     monkeypatch.setattr(train_module, "ppo_update", spy)
-    path = train(_config(stages=(Stage(10, epochs=1, batch=8),), train_instances=2), tmp_path, log=_quiet,
-                 progress=False)[0]
+    path = train(
+        _config(stages=(Stage(10, epochs=1, batch=8),), train_instances=2), tmp_path, log=_quiet, progress=False
+    )[0]
     allowed = finite_set(make_source("synthetic"), 10, 2, seed=_config().seed).cost
     assert len(seen) == 2 and all(len(c) == 8 for c in seen)
     assert all(any(np.array_equal(m, a) for a in allowed) for c in seen for m in c)
@@ -202,10 +240,19 @@ def test_training_with_two_instances_only_ever_sees_those_two(tmp_path, monkeypa
 
 # ---------------------------------------------------------------- imitation
 
+
 def _imitation(**changes) -> TrainConfig:
-    return _config(**{"stages": (Stage(8, epochs=1, batch=4), Stage(10, epochs=1, batch=4)), "iters_per_epoch": 2,
-                      "algo": "imitation", "train_instances": 3, "expert": "pyvrp", "expert_seconds": 0.05,
-                      **changes})
+    return _config(
+        **{
+            "stages": (Stage(8, epochs=1, batch=4), Stage(10, epochs=1, batch=4)),
+            "iters_per_epoch": 2,
+            "algo": "imitation",
+            "train_instances": 3,
+            "expert": "pyvrp",
+            "expert_seconds": 0.05,
+            **changes,
+        }
+    )
 
 
 def test_imitation_solves_its_training_set_once_and_resumes_like_an_uninterrupted_run(tmp_path):
@@ -237,5 +284,10 @@ def test_imitation_needs_a_finite_training_set_and_a_known_expert(tmp_path):
     one = _imitation(stages=(Stage(8, epochs=1, batch=4),))
     train(one, tmp_path, log=_quiet, progress=False)
     with pytest.raises(ValueError, match="same expert_seconds"):
-        train(replace(one, stages=(Stage(8, epochs=2, batch=4),), expert_seconds=0.1), tmp_path, resume=True,
-              log=_quiet, progress=False)
+        train(
+            replace(one, stages=(Stage(8, epochs=2, batch=4),), expert_seconds=0.1),
+            tmp_path,
+            resume=True,
+            log=_quiet,
+            progress=False,
+        )
