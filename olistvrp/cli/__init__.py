@@ -10,7 +10,7 @@ import importlib
 import pkgutil
 import sys
 
-from olistvrp import __version__
+from olistvrp.core.version import __version__
 
 
 class CommandError(Exception):

@@ -21,11 +21,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import olistvrp
+    from olistvrp.api import load
     from olistvrp.core.io import safe_file_name
     from olistvrp.formats.native import group_by_split_size, write_native
 
-    instances = olistvrp.load(args.dataset)
+    instances = load(args.dataset)
     if not instances:
         raise ValueError(f"{args.dataset}: no instances")
     groups = group_by_split_size(instances)
@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
                 "part of this format; they are rebuilt on read)"
             )
     else:
-        for key, group in groups.items():
+        for group in groups.values():
             path = write_native(args.out, group, meta={"stage": "export", "source": str(args.dataset)})
             print(f"{path}: {len(group)} instances")
     return 0

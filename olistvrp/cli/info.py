@@ -143,9 +143,9 @@ def plot(instances: Sequence[Instance], path: Path) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    import olistvrp
+    from olistvrp.api import load
 
-    instances = olistvrp.load(args.dataset)
+    instances = load(args.dataset)
     if not instances:
         raise ValueError(f"{args.dataset}: no instances")
     stats = dataset_stats(instances)

@@ -29,9 +29,9 @@ from typing import Any
 
 import numpy as np
 
-from olistvrp import __version__
 from olistvrp.core.instance import Instance, Solution, check_solution
 from olistvrp.core.machine import machine_facts
+from olistvrp.core.version import __version__
 from olistvrp.evaluation.backends import JobFailed
 from olistvrp.instances.card import dataset_key
 

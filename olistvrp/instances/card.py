@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from olistvrp import __version__
 from olistvrp.core.io import write_bytes_atomic
+from olistvrp.core.version import __version__
 from olistvrp.instances.manifest import MANIFEST, file_table, format_funnel, portable, read_manifest, update_manifest
 
 CARD = "DATASET.md"

@@ -16,8 +16,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from olistvrp import __version__
 from olistvrp.core.io import write_json_atomic
+from olistvrp.core.version import __version__
 
 MANIFEST = "manifest.json"
 

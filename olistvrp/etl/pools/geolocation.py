@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from olistvrp import __version__
 from olistvrp.core.io import sha256_file
+from olistvrp.core.version import __version__
 from olistvrp.etl.cities import City
 from olistvrp.etl.pools.orders import (
     CLIP_ML,

@@ -35,9 +35,9 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 from tqdm import tqdm
 
-from olistvrp import __version__
 from olistvrp.core.io import atomic_path, sha256_file
 from olistvrp.core.plotting import save_figure
+from olistvrp.core.version import __version__
 from olistvrp.etl.cities import City
 from olistvrp.etl.raw import read_raw
 from olistvrp.etl.splits import DEFAULT_DAYS, DEFAULT_FRACTIONS, DEFAULT_START, SPLITS, WITHOUT_ITEMS_POLICIES

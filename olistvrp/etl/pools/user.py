@@ -24,8 +24,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from olistvrp import __version__
 from olistvrp.core.io import sha256_file
+from olistvrp.core.version import __version__
 from olistvrp.etl.cities import METRES_PER_DEG_LAT, METRES_PER_DEG_LNG_EQUATOR, City
 from olistvrp.etl.pools.orders import (
     assign_splits,
