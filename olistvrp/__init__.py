@@ -4,26 +4,39 @@ The pipeline as functions (olistvrp/api.py): `build`, `evaluate`, `report`,
 `solve` and `load`; plugins through `register_initializer` and
 `register_solver` (or the entry-point groups `olistvrp.initializers` and
 `olistvrp.solvers`).
+
+The public names are imported on first use (module `__getattr__`), so that
+`import olistvrp` and the `olistvrp` command start without numpy or any
+solver library.
 """
 
-__version__ = "0.1.0"
+from __future__ import annotations
 
-from olistvrp.api import (  # noqa: E402
-    BuildResult,
-    InstanceOptions,
-    MatrixOptions,
-    PoolOptions,
-    ReportResult,
-    build,
-    evaluate,
-    load,
-    report,
-    solve,
-)
-from olistvrp.core.instance import Instance, Solution, check_solution, solution_cost  # noqa: E402
-from olistvrp.core.registry import RegistryError, SolverFacts, Unavailable, UnknownName  # noqa: E402
-from olistvrp.initializers import InitResult, make_result, register_initializer  # noqa: E402
-from olistvrp.solvers import SolveResult, SolverRun, register_solver  # noqa: E402
+import importlib
+from typing import TYPE_CHECKING, Any
+
+from olistvrp.core.version import __version__
+
+# Public name -> the module that defines it.
+_HOMES = {
+    "olistvrp.api": (
+        "BuildResult",
+        "InstanceOptions",
+        "MatrixOptions",
+        "PoolOptions",
+        "ReportResult",
+        "build",
+        "evaluate",
+        "load",
+        "report",
+        "solve",
+    ),
+    "olistvrp.core.instance": ("Instance", "Solution", "check_solution", "solution_cost"),
+    "olistvrp.core.registry": ("RegistryError", "SolverFacts", "Unavailable", "UnknownName"),
+    "olistvrp.initializers": ("InitResult", "make_result", "register_initializer"),
+    "olistvrp.solvers": ("SolveResult", "SolverRun", "register_solver"),
+}
+_HOME_OF = {name: module for module, names in _HOMES.items() for name in names}
 
 __all__ = [
     "BuildResult",
@@ -52,3 +65,35 @@ __all__ = [
     "solution_cost",
     "solve",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _HOME_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module 'olistvrp' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # later lookups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_HOME_OF})
+
+
+if TYPE_CHECKING:  # what static checkers and IDEs see
+    from olistvrp.api import (
+        BuildResult,
+        InstanceOptions,
+        MatrixOptions,
+        PoolOptions,
+        ReportResult,
+        build,
+        evaluate,
+        load,
+        report,
+        solve,
+    )
+    from olistvrp.core.instance import Instance, Solution, check_solution, solution_cost
+    from olistvrp.core.registry import RegistryError, SolverFacts, Unavailable, UnknownName
+    from olistvrp.initializers import InitResult, make_result, register_initializer
+    from olistvrp.solvers import SolveResult, SolverRun, register_solver
