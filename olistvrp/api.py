@@ -2,8 +2,9 @@
 
 `build` (raw tables -> pools -> road matrices -> instances), `evaluate` (the
 solver x initializer x budget x seed grid), `report` (figures and index.md
-from a results file), `solve` (one instance, one solver) and `load` (any
-dataset format). The `olistvrp` commands parse their options and call these;
+from a results file), `solve` (one instance, one solver), `load` (any
+dataset format) and `train` (an initializer's model, from
+olistvrp/models/training.py). The `olistvrp` commands parse their options and call these;
 each function takes the command's options as keyword parameters with the
 same defaults, and the build stages' options as one frozen dataclass each.
 
@@ -24,6 +25,12 @@ from olistvrp.core.instance import Instance, Solution
 from olistvrp.etl.splits import DEFAULT_DAYS, DEFAULT_FRACTIONS, DEFAULT_START, WITHOUT_ITEMS_POLICIES
 from olistvrp.instances.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, EXACT_METHODS
 from olistvrp.instances.sampling import DEFAULT_CAPACITY
+
+# The model stage's API, re-exported (torch-free until a model trains).
+from olistvrp.models.deepaco.options import DeepACOConfig as DeepACOConfig
+from olistvrp.models.training import EarliOptions as EarliOptions
+from olistvrp.models.training import TrainResult as TrainResult
+from olistvrp.models.training import train as train
 from olistvrp.roads import ALGORITHMS, METRICS
 
 if TYPE_CHECKING:  # only for annotations: importing these costs pandas / pyarrow
@@ -633,7 +640,7 @@ def _starts(
 
 
 def load(path: PathLike) -> list[Instance]:
-    """Read a dataset (native file or folder, VRPLIB / CVRPLIB files, or the published pickle) as a list of Instances."""
+    """Read a dataset (native file or folder, VRPLIB / CVRPLIB files, or the published pickle) as Instances."""
     from olistvrp.formats import load_any
 
     return load_any(path)

@@ -1,4 +1,4 @@
-"""Training the heatmap GNN with REINFORCE (`olistvrp train --method deepaco`).
+"""Training the heatmap GNN with REINFORCE (`olistvrp train --model deepaco`, `olistvrp.train(model="deepaco")`).
 
 Per step: a batch of instances, `n_ants` tours each sampled from the current
 heatmap, every tour improved by the local search, and the gradient of
@@ -20,7 +20,6 @@ it and reaches the same weights as an uninterrupted run.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -40,7 +39,7 @@ from olistvrp.models.deepaco.ants import AntParams, construct, log_weights, tour
 from olistvrp.models.deepaco.gnn import GNNConfig, HeatmapGNN
 from olistvrp.models.deepaco.graph import default_k
 from olistvrp.models.deepaco.model import graph_batch, save_checkpoint
-from olistvrp.models.deepaco.options import TrainConfig, add_arguments, config_from_args  # noqa: F401 (re-exported)
+from olistvrp.models.deepaco.options import DeepACOConfig
 from olistvrp.models.local_search import DEEPACO_POLISH, PolishSearch
 
 STATE_FILE = "deepaco-state.pt"
@@ -57,7 +56,7 @@ def init_model(config: GNNConfig, seed: int) -> HeatmapGNN:
 
 
 def sample_and_score(
-    model: HeatmapGNN, batch: SampledBatch, config: TrainConfig, generator: torch.Generator, *, use_ls: bool
+    model: HeatmapGNN, batch: SampledBatch, config: DeepACOConfig, generator: torch.Generator, *, use_ls: bool
 ) -> tuple[torch.Tensor, np.ndarray]:
     """Log-probabilities (B, A) with gradient, and the costs (B, A) they are judged by."""
     # int64 whatever the pool stores: torch's ant constructor and the summed tour costs need it.
@@ -92,7 +91,7 @@ def train_step(
     model: HeatmapGNN,
     optimizer: torch.optim.Optimizer,
     batch: SampledBatch,
-    config: TrainConfig,
+    config: DeepACOConfig,
     generator: torch.Generator,
 ) -> dict[str, float]:
     model.train()
@@ -105,7 +104,7 @@ def train_step(
     return {"loss": float(loss.detach()), "mean_cost": float(costs.mean()), "grad_norm": float(grad_norm)}
 
 
-def validation_cost(model: HeatmapGNN, batch: SampledBatch, config: TrainConfig, seed: int) -> float:
+def validation_cost(model: HeatmapGNN, batch: SampledBatch, config: DeepACOConfig, seed: int) -> float:
     """Mean over instances of the best ant cost after local search (fixed seed), eval mode."""
     model.eval()
     with torch.no_grad():
@@ -163,7 +162,7 @@ def train(
     *,
     seed: int,
     minutes: float,
-    config: TrainConfig,
+    config: DeepACOConfig,
     resume: bool = False,
     progress: bool = True,
     stop_after: int | None = None,
@@ -332,53 +331,3 @@ def plot_history(history: list[dict], path: Path, *, title: str, ls: str = "afte
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     save_figure(fig, path, dpi=110)
-
-
-# --------------------------------------------------------------------------- CLI hooks
-
-
-def _sizes(value: Any) -> list[int]:
-    if value is None:
-        return [100]
-    if isinstance(value, str):
-        return [int(v) for v in value.replace(",", " ").split()]
-    if isinstance(value, int):
-        return [value]
-    return [int(v) for v in value]
-
-
-def run(args: argparse.Namespace) -> int:
-    """Train one checkpoint per size in args.sizes on args.dataset.
-
-    The common options come from `olistvrp train`: --minutes is split evenly
-    over the sizes (0: no limit); --epochs (one value, or one per size)
-    replaces --aco-epochs and lifts the time limit, for deterministic runs.
-    """
-    config = config_from_args(args)
-    sizes = _sizes(getattr(args, "sizes", None))
-    minutes = float(getattr(args, "minutes", 0) or 0)
-    epochs = getattr(args, "epochs", None)
-    if epochs is not None:
-        epochs = list(epochs) * len(sizes) if len(epochs) == 1 else list(epochs)
-        if len(epochs) != len(sizes) or min(epochs) < 1:
-            raise ValueError(f"--epochs: give one positive value or one per size ({len(sizes)}), got {args.epochs}")
-        minutes = 0.0
-    out = Path(getattr(args, "out", None) or "runs/deepaco")
-    dataset = str(getattr(args, "dataset", None) or "synthetic")
-    seed = int(getattr(args, "seed", 0) or 0)
-    for i, size in enumerate(sizes):
-        if size < 3:
-            raise ValueError(f"--sizes: DeepACO needs at least 3 nodes, got {size}")
-        cfg = replace(config, epochs=epochs[i]) if epochs is not None else config
-        path = train(
-            dataset,
-            size,
-            out,
-            seed=seed,
-            minutes=minutes / len(sizes) if minutes > 0 else 0.0,
-            config=cfg,
-            resume=bool(getattr(args, "resume", False)),
-            progress=not getattr(args, "no_progress", False),
-        )
-        print(f"deepaco: wrote {path}")
-    return 0

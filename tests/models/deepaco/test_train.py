@@ -10,13 +10,15 @@ from olistvrp.instances.sampling import SampledBatch
 from olistvrp.models.deepaco.ants import AntParams, construct, log_weights
 from olistvrp.models.deepaco.gnn import GNNConfig
 from olistvrp.models.deepaco.model import graph_batch, load_checkpoint
-from olistvrp.models.deepaco.train import TrainConfig, init_model, reinforce_loss, train, train_step
+from olistvrp.models.deepaco.train import DeepACOConfig, init_model, reinforce_loss, train, train_step
 from tests.conftest import make_random_instance
 
-TINY = TrainConfig(n_ants=16, batch=1, steps_per_epoch=2, epochs=2, lr=3e-3, depth=2, k=4, ls="before", val_instances=2)
+TINY = DeepACOConfig(
+    n_ants=16, batch=1, steps_per_epoch=2, epochs=2, lr=3e-3, depth=2, k=4, ls="before", val_instances=2
+)
 
 
-def _expected_cost(model, arrays: SampledBatch, config: TrainConfig, n_ants: int = 400) -> float:
+def _expected_cost(model, arrays: SampledBatch, config: DeepACOConfig, n_ants: int = 400) -> float:
     """Mean tour cost over many ants from a fixed generator: the objective REINFORCE lowers."""
     model.eval()
     with torch.no_grad():
@@ -58,7 +60,7 @@ def test_one_step_with_local_search_costs_runs_and_moves_the_head():
     w0 = model.head[2].weight.clone()
     opt = torch.optim.AdamW(model.parameters(), lr=1e-3)
     stats = train_step(
-        model, opt, arrays, TrainConfig(n_ants=6, depth=2, k=4, ls="after"), torch.Generator().manual_seed(1)
+        model, opt, arrays, DeepACOConfig(n_ants=6, depth=2, k=4, ls="after"), torch.Generator().manual_seed(1)
     )
     assert not torch.equal(model.head[2].weight, w0)
     # After local search costs are no larger than the raw tours' (measured on the same arrays).
@@ -100,27 +102,6 @@ def test_corrupt_checkpoint_is_a_clear_error(tmp_path):
         load_checkpoint(bad)
     with pytest.raises(FileNotFoundError):
         load_checkpoint(tmp_path / "missing.pt")
-
-
-def test_cli_hook_reads_the_common_options(tmp_path):
-    import argparse
-
-    from olistvrp.models.deepaco import train as deepaco_train
-
-    parser = argparse.ArgumentParser()
-    deepaco_train.add_arguments(parser)
-    args = parser.parse_args(
-        ["--aco-ants", "4", "--aco-batch", "1", "--aco-steps-per-epoch", "1", "--aco-depth", "2", "--aco-ls", "before"]
-    )
-    args.dataset, args.sizes, args.minutes, args.epochs = "synthetic", [10, 12], 5.0, [1]
-    args.out, args.seed, args.resume, args.no_progress = tmp_path, 3, False, True
-    assert deepaco_train.run(args) == 0
-    for size in (10, 12):
-        meta = load_checkpoint(tmp_path / f"synthetic-{size}.pt").metadata
-        assert meta["epochs_done"] == 1 and meta["seed"] == 3 and not meta["stopped_by_time_limit"]
-    args.aco_ants = 0
-    with pytest.raises(ValueError, match="--aco-ants must be at least 1"):
-        deepaco_train.run(args)
 
 
 class _Payload:
