@@ -21,6 +21,8 @@ from olistvrp.core.version import __version__
 _HOMES = {
     "olistvrp.api": (
         "BuildResult",
+        "DeepACOConfig",
+        "EarliOptions",
         "InstanceOptions",
         "MatrixOptions",
         "PoolOptions",
@@ -30,6 +32,8 @@ _HOMES = {
         "load",
         "report",
         "solve",
+        "train",
+        "TrainResult",
     ),
     "olistvrp.core.instance": ("Instance", "Solution", "check_solution", "solution_cost"),
     "olistvrp.core.registry": ("RegistryError", "SolverFacts", "Unavailable", "UnknownName"),
@@ -40,6 +44,8 @@ _HOME_OF = {name: module for module, names in _HOMES.items() for name in names}
 
 __all__ = [
     "BuildResult",
+    "DeepACOConfig",
+    "EarliOptions",
     "InitResult",
     "Instance",
     "InstanceOptions",
@@ -51,6 +57,7 @@ __all__ = [
     "Solution",
     "SolverFacts",
     "SolverRun",
+    "TrainResult",
     "Unavailable",
     "UnknownName",
     "__version__",
@@ -64,6 +71,7 @@ __all__ = [
     "report",
     "solution_cost",
     "solve",
+    "train",
 ]
 
 

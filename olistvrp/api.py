@@ -644,3 +644,117 @@ def load(path: PathLike) -> list[Instance]:
     from olistvrp.formats import load_any
 
     return load_any(path)
+
+
+# -- info and bks --------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DatasetInfo:
+    """What `info` found: statistics per (split, size) group, keyed `split/n<size>`, and the figure if drawn."""
+
+    stats: Mapping[str, Mapping[str, Any]]
+    figure: Path | None = None
+
+
+def info(dataset: PathLike, *, plot: PathLike | None = None) -> DatasetInfo:
+    """Statistics of a dataset per split and size, as `olistvrp info` prints them.
+
+    Parameters
+    ----------
+    dataset
+        Anything `load` reads.
+    plot
+        Also draw each group's demand histogram and first instance into this image file.
+
+    Returns
+    -------
+    DatasetInfo
+        Sizes, capacity, demands, fleet bound tightness, costs and asymmetry per group
+        (olistvrp/instances/statistics.py), and the figure's path.
+    """
+    from olistvrp.instances.statistics import dataset_stats, plot_dataset
+
+    instances = load(dataset)
+    if not instances:
+        raise ValueError(f"{dataset}: no instances")
+    figure = plot_dataset(instances, Path(plot)) if plot is not None else None
+    return DatasetInfo(stats=dataset_stats(instances), figure=figure)
+
+
+@dataclass(frozen=True)
+class BksResult:
+    """What `bks` made: the reference folder, its cost table, and how many of the instances it covers."""
+
+    folder: Path
+    table: Path
+    instances: int
+    solved: int  # instances with a checked .sol solved here
+    known: int  # instances with a best-known cost (solved here or published)
+    published: int = 0  # published costs merged before solving
+
+
+def bks(
+    dataset: PathLike,
+    *,
+    budget_s: float = 60.0,
+    solver: str = "hgs",
+    seed: int = 0,
+    split: str = "test",
+    limit: int | None = None,
+    out: PathLike | None = None,
+    published: PathLike | None = None,
+    progress: bool = True,
+    say: Callable[[str], None] = _say,
+) -> BksResult:
+    """Reference results, as `olistvrp bks` makes them: solve every instance long, keep the best checked solution.
+
+    Parameters
+    ----------
+    dataset
+        A built dataset folder, or any file `load` reads (e.g. the published EARLI pickle).
+    budget_s
+        Seconds per instance.
+    solver, seed
+        The registered solver and its seed.
+    split, limit
+        The split of a built dataset (`all` for every one) and only its first `limit` instances.
+    out
+        The reference folder (default `DATASET/best-known/`, or `<file stem>-best-known/` beside a file).
+    published
+        A CSV of published best-known costs for these instances (a name or index column and a cost column),
+        merged before solving.
+    progress, say
+        Progress bar, and where messages go.
+
+    Returns
+    -------
+    BksResult
+        The folder, its table, and the counts. A built dataset's manifest lists the folder's files, so
+        that `olistvrp verify` vouches for them too.
+    """
+    from olistvrp.evaluation.grid import load_instances
+    from olistvrp.instances import best_known as bk
+    from olistvrp.instances.manifest import file_table, read_manifest, update_manifest
+
+    if not budget_s > 0:
+        raise ValueError(f"--budget must be positive, got {budget_s:g}")
+    instances = load_instances(dataset, limit, split)
+    folder = Path(out) if out is not None else bk.reference_dir(dataset)
+    merged = 0
+    if published is not None:
+        costs = bk.read_published(published, [i.name for i in instances])
+        bk.merge_published(folder, costs)
+        merged = len(costs)
+        say(f"bks: {merged} published costs from {published} merged into {folder / bk.TABLE}")
+    table = bk.improve(instances, folder, solver, budget_s, seed, progress=progress)
+    names = {i.name for i in instances}
+    solved = sum(e.name in names and e.source == "solved" for e in table.values())
+    known = sum(e.name in names for e in table.values())
+    root = Path(dataset)
+    if root.is_dir() and read_manifest(root).get("dataset") and folder.parent.resolve() == root.resolve():
+        files = {f"{folder.name}/{name}": entry for name, entry in file_table(folder).items()}
+        update_manifest(root, "best_known", {"folder": folder.name, "files": files})
+    return BksResult(
+        folder=folder, table=folder / bk.TABLE, instances=len(instances), solved=solved, known=known, published=merged
+    )

@@ -10,6 +10,7 @@ import importlib
 import pkgutil
 import sys
 
+from olistvrp.cli import _compat, _help
 from olistvrp.core.version import __version__
 
 
@@ -29,6 +30,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="olistvrp",
         description="Benchmark datasets and evaluation for repeated VRP on real delivery data.",
+        formatter_class=_help.HelpFormatter,
+        epilog=f"`olistvrp COMMAND --help` for a command's options and examples; docs: {_help.DOCS}",
     )
     parser.add_argument("--version", action="version", version=f"olistvrp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -37,6 +40,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         try:
             module = importlib.import_module(f"{__name__}.{name}")
             module.add_parser(sub)
+            _help.decorate(sub.choices[name], name, getattr(module, "EXAMPLES", ()))
         except ImportError as error:
             # One broken command must not take the others down; it says why when called.
             _add_broken(sub, name, error)
@@ -74,10 +78,14 @@ def _os_error(error: OSError) -> str:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     command = next((a for a in argv if not a.startswith("-")), None)
+    command = _compat.COMMANDS.get(command, command)  # an old command name loads its new module
     parser = build_parser(only=command)
     args, extra = parser.parse_known_args(argv)
     if extra and not getattr(args, "_broken", False):
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    if args.command in _compat.COMMANDS:
+        _compat.warn(f"`olistvrp {args.command}`", f"`olistvrp {_compat.COMMANDS[args.command]}`")
+    _compat.finish(parser, args)
     if not getattr(args, "func", None):
         parser.print_help()
         return 1

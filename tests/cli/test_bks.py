@@ -23,7 +23,7 @@ def dataset(sample_dataset: Path, tmp_path: Path) -> Path:
 
 
 def test_bks_writes_checked_solutions_and_resumes(dataset: Path, capsys: pytest.CaptureFixture) -> None:
-    argv = ["bks", str(dataset), "--budget", "0.2", "--solver", "pyvrp", "--limit", "2", "--no-progress"]
+    argv = ["bks", "--dataset", str(dataset), "--budget", "0.2", "--solver", "pyvrp", "--limit", "2", "--no-progress"]
     assert main(argv) == 0
     folder = dataset / bk.FOLDER
     table = bk.read_table(folder / bk.TABLE)
@@ -87,6 +87,7 @@ def test_bks_on_a_published_pickle_merges_its_csv(tmp_path: Path, small_instance
         main(
             [
                 "bks",
+                "--dataset",
                 str(pkl),
                 "--split",
                 "all",
@@ -109,7 +110,7 @@ def test_bks_on_a_published_pickle_merges_its_csv(tmp_path: Path, small_instance
 def test_evaluate_reads_the_datasets_reference_results(dataset: Path, tmp_path: Path, capsys) -> None:
     from olistvrp.evaluation.store import read_results
 
-    assert main(["bks", str(dataset), "--budget", "0.2", "--solver", "pyvrp", "--limit", "1", "--no-progress"]) == 0
+    assert main(["bks", "--dataset", str(dataset), "--budget", "0.2", "--solver", "pyvrp", "--limit", "1", "--no-progress"]) == 0
     out = tmp_path / "results.parquet"
     assert (
         main(

@@ -3,7 +3,7 @@ import json
 import numpy as np
 
 from olistvrp.cli import main
-from olistvrp.cli.info import group_stats
+from olistvrp.instances.statistics import group_stats
 from olistvrp.formats.native import write_native
 from tests.conftest import make_random_instance
 
@@ -23,12 +23,12 @@ def test_group_stats_values():
 
 def test_info_prints_and_plots(tmp_path, capsys):
     write_native(tmp_path, [make_random_instance(10, seed=s).replace(name=f"i{s}") for s in range(2)])
-    assert main(["info", str(tmp_path), "--json", "--plot", str(tmp_path / "info.png")]) == 0
+    assert main(["info", "--dataset", str(tmp_path), "--json", "--plot", str(tmp_path / "info.png")]) == 0
     out = capsys.readouterr().out
     stats = json.loads(out[: out.rindex("}") + 1])
     assert stats["test/n10"]["instances"] == 2
     assert (tmp_path / "info.png").stat().st_size > 1000
-    assert main(["info", str(tmp_path)]) == 0
+    assert main(["info", "--dataset", str(tmp_path)]) == 0
     assert "fleet = lower bound in" in capsys.readouterr().out
 
 
