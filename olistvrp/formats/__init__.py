@@ -14,7 +14,12 @@ from olistvrp.core.instance import Instance
 
 
 def load_any(path: str | Path) -> list[Instance]:
-    """Read whatever `path` is: native dataset file or folder, .vrp file(s), or a pickle."""
+    """Read whatever `path` is: native dataset file or folder, .vrp file(s), a pickle, or a released
+    suite (its folder, or its name such as `sp-roads-200`; olistvrp.instances.suites)."""
+    from olistvrp.instances.suites import is_suite_reference, load_suite
+
+    if is_suite_reference(path):
+        return load_suite(path)
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such dataset file or folder")

@@ -46,6 +46,10 @@ class Entry:
 
 
 def reference_dir(dataset: str | Path) -> Path:
+    from olistvrp.instances.suites import find_suite, is_suite_reference
+
+    if is_suite_reference(dataset):  # a released suite keeps its best-known solutions in its folder
+        return find_suite(dataset).best_known_dir
     dataset = Path(dataset)
     return dataset / FOLDER if dataset.is_dir() else dataset.with_name(f"{dataset.stem}-{FOLDER}")
 
