@@ -14,6 +14,7 @@ from olistvrp.cli import _compat, _help
 from olistvrp.core.version import __version__
 
 
+from olistvrp.core.errors import INPUT_FAILURES, describe
 class CommandError(Exception):
     """A user-facing failure: printed without a traceback, exit status 2."""
 
@@ -91,13 +92,16 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     try:
         result = args.func(args)
-    except (CommandError, FileNotFoundError, ValueError) as error:
+    except (CommandError, FileNotFoundError) as error:
         print(f"olistvrp {args.command}: error: {_one_line(error)}", file=sys.stderr)
         return 2
     except OSError as error:  # a file that is a folder, not writable, a full disk: the cause and the path
         print(f"olistvrp {args.command}: error: {_os_error(error)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+    except INPUT_FAILURES as error:  # input that cannot be used, however the reader that found out said so
+        print(f"olistvrp {args.command}: error: {describe(error)}", file=sys.stderr)
+        return 2
         print(f"olistvrp {args.command}: interrupted", file=sys.stderr)
         return 130
     return int(result or 0)

@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from olistvrp.core.numbers import QUANTITY_MAX, integer, integers, numbers
+
 Route = tuple[int, ...]
 
 
@@ -35,15 +37,8 @@ def _frozen_array(values: Any, dtype: Any, name: str, ndim: int) -> np.ndarray:
 
 
 def _as_int_array(values: Any, name: str, ndim: int) -> np.ndarray:
-    raw = np.asarray(values)
-    if raw.dtype.kind == "f":
-        if not np.all(np.isfinite(raw)):
-            raise ValueError(f"Instance.{name} holds NaN or infinite values")
-        if not np.array_equal(raw, np.round(raw)):
-            raise ValueError(f"Instance.{name} must hold integers, got fractional values")
-    elif raw.dtype.kind not in "iub":
-        raise ValueError(f"Instance.{name} must be numeric, got dtype {raw.dtype}")
-    return _frozen_array(raw, np.int64, name, ndim)
+    # Exact integers only: a fraction, NaN, a boolean or a value past QUANTITY_MAX is refused, never cast.
+    return _frozen_array(integers(values, f"Instance.{name}", high=QUANTITY_MAX), np.int64, name, ndim)
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,23 +77,20 @@ class Instance:
             bad = np.flatnonzero(demand <= 0)
             bad = bad[bad > 0][:5].tolist()
             raise ValueError(f"Instance.demand must be positive for customers; nodes {bad} are not")
-        capacity = int(self.capacity)
-        if capacity <= 0:
-            raise ValueError(f"Instance.capacity must be positive, got {capacity}")
+        capacity = integer(self.capacity, "Instance.capacity", low=1, high=QUANTITY_MAX)
         if demand.max() > capacity:
             node = int(demand.argmax())
             raise ValueError(f"impossible demand: node {node} needs {demand[node]} > capacity {capacity}")
-        if int(self.fleet) <= 0:
-            raise ValueError(f"Instance.fleet must be positive, got {self.fleet}")
+        fleet = integer(self.fleet, "Instance.fleet", low=1, high=QUANTITY_MAX)
         set_(self, "cost", cost)
         set_(self, "demand", demand)
         set_(self, "capacity", capacity)
-        set_(self, "fleet", int(self.fleet))
+        set_(self, "fleet", fleet)
         for name in ("x", "y", "lat", "lng"):
             values = getattr(self, name)
             if values is None:
                 continue
-            array = _frozen_array(values, np.float64, name, 1)
+            array = _frozen_array(numbers(values, f"Instance.{name}"), np.float64, name, 1)
             if array.shape != (n,):
                 raise ValueError(f"Instance.{name} has shape {array.shape}, expected ({n},)")
             set_(self, name, array)

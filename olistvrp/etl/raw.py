@@ -12,8 +12,11 @@ uniqueness and the references between tables. A bad file raises
 from __future__ import annotations
 
 import contextlib
+import csv
 import gzip
+import io
 import zipfile
+import zlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -160,6 +163,16 @@ class TableSource:
             with zipfile.ZipFile(self.path) as archive, archive.open(self.member) as handle:
                 yield handle
 
+    @contextlib.contextmanager
+    def decompressed(self) -> Iterator[IO[bytes]]:
+        """The table's bytes, a `.csv.gz` decompressed."""
+        with self.open() as handle:
+            if self.compression != "gzip":
+                yield handle
+            else:
+                with gzip.open(handle) as stream:
+                    yield stream
+
     @property
     def compression(self) -> str | None:
         return "gzip" if self.label.endswith(".gz") else None
@@ -171,42 +184,49 @@ def find_sources(raw_dir: str | Path) -> dict[str, TableSource]:
     hint = "run `olistvrp fetch`, or pass --raw-dir DIR (a folder with the Kaggle CSVs, .csv.gz or the zip)"
     if not raw_dir.exists():
         raise FileNotFoundError(f"raw data folder {raw_dir} does not exist: {hint}")
-    zips = [raw_dir] if raw_dir.is_file() else sorted(raw_dir.glob("*.zip"))
-    members: dict[str, TableSource] = {}
-    for zpath in zips:
-        try:
-            with zipfile.ZipFile(zpath) as archive:
-                names = archive.namelist()
-        except zipfile.BadZipFile:
-            raise RawTableError(zpath.name, "not a readable zip file") from None
-        for name in names:
-            base = name.rsplit("/", 1)[-1]
-            members.setdefault(base, TableSource(f"{zpath.name}:{base}", zpath, name))
-    sources = {}
-    missing = []
+    sources: dict[str, TableSource] = {}
     for table, spec in SPECS.items():
         for suffix in (".csv", ".csv.gz"):
             path = raw_dir / f"{spec.stem}{suffix}"
             if raw_dir.is_dir() and path.is_file():
                 sources[table] = TableSource(path.name, path)
                 break
-        else:
+    # Zips are opened only for tables not found loose: a stray zip the build does not need cannot stop it.
+    zips = [raw_dir] if raw_dir.is_file() else sorted(raw_dir.glob("*.zip")) if len(sources) < len(SPECS) else []
+    members: dict[str, TableSource] = {}
+    unreadable: list[tuple[str, str]] = []
+    for zpath in zips:
+        try:
+            with zipfile.ZipFile(zpath) as archive:
+                names = archive.namelist()
+        except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, ValueError) as error:
+            unreadable.append((zpath.name, str(error)))
+            continue
+        for name in names:
+            base = name.rsplit("/", 1)[-1]
+            members.setdefault(base, TableSource(f"{zpath.name}:{base}", zpath, name))
+    missing = []
+    for table, spec in SPECS.items():
+        if table not in sources:
             source = members.get(f"{spec.stem}.csv") or members.get(f"{spec.stem}.csv.gz")
             if source is None:
                 missing.append(f"{spec.stem}.csv")
             else:
                 sources[table] = source
+    if missing and unreadable:
+        name, reason = unreadable[0]
+        raise RawTableError(name, f"not a readable zip file ({reason}); needed for {', '.join(missing)}")
     if missing:
         raise FileNotFoundError(
             f"{', '.join(missing)} not found in {raw_dir} (looked for .csv, .csv.gz and inside *.zip): {hint}"
         )
-    return sources
+    return {table: sources[table] for table in SPECS}
 
 
-class _LineNumbers:
-    """File line numbers of data rows: the CSV reader skips blank lines, so row i is line i + 2
-    only without them. Counted from the file on the first error (the Kaggle tables have no
-    quoted newlines); without a source, rows count from line 2."""
+class LineNumbers:
+    """File line numbers of data rows: the CSV reader skips blank lines and a quoted value may span
+    lines, so row i is line i + 2 only without either. Counted from the file on the first error (the
+    line where the row starts); without a source, rows count from line 2."""
 
     def __init__(self, source: TableSource | None = None) -> None:
         self.source, self._lines = source, None
@@ -215,10 +235,14 @@ class _LineNumbers:
         if self.source is None:
             return [int(i) + 2 for i in rows]
         if self._lines is None:
-            with self.source.open() as handle:
-                stream = gzip.open(handle) if self.source.compression == "gzip" else handle
-                filled = [n for n, line in enumerate(stream, start=1) if line.strip(b"\r\n")]
-            self._lines = np.asarray(filled[1:], dtype=np.int64)  # the first non-blank line is the header
+            starts, previous = [], 0
+            with self.source.decompressed() as stream:
+                reader = csv.reader(io.TextIOWrapper(stream, encoding="utf-8", errors="replace", newline=""))
+                for record in reader:
+                    if record:  # a blank line reads as []
+                        starts.append(previous + 1)
+                    previous = reader.line_num
+            self._lines = np.asarray(starts[1:], dtype=np.int64)  # the first row is the header
         return [int(self._lines[i]) if i < len(self._lines) else int(i) + 2 for i in rows]
 
 
@@ -228,11 +252,11 @@ def table_error(
     what: str,
     values: pa.ChunkedArray | pa.Array,
     mask: np.ndarray,
-    lines: _LineNumbers | None = None,
+    lines: LineNumbers | None = None,
 ) -> RawTableError:
     rows = np.flatnonzero(mask)
     shown = values.take(pa.array(rows[:SHOW_ROWS])).to_pylist()
-    numbers = (lines or _LineNumbers())(rows[:SHOW_ROWS])
+    numbers = (lines or LineNumbers())(rows[:SHOW_ROWS])
     quoted = ", ".join(f"line {n}: {v!r}" for n, v in zip(numbers, shown, strict=False))
     more = f" (and {rows.size - SHOW_ROWS} more)" if rows.size > SHOW_ROWS else ""
     return RawTableError(label, f"{rows.size} {what}: {quoted}{more}", column, tuple(numbers))
@@ -251,6 +275,10 @@ _CSV_ERRORS = (
     pd.errors.EmptyDataError,
     zipfile.BadZipFile,
     gzip.BadGzipFile,
+    pa.ArrowException,
+    zlib.error,  # a corrupt deflate stream inside a zip or gzip
+    RuntimeError,  # an encrypted zip member
+    NotImplementedError,  # a zip member compressed with a method zipfile does not know
 )
 
 
@@ -278,11 +306,15 @@ def read_csv_text(source: TableSource, spec: TableSpec) -> pa.Table:
         null_values=[""],
     )
     try:
-        with source.open() as handle:
-            stream = gzip.open(handle) if source.compression == "gzip" else handle
-            return pacsv.read_csv(stream, convert_options=options)
+        with source.decompressed() as stream:
+            table = pacsv.read_csv(
+                stream, parse_options=pacsv.ParseOptions(newlines_in_values=True), convert_options=options
+            )
     except _CSV_ERRORS as error:
-        raise RawTableError(source.label, f"cannot be read as CSV ({error})") from None
+        raise RawTableError(source.label, f"cannot be read as CSV ({type(error).__name__}: {error})") from None
+    if table.num_rows == 0:
+        raise RawTableError(source.label, "holds no data rows, only a header")
+    return table
 
 
 def _to_float(text: pa.ChunkedArray) -> np.ndarray:
@@ -294,7 +326,7 @@ def _to_float(text: pa.ChunkedArray) -> np.ndarray:
         return pd.to_numeric(series.str.strip(), errors="coerce").to_numpy(dtype=np.float64)
 
 
-def validate_table(table: pa.Table, spec: TableSpec, label: str, lines: _LineNumbers | None = None) -> pd.DataFrame:
+def validate_table(table: pa.Table, spec: TableSpec, label: str, lines: LineNumbers | None = None) -> pd.DataFrame:
     out = {}
     for column in table.column_names:
         text = table[column]
@@ -317,6 +349,16 @@ def validate_table(table: pa.Table, spec: TableSpec, label: str, lines: _LineNum
             bad = parsed.isna().to_numpy() & ~null
             if bad.any():
                 raise table_error(label, column, "value(s) are not timestamps (YYYY-MM-DD HH:MM:SS)", text, bad, lines)
+            outside = ((parsed < pd.Timestamp.min) | (parsed > pd.Timestamp.max)).to_numpy() & ~null
+            if outside.any():
+                raise table_error(
+                    label,
+                    column,
+                    f"timestamp(s) outside {pd.Timestamp.min:%Y-%m-%d} .. {pd.Timestamp.max:%Y-%m-%d}",
+                    text,
+                    outside,
+                    lines,
+                )
             out[column] = parsed.astype("datetime64[ns]")
         elif column in spec.numbers:
             values = _to_float(text)
@@ -328,7 +370,8 @@ def validate_table(table: pa.Table, spec: TableSpec, label: str, lines: _LineNum
             out[column] = values
         elif column in spec.zips:
             stripped = pc.utf8_trim_whitespace(text)
-            ok = _mask(pc.and_(pc.utf8_is_digit(stripped), pc.less_equal(pc.utf8_length(stripped), 5)))
+            # ASCII digits only: other scripts' digits pass utf8_is_digit but are no zip prefix.
+            ok = _mask(pc.match_substring_regex(stripped, r"^[0-9]{1,5}$"))
             if (~ok).any():
                 raise table_error(label, column, "value(s) are not zip code prefixes (1 to 5 digits)", text, ~ok, lines)
             out[column] = pc.utf8_lpad(stripped, 5, "0").to_pandas()
@@ -350,7 +393,7 @@ def validate_table(table: pa.Table, spec: TableSpec, label: str, lines: _LineNum
 
 
 def read_table(source: TableSource, spec: TableSpec) -> pd.DataFrame:
-    return validate_table(read_csv_text(source, spec), spec, source.label, _LineNumbers(source))
+    return validate_table(read_csv_text(source, spec), spec, source.label, LineNumbers(source))
 
 
 def _check_reference(
@@ -360,7 +403,7 @@ def _check_reference(
     parent_column: str,
     label: str,
     parent_label: str,
-    lines: _LineNumbers | None = None,
+    lines: LineNumbers | None = None,
 ) -> None:
     # pyarrow's is_in: pandas' isin on arrow strings converts every value to a Python object.
     values = pa.array(child[column])
@@ -382,7 +425,7 @@ def read_raw(raw_dir: str | Path) -> RawTables:
         "customer_id",
         lab["orders"],
         lab["customers"],
-        _LineNumbers(sources["orders"]),
+        LineNumbers(sources["orders"]),
     )
     _check_reference(
         frames["items"],
@@ -391,7 +434,7 @@ def read_raw(raw_dir: str | Path) -> RawTables:
         "order_id",
         lab["items"],
         lab["orders"],
-        _LineNumbers(sources["items"]),
+        LineNumbers(sources["items"]),
     )
     _check_reference(
         frames["items"],
@@ -400,7 +443,7 @@ def read_raw(raw_dir: str | Path) -> RawTables:
         "product_id",
         lab["items"],
         lab["products"],
-        _LineNumbers(sources["items"]),
+        LineNumbers(sources["items"]),
     )
     _check_reference(
         frames["items"],
@@ -409,7 +452,7 @@ def read_raw(raw_dir: str | Path) -> RawTables:
         "seller_id",
         lab["items"],
         lab["sellers"],
-        _LineNumbers(sources["items"]),
+        LineNumbers(sources["items"]),
     )
     return RawTables(
         **frames,

@@ -34,6 +34,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from olistvrp.core.errors import InputError
 from olistvrp.core.io import atomic_path, sweep_temporaries, write_json_atomic
 
 # The row key: a stored row with this key is a finished run.
@@ -337,7 +338,18 @@ def read_results_table(path: str | Path) -> tuple[pa.Table, dict[str, Any]]:
     missing = [c for c in COLUMNS if c not in table.column_names]
     if missing:
         raise ValueError(f"{path}: not an olistvrp results file (missing columns {missing})")
-    return table, (json.loads(raw) if raw else {})
+    return table, _metadata(raw, path)
+
+
+def _metadata(raw: bytes | None, path: Path) -> dict[str, Any]:
+    """The results file's metadata record: a JSON object, or a one-line error naming the file."""
+    try:
+        meta = json.loads(raw) if raw else {}
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise InputError(f"{path}: damaged results metadata ({error})") from None
+    if not isinstance(meta, dict):
+        raise InputError(f"{path}: damaged results metadata (a JSON {type(meta).__name__}, expected an object)")
+    return meta
 
 
 def read_results(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any]]:

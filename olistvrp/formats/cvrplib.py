@@ -14,7 +14,9 @@ from pathlib import Path
 import numpy as np
 import vrplib
 
+from olistvrp.core.errors import InputError, reading
 from olistvrp.core.instance import Instance, Solution
+from olistvrp.core.numbers import QUANTITY_MAX, integer, integers, numbers
 
 
 def read_vrplib_file(path: str | Path, what: str, *, solution: bool = False, compute_edge_weights: bool = True) -> dict:
@@ -30,53 +32,95 @@ def read_vrplib_file(path: str | Path, what: str, *, solution: bool = False, com
         raise ValueError(f"{path}: not a readable {what} file ({type(error).__name__}: {error})") from None
 
 
+# The sections whose node count DIMENSION states, with their names in the file.
+SECTIONS = {
+    "edge_weight": "EDGE_WEIGHT_SECTION",
+    "demand": "DEMAND_SECTION",
+    "node_coord": "NODE_COORD_SECTION",
+    "olistvrp_latlng": "OLISTVRP_LATLNG_SECTION",
+}
+
+
+def dimension(path: Path, data: dict) -> int:
+    """DIMENSION, which every section present agrees with (a section of another length is damage, not a hint)."""
+    first = next(key for key in SECTIONS if key in data)
+    n = len(np.atleast_1d(data[first]))
+    if "dimension" in data:
+        n = integer(data["dimension"], f"{path}: DIMENSION", low=2, high=QUANTITY_MAX)
+    for key, section in SECTIONS.items():
+        if key in data:
+            shape = np.shape(data[key])
+            want = (n, n) if key == "edge_weight" else (n, 2) if key != "demand" else (n,)
+            if shape != want:
+                raise InputError(f"{path}: {section} has shape {shape}, DIMENSION {n} means {want}")
+    return n
+
+
+def _node(index: tuple[int, ...]) -> str:
+    return f"node {index[0] + 1}" if len(index) == 1 else f"nodes {index[0] + 1} -> {index[1] + 1}"
+
+
 def read_cvrplib(path: str | Path) -> Instance:
     path = Path(path)
-    data = read_vrplib_file(path, "VRPLIB/CVRPLIB")
-    for key in ("edge_weight", "demand", "capacity"):
-        if key not in data:
-            raise ValueError(f"{path}: missing {key.upper()} section")
-    depots = np.atleast_1d(data.get("depot", [0]))
-    if depots.tolist() != [0]:
-        raise ValueError(f"{path}: only a single depot at node 1 is supported, got {depots + 1}")
-    weights = np.asarray(data["edge_weight"], dtype=np.float64)
-    rounded = data.get("edge_weight_type", "EXPLICIT") in {"EUC_2D", "CEIL_2D", "ATT", "GEO"}
-    cost = np.rint(weights).astype(np.int64)
-    coords = np.asarray(data.get("node_coord", np.zeros((len(cost), 2))), dtype=np.float64)
-    name = str(data.get("name", path.stem))
-    match = re.search(r"-k(\d+)$", name)
-    demand = _checked_demand(path, data["demand"], int(data["capacity"]), len(cost))
-    try:
-        return _instance(path, data, name, match, cost, demand, coords, rounded)
-    except ValueError as error:
-        raise ValueError(f"{path}: {error}") from None
+    with reading(path, "VRPLIB/CVRPLIB file"):
+        data = read_vrplib_file(path, "VRPLIB/CVRPLIB")
+        for key in ("edge_weight", "demand", "capacity"):
+            if key not in data:
+                raise InputError(f"{path}: missing {key.upper()} section")
+        depots = np.atleast_1d(data.get("depot", [0]))
+        if depots.tolist() != [0]:
+            raise InputError(f"{path}: only a single depot at node 1 is supported, got {depots + 1}")
+        n = dimension(path, data)
+        coords = numbers(data.get("node_coord", np.zeros((n, 2))), f"{path}: NODE_COORD_SECTION", label=_node)
+        weights = numbers(data["edge_weight"], f"{path}: EDGE_WEIGHT_SECTION", low=0, label=_node)
+        rounded = data.get("edge_weight_type", "EXPLICIT") in {"EUC_2D", "CEIL_2D", "ATT", "GEO"}
+        # Computed distances are rounded (CVRPLIB's rule); explicit weights are taken exactly or refused.
+        cost = integers(
+            np.rint(weights) if rounded else weights, f"{path}: EDGE_WEIGHT_SECTION", high=QUANTITY_MAX, label=_node
+        )
+        name = str(data.get("name", path.stem))
+        match = re.search(r"-k(\d+)$", name)
+        capacity = integer(data["capacity"], f"{path}: CAPACITY", low=1, high=QUANTITY_MAX)
+        demand = _checked_demand(path, data["demand"], capacity, n)
+        try:
+            return _instance(path, data, name, match, cost, demand, capacity, coords, rounded)
+        except ValueError as error:
+            raise InputError(f"{path}: {error}") from None
 
 
 def _checked_demand(path: Path, values, capacity: int, n: int) -> np.ndarray:
     """DEMAND_SECTION checked with the file's own 1-based node numbers (Instance's messages are 0-based)."""
-    demand = np.asarray(values, dtype=np.int64).reshape(-1)
+    demand = integers(values, f"{path}: DEMAND_SECTION", high=QUANTITY_MAX, label=_node).reshape(-1)
     if demand.shape != (n,):
-        raise ValueError(f"{path}: DEMAND_SECTION has {demand.size} entries, DIMENSION / EDGE_WEIGHT say {n}")
+        raise InputError(f"{path}: DEMAND_SECTION has {demand.size} entries, DIMENSION / EDGE_WEIGHT say {n}")
     if demand[0] != 0:
-        raise ValueError(f"{path}: DEMAND_SECTION node 1 (the depot) must have demand 0, got {demand[0]}")
+        raise InputError(f"{path}: DEMAND_SECTION node 1 (the depot) must have demand 0, got {demand[0]}")
     for node in range(1, n):
         if demand[node] <= 0:
-            raise ValueError(f"{path}: DEMAND_SECTION node {node + 1}: demand {demand[node]} is not positive")
+            raise InputError(f"{path}: DEMAND_SECTION node {node + 1}: demand {demand[node]} is not positive")
         if demand[node] > capacity:
-            raise ValueError(
+            raise InputError(
                 f"{path}: DEMAND_SECTION node {node + 1}: demand {demand[node]} exceeds CAPACITY {capacity}"
             )
     return demand
 
 
 def _instance(
-    path: Path, data: dict, name: str, match, cost: np.ndarray, demand: np.ndarray, coords: np.ndarray, rounded: bool
+    path: Path,
+    data: dict,
+    name: str,
+    match,
+    cost: np.ndarray,
+    demand: np.ndarray,
+    capacity: int,
+    coords: np.ndarray,
+    rounded: bool,
 ) -> Instance:
     return Instance(
         name=name,
         cost=cost,
         demand=demand,
-        capacity=int(data["capacity"]),
+        capacity=capacity,
         fleet=len(cost) - 1,
         x=coords[:, 0],
         y=coords[:, 1],
@@ -96,13 +140,13 @@ def _instance(
 def read_cvrplib_solution(path: str | Path) -> tuple[Solution, int]:
     """The routes and the stated cost of a `.sol` file (node indices match read_cvrplib)."""
     path = Path(path)
-    data = read_vrplib_file(path, "CVRPLIB solution", solution=True)
-    missing = [key for key in ("routes", "cost") if key not in data]
-    if missing:
-        raise ValueError(f"{path}: no {' or '.join(k.upper() for k in missing)} in this CVRPLIB solution file")
-    try:
-        routes = tuple(tuple(int(c) for c in r) for r in data["routes"])
-        cost = int(data["cost"])
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"{path}: routes and cost must be integers ({error})") from None
-    return Solution(routes), cost
+    with reading(path, "CVRPLIB solution file"):
+        data = read_vrplib_file(path, "CVRPLIB solution", solution=True)
+        missing = [key for key in ("routes", "cost") if key not in data]
+        if missing:
+            raise InputError(f"{path}: no {' or '.join(k.upper() for k in missing)} in this CVRPLIB solution file")
+        routes = tuple(
+            tuple(integers(r, f"{path}: Route #{k + 1}", low=1, high=QUANTITY_MAX).reshape(-1).tolist())
+            for k, r in enumerate(data["routes"])
+        )
+        return Solution(routes), integer(data["cost"], f"{path}: Cost", low=0)

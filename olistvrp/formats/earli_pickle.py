@@ -25,8 +25,10 @@ from typing import Any
 
 import numpy as np
 
+from olistvrp.core.errors import InputError, reading
 from olistvrp.core.instance import Instance
 from olistvrp.core.io import write_bytes_atomic
+from olistvrp.core.numbers import QUANTITY_MAX, integers, numbers
 from olistvrp.instances.fleet import fleet_budget
 
 KEYS = ("positions", "distance_matrix", "demands", "capacities")
@@ -76,56 +78,65 @@ def read_pickle(path: str | Path, *, exact_fleet: bool | str = "bnb") -> list[In
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such pickle file")
+    with reading(path, "instance pickle"):
+        return _instances(_payload(path), path, exact_fleet)
+
+
+def _payload(path: Path) -> dict[str, Any]:
     try:
         payload = _SafeUnpickler(io.BytesIO(path.read_bytes())).load()
     except (pickle.UnpicklingError, EOFError, AttributeError, ValueError) as error:
-        raise ValueError(f"{path}: not a readable instance pickle ({error})") from None
+        raise InputError(f"{path}: not a readable instance pickle ({error})") from None
     if not isinstance(payload, dict):
-        raise ValueError(f"{path}: expected a dict with keys {KEYS}, got {type(payload).__name__}")
+        raise InputError(f"{path}: expected a dict with keys {KEYS}, got {type(payload).__name__}")
     missing = [k for k in KEYS if k not in payload]
     if missing:
-        raise ValueError(f"{path}: missing key(s) {missing}")
-    pos = np.asarray(payload["positions"], dtype=np.float64)
+        raise InputError(f"{path}: missing key(s) {missing}")
+    return payload
+
+
+def _instances(payload: dict[str, Any], path: Path, exact_fleet: bool | str) -> list[Instance]:
+    pos = numbers(payload["positions"], f"{path}: positions")
     dist = np.asarray(payload["distance_matrix"])
-    dem = np.asarray(payload["demands"])
-    cap = np.asarray(payload["capacities"]).reshape(-1)
+    float_cost = dist.dtype.kind == "f"
+    dist = numbers(dist, f"{path}: distance_matrix", low=0) if float_cost else dist
+    dem = integers(payload["demands"], f"{path}: demands", high=QUANTITY_MAX)
+    cap = integers(payload["capacities"], f"{path}: capacities", low=1, high=QUANTITY_MAX).reshape(-1)
     p = cap.shape[0]
     if pos.ndim != 3 or pos.shape[0] != p or pos.shape[2] != 2:
-        raise ValueError(f"{path}: positions has shape {pos.shape}, expected ({p}, N, 2)")
+        raise InputError(f"{path}: positions has shape {pos.shape}, expected ({p}, N, 2)")
     n = pos.shape[1]
     for key, arr, shape in (("distance_matrix", dist, (p, n, n)), ("demands", dem, (p, n))):
         if arr.shape != shape:
-            raise ValueError(f"{path}: {key} has shape {arr.shape}, expected {shape}")
-    rounded_cost = dist.dtype.kind == "f" and not np.array_equal(dist, np.rint(dist))
-    if dist.dtype.kind == "f":
-        if not np.all(np.isfinite(dist)):
-            raise ValueError(f"{path}: distance_matrix holds NaN or infinite values")
+            raise InputError(f"{path}: {key} has shape {arr.shape}, expected {shape}")
+    rounded_cost = float_cost and not np.array_equal(dist, np.rint(dist))
+    if float_cost:
         dist = np.rint(dist)
     out = []
     for i in range(p):
-        fb = fleet_budget(dem[i].astype(np.int64), int(cap[i]), exact=exact_fleet)
+        try:
+            # Checked as an instance first (demands within capacity), then given the rule's fleet budget.
+            inst = Instance(
+                name=f"{path.stem}-{i:04d}",
+                cost=dist[i],
+                demand=dem[i],
+                capacity=int(cap[i]),
+                fleet=max(n - 1, 1),
+                x=pos[i, :, 0],
+                y=pos[i, :, 1],
+            )
+        except ValueError as error:
+            raise InputError(f"{path}: instance {i}: {error}") from None
+        fb = fleet_budget(inst.demand, inst.capacity, exact=exact_fleet)
         prov = {
             "format": "earli-pickle",
             "source": path.name,
             "index": i,
-            "rebuilt_on_read": "name, fleet (olistvrp.instances.fleet rule), city, split, cost_unit, seed, lat/lng unknown",
+            "rebuilt_on_read": "name, fleet (olistvrp.instances.fleet rule), city, split, cost_unit, seed, "
+            "lat/lng unknown",
             **fb.provenance(),
         }
         if rounded_cost:
             prov["cost_rounding"] = "float distance_matrix rounded to the nearest integer"
-        try:
-            out.append(
-                Instance(
-                    name=f"{path.stem}-{i:04d}",
-                    cost=dist[i],
-                    demand=dem[i],
-                    capacity=int(cap[i]),
-                    fleet=fb.fleet,
-                    x=pos[i, :, 0],
-                    y=pos[i, :, 1],
-                    provenance=prov,
-                )
-            )
-        except ValueError as error:
-            raise ValueError(f"{path}: instance {i}: {error}") from None
+        out.append(inst.replace(fleet=fb.fleet, provenance=prov))
     return out

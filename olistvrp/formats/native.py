@@ -30,8 +30,10 @@ from typing import Any
 
 import numpy as np
 
+from olistvrp.core.errors import InputError, reading
 from olistvrp.core.instance import Instance
 from olistvrp.core.io import atomic_path, safe_file_name
+from olistvrp.core.numbers import QUANTITY_MAX, integer, integers, numbers
 
 FORMAT = "olistvrp-native"
 VERSION = 1
@@ -244,47 +246,73 @@ def write_native(
 
 def read_native_meta(path: str | Path) -> dict[str, Any]:
     """The `meta` entry of a native file (cheap: does not read the matrices)."""
-    with np.load(path, allow_pickle=False) as data:
-        return json.loads(str(data["meta"][()]))
+    with reading(path, "native instance file"), np.load(path, allow_pickle=False) as data:
+        return _meta(_entry(data, "meta", Path(path)), Path(path))
+
+
+def _meta(entry: np.ndarray, path: Path) -> dict[str, Any]:
+    try:
+        meta = json.loads(str(entry[()]))
+    except (json.JSONDecodeError, ValueError, TypeError, IndexError) as error:
+        raise InputError(f"{path}: damaged meta.npy ({error})") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        meta = meta if isinstance(meta, dict) else {}
+        raise InputError(f"{path}: not an olistvrp native file (format {meta.get('format')!r})")
+    version = integer(meta.get("version", 0), f"{path}: meta.npy version", low=0)
+    if version > VERSION:
+        raise InputError(f"{path}: written by a newer olistvrp (format version {version} > {VERSION})")
+    return meta
+
+
+_REQUIRED = (
+    "cost",
+    "demand",
+    "capacity",
+    "fleet",
+    "x",
+    "y",
+    "name",
+    "city",
+    "split",
+    "cost_unit",
+    "seed",
+    "has_seed",
+    "provenance",
+    "meta",
+)
 
 
 def _read_npz(path: Path) -> list[Instance]:
-    try:
-        data = np.load(path, allow_pickle=False)
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as error:
-        raise ValueError(f"{path}: not a readable native instance file ({error})") from None
-    with data:
-        required = {
-            "cost",
-            "demand",
-            "capacity",
-            "fleet",
-            "x",
-            "y",
-            "name",
-            "city",
-            "split",
-            "cost_unit",
-            "seed",
-            "has_seed",
-            "provenance",
-            "meta",
-        }
-        missing = required - set(data.files)
-        if missing:
-            raise ValueError(f"{path}: missing entries {sorted(e + '.npy' for e in missing)}")
-        arrays = {key: _entry(data, key, path) for key in data.files}
+    with reading(path, "native instance file"):
         try:
-            meta = json.loads(str(arrays["meta"][()]))
-        except (json.JSONDecodeError, ValueError, TypeError) as error:
-            raise ValueError(f"{path}: damaged meta.npy ({error})") from None
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-            meta = meta if isinstance(meta, dict) else {}
-            raise ValueError(f"{path}: not an olistvrp native file (format {meta.get('format')!r})")
-        if int(meta.get("version", 0)) > VERSION:
-            raise ValueError(f"{path}: written by a newer olistvrp (format version {meta['version']} > {VERSION})")
-    _check_shapes(arrays, path)
-    lat, lng = arrays.get("lat"), arrays.get("lng")
+            data = np.load(path, allow_pickle=False)
+        except (zipfile.BadZipFile, OSError, ValueError, EOFError) as error:
+            raise InputError(f"{path}: not a readable native instance file ({error})") from None
+        with data:
+            missing = set(_REQUIRED) - set(data.files)
+            if missing:
+                raise InputError(f"{path}: missing entries {sorted(e + '.npy' for e in missing)}")
+            arrays = {key: _entry(data, key, path) for key in data.files}
+            _meta(arrays["meta"], path)
+        _check_shapes(arrays, path)
+        return _instances(arrays, path)
+
+
+def _instances(arrays: dict[str, np.ndarray], path: Path) -> list[Instance]:
+    def row(index: tuple[int, ...]) -> str:
+        return f"instance row {index[0]}"
+
+    # Checked as whole entries first, so that a refusal names the entry and the row (never truncated by int()).
+    capacity = integers(arrays["capacity"], f"{path}: capacity.npy", low=1, high=QUANTITY_MAX, label=row)
+    fleet = integers(arrays["fleet"], f"{path}: fleet.npy", low=1, high=QUANTITY_MAX, label=row)
+    seed = integers(arrays["seed"], f"{path}: seed.npy", label=row)
+    if arrays["has_seed"].dtype != np.bool_:
+        raise InputError(f"{path}: entry has_seed.npy holds {arrays['has_seed'].dtype}, expected true/false values")
+    coords = {
+        key: numbers(arrays[key], f"{path}: {key}.npy", label=lambda i: f"instance row {i[0]}, node {i[1]}")
+        for key in ("x", "y", "lat", "lng")
+        if key in arrays
+    }
     out = []
     for i in range(len(arrays["name"])):
         try:
@@ -293,22 +321,29 @@ def _read_npz(path: Path) -> list[Instance]:
                     name=str(arrays["name"][i]),
                     cost=arrays["cost"][i],
                     demand=arrays["demand"][i],
-                    capacity=int(arrays["capacity"][i]),
-                    fleet=int(arrays["fleet"][i]),
-                    x=arrays["x"][i],
-                    y=arrays["y"][i],
-                    lat=None if lat is None else lat[i],
-                    lng=None if lng is None else lng[i],
+                    capacity=int(capacity[i]),
+                    fleet=int(fleet[i]),
+                    x=coords["x"][i],
+                    y=coords["y"][i],
+                    lat=coords["lat"][i] if "lat" in coords else None,
+                    lng=coords["lng"][i] if "lng" in coords else None,
                     city=str(arrays["city"][i]),
                     split=str(arrays["split"][i]),
                     cost_unit=str(arrays["cost_unit"][i]),
-                    seed=int(arrays["seed"][i]) if bool(arrays["has_seed"][i]) else None,
-                    provenance=json.loads(str(arrays["provenance"][i])),
+                    seed=int(seed[i]) if bool(arrays["has_seed"][i]) else None,
+                    provenance=_provenance(arrays["provenance"][i]),
                 ).check_fleet()
             )
         except (ValueError, TypeError) as error:  # json.JSONDecodeError is a ValueError
-            raise ValueError(f"{path}: instance row {i} ({arrays['name'][i]}): {error}") from None
+            raise InputError(f"{path}: instance row {i} ({arrays['name'][i]}): {error}") from None
     return out
+
+
+def _provenance(text: Any) -> dict[str, Any]:
+    value = json.loads(str(text))
+    if not isinstance(value, dict):
+        raise ValueError(f"provenance is a JSON {type(value).__name__}, expected an object")
+    return value
 
 
 def _entry(data: Any, key: str, path: Path) -> np.ndarray:
@@ -343,6 +378,8 @@ _SHAPES = {
 
 def _check_shapes(arrays: dict[str, np.ndarray], path: Path) -> None:
     """Entries of different lengths would load silently truncated by the row loop: refuse them."""
+    if arrays["name"].ndim != 1:
+        raise InputError(f"{path}: entry name.npy has shape {arrays['name'].shape}, expected one name per instance")
     dims = {"B": len(arrays["name"]), "N": arrays["demand"].shape[1] if arrays["demand"].ndim == 2 else -1}
     for key, expected in _SHAPES.items():
         if key in arrays:

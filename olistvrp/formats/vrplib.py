@@ -21,12 +21,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import vrplib
 
+from olistvrp.core.errors import InputError, reading
 from olistvrp.core.instance import Instance
 from olistvrp.core.io import atomic_path, safe_file_name
-from olistvrp.formats.cvrplib import read_vrplib_file
+from olistvrp.core.numbers import QUANTITY_MAX, integer, integers, numbers
+from olistvrp.formats.cvrplib import dimension, read_vrplib_file
 
 MARKER = "OLISTVRP_FORMAT"
 VERSION = 1
@@ -109,37 +110,35 @@ def _spec_json(data: dict, key: str, path: Path) -> Any:
 
 def read_vrplib(path: str | Path) -> Instance:
     path = Path(path)
-    data = read_vrplib_file(path, "VRPLIB", compute_edge_weights=False)
-    if int(data.get(MARKER.lower(), 0)) > VERSION:
-        raise ValueError(f"{path}: written by a newer olistvrp ({MARKER} {data[MARKER.lower()]})")
-    for key in ("edge_weight", "demand", "capacity", "vehicles", "node_coord"):
-        if key not in data:
-            raise ValueError(
-                f"{path}: missing {key.upper()}{'_SECTION' if key in ('edge_weight', 'demand', 'node_coord') else ''}"
-            )
-    cost = np.asarray(data["edge_weight"])
-    n = int(data.get("dimension", len(cost)))
-    if cost.shape != (n, n):
-        raise ValueError(f"{path}: EDGE_WEIGHT_SECTION has shape {cost.shape}, DIMENSION says {n}")
-    coords = np.asarray(data["node_coord"], dtype=np.float64)
-    latlng = data.get("olistvrp_latlng")
-    latlng = None if latlng is None else np.asarray(latlng, dtype=np.float64)
-    try:
-        return Instance(
-            name=str(_spec_json(data, "olistvrp_name", path)),
-            cost=cost,
-            demand=np.asarray(data["demand"]),
-            capacity=int(data["capacity"]),
-            fleet=int(data["vehicles"]),
-            x=coords[:, 0],
-            y=coords[:, 1],
-            lat=None if latlng is None else latlng[:, 0],
-            lng=None if latlng is None else latlng[:, 1],
-            city=str(_spec_json(data, "olistvrp_city", path)),
-            split=str(_spec_json(data, "olistvrp_split", path)),
-            cost_unit=str(_spec_json(data, "olistvrp_cost_unit", path)),
-            seed=_spec_json(data, "olistvrp_seed", path),
-            provenance=_spec_json(data, "olistvrp_provenance", path),
-        ).check_fleet()
-    except (ValueError, IndexError) as error:
-        raise ValueError(f"{path}: {error}") from None
+    with reading(path, "VRPLIB file"):
+        data = read_vrplib_file(path, "VRPLIB", compute_edge_weights=False)
+        if integer(data.get(MARKER.lower(), 0), f"{path}: {MARKER}", low=0) > VERSION:
+            raise InputError(f"{path}: written by a newer olistvrp ({MARKER} {data[MARKER.lower()]})")
+        for key in ("edge_weight", "demand", "capacity", "vehicles", "node_coord"):
+            if key not in data:
+                section = "_SECTION" if key in ("edge_weight", "demand", "node_coord") else ""
+                raise InputError(f"{path}: missing {key.upper()}{section}")
+        dimension(path, data)
+        coords = numbers(data["node_coord"], f"{path}: NODE_COORD_SECTION")
+        latlng = data.get("olistvrp_latlng")
+        latlng = None if latlng is None else numbers(latlng, f"{path}: OLISTVRP_LATLNG_SECTION")
+        seed = _spec_json(data, "olistvrp_seed", path)
+        try:
+            return Instance(
+                name=str(_spec_json(data, "olistvrp_name", path)),
+                cost=integers(data["edge_weight"], f"{path}: EDGE_WEIGHT_SECTION", low=0, high=QUANTITY_MAX),
+                demand=integers(data["demand"], f"{path}: DEMAND_SECTION", high=QUANTITY_MAX),
+                capacity=integer(data["capacity"], f"{path}: CAPACITY", low=1, high=QUANTITY_MAX),
+                fleet=integer(data["vehicles"], f"{path}: VEHICLES", low=1, high=QUANTITY_MAX),
+                x=coords[:, 0],
+                y=coords[:, 1],
+                lat=None if latlng is None else latlng[:, 0],
+                lng=None if latlng is None else latlng[:, 1],
+                city=str(_spec_json(data, "olistvrp_city", path)),
+                split=str(_spec_json(data, "olistvrp_split", path)),
+                cost_unit=str(_spec_json(data, "olistvrp_cost_unit", path)),
+                seed=None if seed is None else integer(seed, f"{path}: OLISTVRP_SEED"),
+                provenance=_spec_json(data, "olistvrp_provenance", path),
+            ).check_fleet()
+        except (ValueError, IndexError) as error:
+            raise InputError(f"{path}: {error}") from None

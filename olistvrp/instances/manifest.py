@@ -12,10 +12,12 @@ manifest reads the same on every machine.
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 from typing import Any
 
+from olistvrp.core.errors import InputError, reading
 from olistvrp.core.io import write_json_atomic
 from olistvrp.core.version import __version__
 
@@ -26,14 +28,33 @@ def read_manifest(folder: str | Path) -> dict[str, Any]:
     path = Path(folder) / MANIFEST
     if not path.exists():
         return {}
-    try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as error:
-        raise ValueError(f"{path}: not valid JSON ({error})") from None
+    with reading(path, "manifest"):
+        try:
+            manifest = json.loads(path.read_text())
+        except json.JSONDecodeError as error:
+            raise InputError(f"{path}: not valid JSON ({error})") from None
+        if not isinstance(manifest, dict):
+            raise InputError(f"{path}: the top level is a JSON {type(manifest).__name__}, expected an object")
+        return manifest
+
+
+def non_finite(value: Any, where: str = "") -> str | None:
+    """Where in `value` (keys joined by dots) a NaN or an infinity lies, or None: JSON holds neither."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return f"{where or 'the value'} = {value}"
+    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, (list, tuple)) else ()
+    for key, item in items:
+        found = non_finite(item, f"{where}.{key}" if where else str(key))
+        if found:
+            return found
+    return None
 
 
 def update_manifest(folder: str | Path, section: str, payload: dict[str, Any]) -> dict[str, Any]:
-    """Replace one stage's section, keep the others, write atomically."""
+    """Replace one stage's section, keep the others, write atomically (a NaN or infinity is refused)."""
+    found = non_finite(payload)
+    if found:
+        raise InputError(f"{Path(folder) / MANIFEST}: section {section!r}: {found} is not a finite number; not written")
     manifest = read_manifest(folder)
     manifest["package_version"] = __version__
     manifest[section] = payload

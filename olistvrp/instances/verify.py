@@ -1,11 +1,19 @@
 """Check a built dataset folder against its manifest: every listed file present with
-the recorded size and sha256, and no unlisted file that a loader would read."""
+the recorded size and sha256, and no unlisted file that a loader would read.
+
+A manifest is input like any other: an entry is a plain relative path inside the folder (no `..`, no
+absolute path, no backslash or control character, no link to outside), else it is a problem and its
+target is not read, whatever hash it claims."""
 
 from __future__ import annotations
 
+import os
+import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from olistvrp.core.errors import InputError
 from olistvrp.core.io import sha256_file
 from olistvrp.instances.manifest import MANIFEST, read_manifest
 
@@ -22,11 +30,46 @@ class Verdict:
         return not self.problems
 
 
-def listed_files(manifest: dict) -> dict[str, dict]:
+def listed_files(manifest: dict, where: str = MANIFEST) -> dict[str, dict]:
     """Every file the manifest vouches for: the build's files and the reference results'."""
-    files = dict((manifest.get("dataset") or {}).get("files", {}))
-    files.update((manifest.get("best_known") or {}).get("files", {}))
+    files: dict[str, dict] = {}
+    for section in ("dataset", "best_known"):
+        part = manifest.get(section) or {}
+        if not isinstance(part, Mapping):
+            raise InputError(f"{where}: section {section!r} is a JSON {type(part).__name__}, expected an object")
+        entries = part.get("files", {})
+        if not isinstance(entries, Mapping):
+            raise InputError(
+                f"{where}: {section}.files is a JSON {type(entries).__name__}, expected an object of "
+                '"name": {"sha256": ..., "bytes": ...}'
+            )
+        for name, entry in entries.items():
+            if not isinstance(entry, Mapping):
+                raise InputError(
+                    f"{where}: {section}.files[{name!r}] is a JSON {type(entry).__name__}, expected an object "
+                    'with "sha256" and "bytes"'
+                )
+            files[name] = dict(entry)
     return files
+
+
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+
+
+def outside(name: str, folder: Path) -> str | None:
+    """Why the manifest entry `name` does not name a file inside `folder` (None when it does)."""
+    if not name or _CONTROL.search(name):
+        return "not a plain file name (empty or with a control character)"
+    if "\\" in name:
+        return "a backslash in the name (entries are POSIX paths)"
+    if name.startswith("/") or os.path.isabs(name) or re.match(r"[A-Za-z]:", name):
+        return "an absolute path: entries are relative to the dataset folder"
+    if any(part in ("", ".", "..") for part in name.split("/")):
+        return "leaves the dataset folder or is not a plain path ('..', '.' or an empty part)"
+    root = os.path.realpath(folder)
+    if os.path.commonpath([root, os.path.realpath(folder / name)]) != root:
+        return "a link to outside the dataset folder"
+    return None
 
 
 def verify_dataset(folder: str | Path) -> Verdict:
@@ -37,16 +80,19 @@ def verify_dataset(folder: str | Path) -> Verdict:
         raise FileNotFoundError(f"{folder / MANIFEST}: missing; is {folder} a dataset built by `olistvrp build`?")
     manifest = read_manifest(folder)
     section = manifest.get("dataset")
-    if not section or "files" not in section:
-        raise ValueError(
+    if not isinstance(section, Mapping) or "files" not in section:
+        raise InputError(
             f"{folder / MANIFEST}: no 'dataset' section listing the files; rebuild with "
             "`olistvrp build` (it writes the section at the end)"
         )
-    files = listed_files(manifest)
+    files = listed_files(manifest, str(folder / MANIFEST))
     problems = []
     for name, entry in sorted(files.items()):
         path = folder / name
-        if not path.is_file():
+        escape = outside(name, folder)
+        if escape:
+            problems.append(f"{name!r}: {escape}; not read")
+        elif not path.is_file():
             problems.append(f"{name}: missing")
         elif path.stat().st_size != entry.get("bytes"):
             problems.append(f"{name}: {path.stat().st_size} bytes, the manifest says {entry.get('bytes')}")

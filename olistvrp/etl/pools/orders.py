@@ -124,10 +124,10 @@ def order_demands(
     else:
         keep = has_items
     order_volume = order_volume[keep]
-    demand = np.ceil(order_volume).astype(np.int64)
-    clipped_high = int((demand > clip_ml).sum())
-    raised = int((demand < 1).sum())
-    demand = np.clip(demand, 1, clip_ml)
+    # Clipped as floats, then cast: a huge volume (sides of 3,000,000 cm) must not wrap around int64 first.
+    clipped_high = int((order_volume > clip_ml).sum())
+    raised = int((order_volume <= 0).sum())
+    demand = np.clip(np.ceil(order_volume), 1, clip_ml).astype(np.int64)
     stats = DemandStats(int(unknown.sum()), item_median, n_without, order_median, clipped_high, raised)
     frame = pd.DataFrame({"order_id": orders["order_id"].to_numpy()[keep], "demand": demand})
     return frame, stats

@@ -1,6 +1,6 @@
 """Bring-your-own orders: a user's orders and depots files -> the pools of a dataset.
 
-Orders: `order_id, lat, lng, demand` (demand in mL, whole and positive),
+Orders: `order_id, lat, lng, demand` (demand in mL, whole, 1 to 2**40),
 `date` optional. Depots: `depot_id, lat, lng`. Either as .csv (.csv.gz) or
 .parquet. Both files are validated with the Kaggle tables' column checks
 (olistvrp.etl.raw): a missing or malformed column raises RawTableError naming the
@@ -25,6 +25,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from olistvrp.core.io import sha256_file
+from olistvrp.core.numbers import QUANTITY_MAX, bad_integers
 from olistvrp.core.version import __version__
 from olistvrp.etl.cities import METRES_PER_DEG_LAT, METRES_PER_DEG_LNG_EQUATOR, City
 from olistvrp.etl.pools.orders import (
@@ -36,7 +37,15 @@ from olistvrp.etl.pools.orders import (
     split_cuts,
     write_pool_files,
 )
-from olistvrp.etl.raw import RawTableError, TableSource, TableSpec, read_csv_text, table_error, validate_table
+from olistvrp.etl.raw import (
+    LineNumbers,
+    RawTableError,
+    TableSource,
+    TableSpec,
+    read_csv_text,
+    table_error,
+    validate_table,
+)
 from olistvrp.etl.splits import DEFAULT_FRACTIONS, SPLITS
 from olistvrp.instances.manifest import update_manifest
 
@@ -73,8 +82,20 @@ def _read_text_table(path: Path, spec: TableSpec) -> pa.Table:
                 column=missing[0],
             )
         use = [c for c in (*spec.required, *spec.optional) if c in table.column_names]
-        return pa.table({c: table[c].cast(pa.string()) for c in use})
+        if table.num_rows == 0:
+            raise RawTableError(path.name, "holds no data rows")
+        return pa.table({c: _as_text(table[c], path, c) for c in use})
     return read_csv_text(TableSource(path.name, path), spec)
+
+
+def _as_text(column: pa.ChunkedArray, path: Path, name: str) -> pa.ChunkedArray:
+    """One parquet column as text for the shared checks; a list, struct or map column is refused by name."""
+    if pa.types.is_nested(column.type):
+        raise RawTableError(path.name, f"holds {column.type} values, expected one value per row", column=name)
+    try:
+        return column.cast(pa.string())
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError) as error:
+        raise RawTableError(path.name, f"{column.type} values cannot be read ({error})", column=name) from None
 
 
 def read_user_table(path: str | Path, spec: TableSpec) -> pd.DataFrame:
@@ -84,22 +105,30 @@ def read_user_table(path: str | Path, spec: TableSpec) -> pd.DataFrame:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such file (--{spec.stem})")
     text = _read_text_table(path, spec)
-    frame = validate_table(text, spec, path.name)
+    lines = None if path.suffix == ".parquet" else LineNumbers(TableSource(path.name, path))
+    frame = validate_table(text, spec, path.name, lines)
     for column, limit in (("lat", 90), ("lng", 180)):
         bad = np.abs(frame[column].to_numpy()) > limit
         if bad.any():
-            raise table_error(path.name, column, f"value(s) outside [-{limit}, {limit}]", text[column], bad)
+            raise table_error(path.name, column, f"value(s) outside [-{limit}, {limit}]", text[column], bad, lines)
     if "demand" in frame:
+        # Exact and in range before the cast: 1e30 would become INT64_MIN, 2.5 would become 2.
         demand = frame["demand"].to_numpy()
-        bad = (demand <= 0) | (demand != np.round(demand))
+        bad = bad_integers(demand, low=1, high=QUANTITY_MAX)
         if bad.any():
-            raise table_error(path.name, "demand", "value(s) are not positive whole millilitres", text["demand"], bad)
+            what = "value(s) are not positive whole millilitres"
+            raise table_error(path.name, "demand", what, text["demand"], bad, lines)
         frame["demand"] = demand.astype(np.int64)
     if "date" in frame:
         missing = frame["date"].isna().to_numpy()
         if missing.any() and not missing.all():
             raise table_error(
-                path.name, "date", "empty date(s) where other orders have one (give all or none)", text["date"], missing
+                path.name,
+                "date",
+                "empty date(s) where other orders have one (give all or none)",
+                text["date"],
+                missing,
+                lines,
             )
         if missing.all():
             frame = frame.drop(columns="date")
