@@ -8,13 +8,16 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import signal
 import sys
+import threading
+from collections.abc import Callable
 
 from olistvrp.cli import _compat, _help
+from olistvrp.core.errors import INPUT_FAILURES, describe
 from olistvrp.core.version import __version__
 
 
-from olistvrp.core.errors import INPUT_FAILURES, describe
 class CommandError(Exception):
     """A user-facing failure: printed without a traceback, exit status 2."""
 
@@ -90,21 +93,46 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 1
+    restore = _on_sigterm_interrupt()
     try:
         result = args.func(args)
     except (CommandError, FileNotFoundError) as error:
         print(f"olistvrp {args.command}: error: {_one_line(error)}", file=sys.stderr)
         return 2
-    except OSError as error:  # a file that is a folder, not writable, a full disk: the cause and the path
-        print(f"olistvrp {args.command}: error: {_os_error(error)}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
     except INPUT_FAILURES as error:  # input that cannot be used, however the reader that found out said so
         print(f"olistvrp {args.command}: error: {describe(error)}", file=sys.stderr)
         return 2
-        print(f"olistvrp {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except OSError as error:  # a file that is a folder, not writable, a full disk: the cause and the path
+        print(f"olistvrp {args.command}: error: {_os_error(error)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt as stop:  # what was stored is kept; a rerun resumes
+        terminated = isinstance(stop, Terminated)
+        print(f"olistvrp {args.command}: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
+        return 143 if terminated else 130
+    finally:
+        restore()
     return int(result or 0)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (what `timeout`, systemd and `Popen.terminate()` send), raised where the command is, like Ctrl-C."""
+
+
+def _on_sigterm_interrupt() -> Callable[[], None]:
+    """Turn SIGTERM into `Terminated` while a command runs, so it stops its workers and servers and keeps
+    what it stored, as on Ctrl-C (the default would end the process at once and orphan them). A second
+    SIGTERM during that clean-up is ignored. Returns what puts the previous handler back."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None  # signal handlers can only be set from the main thread
+    raised = []
+
+    def handler(signum: int, frame: object) -> None:
+        if not raised:
+            raised.append(signum)
+            raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    return lambda: signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":
