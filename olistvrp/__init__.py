@@ -36,9 +36,10 @@ _HOMES = {
         "TrainResult",
     ),
     "olistvrp.core.instance": ("Instance", "Solution", "check_solution", "solution_cost"),
-    "olistvrp.core.registry": ("RegistryError", "SolverFacts", "Unavailable", "UnknownName"),
+    "olistvrp.core.registry": ("RegistryError", "Unavailable", "UnknownName"),
     "olistvrp.initializers": ("InitResult", "make_result", "register_initializer"),
     "olistvrp.solvers": ("SolveResult", "SolverRun", "register_solver"),
+    "olistvrp.solvers.facts": ("SolverFacts",),
 }
 _HOME_OF = {name: module for module, names in _HOMES.items() for name in names}
 
@@ -102,6 +103,7 @@ if TYPE_CHECKING:  # what static checkers and IDEs see
         solve,
     )
     from olistvrp.core.instance import Instance, Solution, check_solution, solution_cost
-    from olistvrp.core.registry import RegistryError, SolverFacts, Unavailable, UnknownName
+    from olistvrp.core.registry import RegistryError, Unavailable, UnknownName
     from olistvrp.initializers import InitResult, make_result, register_initializer
     from olistvrp.solvers import SolveResult, SolverRun, register_solver
+    from olistvrp.solvers.facts import SolverFacts

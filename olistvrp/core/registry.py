@@ -5,8 +5,9 @@ registered at run time), imported on first use, so a missing optional
 library makes only that name unavailable, with the reason. Both kinds raise
 the same errors with the same messages and report availability the same way
 (`status()`: name -> None if usable here, else why not). Each entry carries
-its facts (for solvers: `SolverFacts`), so what the harness needs to know
-about a solver sits in one place.
+its facts (`olistvrp.solvers.facts.SolverFacts`,
+`olistvrp.initializers.registry.InitializerFacts`), declared by the kind that
+owns them, so what the harness needs to know about a name sits in one place.
 
 Plugins add entries in three ways: `Registry.register` (through
 `olistvrp.register_initializer` / `olistvrp.register_solver`), packages that
@@ -32,6 +33,40 @@ from typing import Any
 ALL = "all"
 
 
+def names_or_all(value: str | Sequence[str], kind: str = "name") -> tuple[str, ...] | str:
+    """The one reading of a list of names: ``"all"``, or the names, given as one comma-separated string or a sequence.
+
+    Parameters
+    ----------
+    value
+        ``"all"``, ``"a,b"`` or ``("a", "b")``; spaces around names are dropped.
+    kind
+        What the names are (``"solver"``), for the message.
+
+    Returns
+    -------
+    tuple of str or str
+        ``"all"``, or the names in the given order.
+
+    Raises
+    ------
+    ValueError
+        When no name is given, a name is repeated, or "all" is mixed with names.
+    """
+    parts = value.split(",") if isinstance(value, str) else [str(v) for v in value]
+    names = tuple(p.strip() for p in parts if p.strip())
+    if names == (ALL,):
+        return ALL
+    if not names:
+        raise ValueError(f"no {kind} named (give names separated by commas, or {ALL})")
+    if ALL in names:
+        raise ValueError(f"{ALL!r} stands alone, not among other {kind} names: {', '.join(names)}")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ValueError(f"{kind} named twice: {', '.join(repeated)}")
+    return names
+
+
 class RegistryError(ValueError):
     """A name that cannot be used: unknown, unavailable here, or registered twice."""
 
@@ -45,45 +80,6 @@ class UnknownName(RegistryError, KeyError):
 
 class Unavailable(RegistryError):
     """A registered entry that cannot be used here (its import failed, or its module says why not)."""
-
-
-@dataclass(frozen=True)
-class SolverFacts:
-    """What the harness needs to know about a solver, declared with its entry.
-
-    `answers_budgets`: one run's anytime trace answers shorter budgets as
-    separate runs would (measured by `olistvrp bench traces`; docs/solvers.md).
-    `complete_pipeline`: the solver brings its own start, so it runs with
-    initializer "none" only.
-    `start_use`: what the solver does with the starts it is given: "best"
-    (one warm start, the best given; PyVRP, OR-Tools) or "population" (every
-    start joins a population the solver improves itself; HGS). Initializers
-    that fit their output to the solver read it (`InitializerFacts`).
-    """
-
-    answers_budgets: bool = False
-    complete_pipeline: bool = False
-    start_use: str = "best"
-
-    def __post_init__(self) -> None:
-        if self.start_use not in START_USES:
-            raise RegistryError(f"start_use must be one of {', '.join(START_USES)}, got {self.start_use!r}")
-
-
-START_USES = ("best", "population")
-
-
-@dataclass(frozen=True)
-class InitializerFacts:
-    """What the harness needs to know about an initializer.
-
-    `fits_solver`: the initializer takes a `start_use` keyword (the solver's
-    `SolverFacts.start_use`) and fits its output to it (e.g. how many starts,
-    and whether to polish them), so the harness runs it once per start use
-    instead of once for all solvers.
-    """
-
-    fits_solver: bool = False
 
 
 @dataclass(frozen=True)
@@ -282,12 +278,13 @@ class Registry(MutableMapping[str, str]):
         return tuple(usable), skipped
 
     def parse_names(self, text: str) -> tuple[str, ...]:
-        """`"a,b"` -> ("a", "b"): each name registered and usable, none named twice."""
-        names = tuple(part.strip() for part in text.split(",") if part.strip())
-        if not names:
-            raise RegistryError(f"no {self.kind} named; choose from {', '.join(self)}")
-        if len(set(names)) != len(names):
-            raise RegistryError(f"{self.kind} named twice in {text!r}")
+        """`"a,b"` -> ("a", "b"): each name registered and usable, none named twice ("all" is not a name here)."""
+        try:
+            names = names_or_all(text, self.kind)
+        except ValueError as error:
+            raise RegistryError(f"{error}; choose from {', '.join(self)}") from None
+        if names == ALL:
+            raise RegistryError(f"name the {self.kind}s one by one; choose from {', '.join(self)}")
         for name in names:
             self.load(name)
         return names

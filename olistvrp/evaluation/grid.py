@@ -1,12 +1,16 @@
 """The run grid: instance x solver x initializer x budget x seed.
 
 Policies (docs/evaluation.md):
-- An initializer runs once per (instance, initializer, seed) and its wall
-  time (gating fallback included) is charged against every budget: the
-  solver gets budget - init time (the paper's accounting).
+- An initializer runs once per (instance, initializer, seed), through
+  `olistvrp.initializers.run.make_starts` (verified, fleet-gated, timed by
+  the harness); that measured time is charged against every budget
+  (`olistvrp.core.budget`): the solver gets budget - init time.
 - Where `solver_answers_budgets(name)` is true, one run at the largest
   budget answers the smaller ones from its anytime trace (rows marked
-  `trace_derived`); otherwise one run per budget.
+  `trace_derived`, carrying that run's verification); otherwise one run
+  per budget.
+- Rows are `olistvrp.evaluation.rows.ResultRow`s; a run that did not
+  finish gives rows with `failed` set, which a rerun retries.
 - A solver registered as a complete pipeline (`deepaco`: it brings its
   own start) runs with initializer "none" only.
 - Plugin modules (`GridConfig.plugins`) are imported in the driver and in
@@ -19,23 +23,24 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from olistvrp.core.instance import Instance, Solution, check_solution
+from olistvrp.core import budget
+from olistvrp.core.instance import Instance, Solution
 from olistvrp.core.machine import machine_facts
-from olistvrp.core.version import __version__
 from olistvrp.evaluation.backends import JobFailed
+from olistvrp.evaluation.rows import ResultRow, versions
+from olistvrp.initializers.registry import NO_INIT
 from olistvrp.instances.card import dataset_key
 
-NO_INIT = "none"
+if TYPE_CHECKING:
+    from olistvrp.solvers.base import SolveResult
+
 INIT_JOB = "olistvrp.evaluation.grid:run_init_job"
 SOLVE_JOB = "olistvrp.evaluation.grid:run_solve_job"
 
@@ -65,20 +70,16 @@ def instance_geometry(instance: Instance) -> dict[str, Any]:
     return geo
 
 
-def versions(solver_version: str | None = None) -> str:
-    record = {"olistvrp": __version__, "python": platform.python_version(), "numpy": np.__version__}
-    if solver_version:
-        record["solver"] = solver_version
-    return json.dumps(record, sort_keys=True)
-
-
 # -- jobs and their outcomes (picklable: they cross process boundaries) -----------------
 
 
 @dataclass(frozen=True)
 class InitOutcome:
     """What one initializer job gave: the gated starts, the seconds charged to every budget, and what
-    the rows record. With `error` the initializer gave nothing: every row of its start says why."""
+    the rows record. With `error` the initializer gave nothing: every row of its start says why.
+
+    `wall_s` is the time the harness measured (`olistvrp.initializers.run`); `reported_s` the
+    initializer's own figure (None: a journal written before it was recorded)."""
 
     routes: tuple[tuple[tuple[int, ...], ...], ...] = ()
     wall_s: float = 0.0
@@ -89,6 +90,7 @@ class InitOutcome:
     checkpoint_sha256: str | None = None
     profile: str | None = None  # JSON: how the start was fitted to the solver (initializers that fit it)
     error: str | None = None
+    reported_s: float | None = None
     call_s: float = 0.0
     call_cpu_s: float = 0.0
     job_s: float = 0.0
@@ -147,13 +149,14 @@ class SolveJob:
     plugins: tuple[str, ...] = ()
     init_id: str | None = None  # the InitJob whose candidates this run starts from
     init: InitOutcome | None = None
+    command: str | None = None  # what the rows record as the command that ran the grid
 
 
 @dataclass(frozen=True)
 class SolveOutcome:
     """The rows one solver run answers, and where its time went."""
 
-    rows: tuple[dict[str, Any], ...]
+    rows: tuple[ResultRow, ...]
     call_s: float
     call_cpu_s: float
     wall_s: float
@@ -165,39 +168,31 @@ class SolveOutcome:
 
 
 def run_init_job(job: InitJob) -> InitOutcome:
-    """Run one initializer on one instance, then the fleet gating rule, once, here.
-
-    Initializers return their raw candidates; the outcome records how many
-    there were and how many kept within the fleet before gating, the gated
-    starts, the one fallback message, and the model checkpoint (earli)."""
+    """Run one initializer on one instance through `olistvrp.initializers.run.make_starts` (call,
+    verify, gate, time), once, here. The outcome records how many raw candidates there were and how
+    many kept within the fleet before gating, the gated starts, the one fallback message, the
+    measured and the reported seconds, and the model checkpoint (earli)."""
     from olistvrp.core.registry import load_plugins
-    from olistvrp.initializers import get_initializer, verify_result
+    from olistvrp.initializers.run import InitializerFailed, make_starts
 
     load_plugins(job.plugins)
     start, cpu_start = time.perf_counter(), time.process_time()
-    instance, name = job.instance, job.initializer
     t0, c0 = time.perf_counter(), time.process_time()
     try:
-        raw = get_initializer(name)(instance, job.n_solutions, job.seed, job.time_cap_s, **dict(job.options))
-        verify_result(instance, raw)
-        result = raw
-        # `random` means the solver's own start: nothing to gate, no nn fallback.
-        if not (name == "random" and not raw.solutions):
-            from olistvrp.initializers.gating import gate
-
-            result = gate(instance, raw)
+        made = make_starts(job.instance, job.initializer, job.n_solutions, job.seed, job.time_cap_s, job.options)
         outcome = InitOutcome(
-            routes=tuple(s.routes for s in result.solutions),
-            wall_s=float(result.wall_s),
-            fallback=result.fallback,
-            n_candidates=raw.n_solutions,
-            candidates_meet_fleet=int(sum(raw.meets_fleet)),
-            checkpoint=raw.extra.get("checkpoint_name"),
-            checkpoint_sha256=raw.extra.get("checkpoint_sha256"),
-            profile=_profile(raw.extra.get("start_profile")),
+            routes=tuple(s.routes for s in made.solutions),
+            wall_s=made.init_s,
+            reported_s=made.reported_s,
+            fallback=made.fallback,
+            n_candidates=made.n_candidates,
+            candidates_meet_fleet=made.candidates_meet_fleet,
+            checkpoint=made.extra.get("checkpoint_name"),
+            checkpoint_sha256=made.extra.get("checkpoint_sha256"),
+            profile=_profile(made.extra.get("start_profile")),
         )
-    except Exception as error:  # recorded on every row of this start; the solver is not run
-        outcome = InitOutcome(error=f"initializer {name!r} failed: {type(error).__name__}: {error}")
+    except InitializerFailed as error:  # recorded on every row of this start; the solver is not run
+        outcome = InitOutcome(error=str(error))
     return replace(
         outcome,
         call_s=time.perf_counter() - t0,
@@ -223,32 +218,13 @@ def _span(start_perf: float) -> tuple[int, float, float]:
     return (os.getpid(), end - (time.perf_counter() - start_perf), end)
 
 
-def trace_answer(trace: Sequence[Sequence[float]], limit_s: float) -> float | None:
-    """Best feasible cost the run had reached `limit_s` seconds into the budget (None if none yet)."""
-    best = None
-    for elapsed, cost in trace:
-        if elapsed <= limit_s + 1e-9 and (best is None or cost < best):
-            best = cost
-    return best
-
-
 def _init_columns(init: InitOutcome | None, instance: Instance, starts: Sequence[Solution]) -> dict[str, Any]:
     if init is None:
-        return {
-            "init_s": 0.0,
-            "init_n_solutions": 0,
-            "init_meets_fleet": 0,
-            "init_best_cost": None,
-            "init_best_routes": None,
-            "fallback": None,
-            "init_n_candidates": 0,
-            "init_checkpoint": None,
-            "init_checkpoint_sha256": None,
-            "init_profile": None,
-        }
+        return {}
     best_cost, best = min(((s.cost(instance), s) for s in starts), key=lambda cs: cs[0], default=(None, None))
     return {
         "init_s": float(init.wall_s),
+        "init_reported_s": None if init.reported_s is None else float(init.reported_s),
         "init_n_solutions": len(starts),
         "init_meets_fleet": int(init.candidates_meet_fleet),
         "init_best_cost": best_cost,
@@ -261,40 +237,25 @@ def _init_columns(init: InitOutcome | None, instance: Instance, starts: Sequence
     }
 
 
-def _blank_rows(
-    job: SolveJob, instance: Instance, budgets: Sequence[float], starts: Sequence[Solution]
-) -> list[dict[str, Any]]:
-    """One row per budget; the start's columns are computed once for all of them."""
-    init_columns = _init_columns(job.init, instance, starts)
-    return [_blank_row(job, instance, budget, init_columns) for budget in budgets]
+def _blank_rows(job: SolveJob, budgets: Sequence[float], starts: Sequence[Solution]) -> list[ResultRow]:
+    """One row per budget, nothing answered yet; the start's columns are computed once for all of them."""
+    shared = {
+        **instance_columns(job.dataset, job.instance),
+        **_init_columns(job.init, job.instance, starts),
+        "solver": job.solver,
+        "initializer": job.initializer,
+        "seed": int(job.seed),
+        "tags": job.tags,
+        "run_budget_s": float(max(job.budgets)),
+        "versions": versions(),
+        "command": job.command,
+    }
+    return [ResultRow(budget_s=float(budget), **shared) for budget in budgets]
 
 
-def _blank_row(job: SolveJob, instance: Instance, budget: float, init_columns: Mapping[str, Any]) -> dict[str, Any]:
-    row = instance_columns(job.dataset, instance)
-    row.update(
-        solver=job.solver,
-        initializer=job.initializer,
-        budget_s=float(budget),
-        seed=int(job.seed),
-        tags=job.tags,
-        cost=None,
-        feasible=False,
-        n_routes=None,
-        verified=False,
-        trace_derived=False,
-        run_budget_s=float(max(job.budgets)),
-        errors="[]",
-        notes="[]",
-        routes=None,
-        trace="[]",
-        solver_s=0.0,
-        over_budget=False,
-        wall_s=0.0,
-        solver_version=None,
-        versions=versions(),
-    )
-    row.update(init_columns)
-    return row
+def _failed(rows: Sequence[ResultRow], message: str) -> list[ResultRow]:
+    """The rows of a run that did not finish: kept with the reason, retried by the next run."""
+    return [replace(row, errors=json.dumps([message]), failed=True) for row in rows]
 
 
 def run_solve_job(job: SolveJob) -> SolveOutcome:
@@ -304,110 +265,90 @@ def run_solve_job(job: SolveJob) -> SolveOutcome:
 
     load_plugins(job.plugins)
     start, cpu_start = time.perf_counter(), time.process_time()
-    instance = job.instance
     budgets = sorted(float(b) for b in job.budgets)
-    run_budget = budgets[-1]
     init = job.init
-    init_s = float(init.wall_s) if init else 0.0
     initial = init.starts() if init else ()
-    rows = _blank_rows(job, instance, budgets, initial)
+    rows = _blank_rows(job, budgets, initial)
+    call_s = call_cpu_s = 0.0
     if init and init.error:
-        for row in rows:
-            row["errors"] = json.dumps([init.error])
-        return SolveOutcome(
-            tuple(rows), 0.0, 0.0, time.perf_counter() - start, time.process_time() - cpu_start, _span(start)
-        )
-    result = None
-    error = None
-    t0, c0 = time.perf_counter(), time.process_time()
-    try:
-        # solve() charges init_s itself and answers from the best start when no time is left.
-        result = solve(
-            instance, job.solver, run_budget, initial_solutions=initial, seed=int(job.seed), init_time_s=init_s
-        )
-    except Exception as exc:  # one failed run is a row with its error, not a dead grid
-        error = f"solver {job.solver!r} raised {type(exc).__name__}: {exc}"
-    call_s, call_cpu_s = time.perf_counter() - t0, time.process_time() - c0
-    for row, budget in zip(rows, budgets, strict=False):
-        if error is not None:
-            row["errors"] = json.dumps([error])
-        elif budget == run_budget:
-            _answer_from_result(row, result)
-        elif init_s >= budget:
-            _answer_from_start(row, instance, initial, init_s, budget)
+        rows = _failed(rows, init.error)
+    else:
+        t0, c0 = time.perf_counter(), time.process_time()
+        try:
+            # solve() charges the init time itself and answers from the best start when no time is left.
+            result = solve(
+                job.instance,
+                job.solver,
+                budgets[-1],
+                initial_solutions=initial,
+                seed=int(job.seed),
+                init_time_s=float(init.wall_s) if init else 0.0,
+            )
+        except Exception as exc:  # one failed run is a row with its error, not a dead grid
+            rows = _failed(rows, f"solver {job.solver!r} raised {type(exc).__name__}: {exc}")
         else:
-            _answer_from_trace(row, result, budget, init_s)
+            rows = [_answer(row, job.instance, result, initial) for row in rows]
+        call_s, call_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     wall = time.perf_counter() - start
-    for row in rows:
-        row["wall_s"] = wall
+    rows = [replace(row, wall_s=wall) for row in rows]
     return SolveOutcome(tuple(rows), call_s, call_cpu_s, wall, time.process_time() - cpu_start, _span(start))
 
 
-def _answer_from_result(row: dict, result: Any) -> None:
-    routes = [list(r) for r in result.solution.routes] if result.solution is not None else None
-    row.update(
-        cost=int(result.cost) if routes else None,
-        feasible=bool(result.feasible),
-        n_routes=int(result.n_routes) if routes else None,
-        verified=bool(result.verified),
-        errors=json.dumps([str(e) for e in result.errors]),
-        notes=json.dumps([str(n) for n in result.notes]),
-        routes=json.dumps(routes) if routes is not None else None,
-        trace=json.dumps([[float(t), int(c)] for t, c in result.trace]),
-        solver_s=float(result.solver_s),
-        solver_version=str(result.solver_version),
-        versions=versions(str(result.solver_version)),
-        over_budget=bool(result.extra.get("over_budget", False)),
-    )
-
-
-def _answer_from_trace(row: dict, result: Any, budget: float, init_s: float) -> None:
-    """A shorter budget answered by the longer run's trace (times count from the budget's start)."""
-    best = trace_answer(result.trace, budget)
-    row.update(
-        cost=int(best) if best is not None else None,
-        feasible=best is not None,
-        # Trace entries are the solver's best-feasible costs: no routes here to re-check.
-        verified=False,
+def _answer(row: ResultRow, instance: Instance, result: SolveResult, starts: Sequence[Solution]) -> ResultRow:
+    """The row of one budget, answered by the run itself, by the best start (the initializer used the
+    budget up), or by the run's trace (a shorter budget)."""
+    solved = {"solver_version": str(result.solver_version), "versions": versions(str(result.solver_version))}
+    if row.budget_s == result.budget_s:
+        routes = [list(r) for r in result.solution.routes] if result.solution is not None else None
+        return replace(
+            row,
+            **solved,
+            cost=None if result.cost is None else int(result.cost),  # None: routes outside the matrix
+            feasible=bool(result.feasible),
+            n_routes=int(result.n_routes) if routes else None,
+            verified=bool(result.verified),
+            errors=json.dumps([str(e) for e in result.errors]),
+            notes=json.dumps([str(n) for n in result.notes]),
+            routes=json.dumps(routes) if routes is not None else None,
+            trace=json.dumps([[float(t), int(c)] for t, c in result.trace]),
+            solver_s=float(result.solver_s),
+            over_budget=bool(result.extra.get("over_budget", False)),
+        )
+    if result.init_s >= row.budget_s:
+        answer = budget.answer_from_start(instance, starts, result.init_s, row.budget_s)
+        found = answer.solution
+        return replace(
+            row,
+            **solved,
+            cost=answer.cost,
+            feasible=found is not None,
+            n_routes=found.n_routes if found is not None else None,
+            verified=found is not None,  # the start's routes were just checked
+            notes=json.dumps([answer.note]),
+            routes=json.dumps([list(r) for r in found.routes]) if found is not None else None,
+            trace=json.dumps([[float(t), int(c)] for t, c in answer.trace]),
+            over_budget=answer.over_budget,
+        )
+    # A shorter budget answered by the longer run's trace: only as good as that run's verification.
+    best = budget.trace_answer(result.trace, row.budget_s)
+    trusted = bool(result.verified)
+    return replace(
+        row,
+        **solved,
+        cost=int(best) if best is not None and trusted else None,
+        feasible=best is not None and trusted and bool(result.feasible),
+        verified=trusted,
         trace_derived=True,
-        errors=json.dumps([str(e) for e in result.errors if "trace" in str(e)]),
-        notes=json.dumps([f"answered from the trace of the {max(row['run_budget_s'], budget):g} s run"]),
-        trace=json.dumps([[float(t), int(c)] for t, c in result.trace if t <= budget + 1e-9]),
-        solver_s=float(max(0.0, min(budget - init_s, result.solver_s))),
-        solver_version=str(result.solver_version),
-        versions=versions(str(result.solver_version)),
+        errors=json.dumps([f"the {row.run_budget_s:g} s run this row is answered from: {e}" for e in result.errors]),
+        notes=json.dumps([f"answered from the trace of the {row.run_budget_s:g} s run"]),
+        trace=json.dumps([[t, c] for t, c in budget.trace_until(result.trace, row.budget_s)]),
+        solver_s=float(max(0.0, min(row.budget_s - result.init_s, result.solver_s))),
     )
 
 
-def _answer_from_start(
-    row: dict, instance: Instance, initial: Sequence[Solution], init_s: float, budget: float
-) -> None:
-    """The initializer used the whole budget: the answer is its best start (if any), solver not run."""
-    note = f"no time left for the solver: the initializer took {init_s:.3f} s of the {budget:g} s budget"
-    from olistvrp.solvers.base import budget_tolerance_s
-
-    row["over_budget"] = init_s - budget > budget_tolerance_s(budget)
-    starts = [s for s in initial if not check_solution(instance, s)]
-    if not starts:
-        row["notes"] = json.dumps([note + "; no feasible start either"])
-        return
-    best = min(starts, key=lambda s: s.cost(instance))
-    row.update(
-        cost=best.cost(instance),
-        feasible=True,
-        n_routes=best.n_routes,
-        verified=True,
-        notes=json.dumps([note + "; the answer is the best initial solution"]),
-        routes=json.dumps([list(r) for r in best.routes]),
-    )
-
-
-def failed_rows(job: SolveJob, message: str) -> list[dict[str, Any]]:
+def failed_rows(job: SolveJob, message: str) -> list[ResultRow]:
     """Rows for a job whose worker never answered (died, or ran past its deadline)."""
-    rows = _blank_rows(job, job.instance, sorted(job.budgets), job.init.starts() if job.init else ())
-    for row in rows:
-        row["errors"] = json.dumps([message])
-    return rows
+    return _failed(_blank_rows(job, sorted(job.budgets), job.init.starts() if job.init else ()), message)
 
 
 # -- the driver side -------------------------------------------------------------------
@@ -429,13 +370,22 @@ class GridConfig:
     plugins: tuple[str, ...] = ()
     # Keyword options per initializer, e.g. (("earli", "checkpoint", "/abs/model.pt"),), sorted.
     init_options: tuple[tuple[str, str, str], ...] = ()
+    command: str | None = None  # the command line (or API call) the rows record
 
     def options_for(self, initializer: str) -> dict[str, str]:
         return {key: value for name, key, value in self.init_options if name == initializer}
 
     def __post_init__(self) -> None:
-        if not self.budgets or any(not b > 0 for b in self.budgets):
-            raise ValueError(f"budgets must be positive seconds, got {self.budgets}")
+        if not self.budgets:
+            raise ValueError("at least one budget is needed")
+        for b in self.budgets:
+            budget.seconds(b, "a budget", positive=True)
+        if (
+            isinstance(self.n_init_solutions, bool)
+            or not isinstance(self.n_init_solutions, int)
+            or (self.n_init_solutions < 0)
+        ):
+            raise ValueError(f"--n-init must be a non-negative integer, got {self.n_init_solutions!r}")
         if len(set(self.budgets)) != len(self.budgets):
             raise ValueError(f"a budget is named twice in {self.budgets}")
         if not self.seeds:
@@ -452,7 +402,8 @@ class GridReport:
     rows_skipped: int = 0
     jobs: int = 0
     init_jobs: int = 0
-    failed_jobs: int = 0
+    failed_jobs: int = 0  # jobs whose worker died or hung
+    failed_rows: int = 0  # rows written as failed (a worker failure, or an initializer or solver that raised)
     fallbacks: int = 0
     wall_s: float = 0.0
     busy_s: float = 0.0  # seconds inside initializer and solver calls, all workers together
@@ -563,6 +514,7 @@ def plan(
                                 _deadline_s(budgets),
                                 config.plugins,
                                 init_id,
+                                command=config.command,
                             )
                         )
     # Longest first: the pool ends together instead of waiting on one long run.
@@ -635,7 +587,8 @@ def run_grid(
     from tqdm import tqdm
 
     from olistvrp.core.registry import load_plugins
-    from olistvrp.evaluation.store import ResultStore, row_key
+    from olistvrp.evaluation.rows import row_key
+    from olistvrp.evaluation.store import ResultStore
 
     started = time.perf_counter()
     plugins = load_plugins(config.plugins)  # before the names are resolved: they may register some
@@ -699,6 +652,7 @@ def run_grid(
                     "split": config.split,
                     "init_options": [list(o) for o in config.init_options],
                     "trace_answered": sorted(s for s in solvers if answers_budgets(s)),
+                    "command": config.command,
                     "machine": machine_facts(),
                 }
             ],
@@ -707,7 +661,8 @@ def run_grid(
     say(
         f"grid: {len(instances)} instances x {len(solvers)} solvers x {len(initializers)} initializers x "
         f"{len(config.budgets)} budgets x {len(config.seeds)} seeds = {total_rows} rows; "
-        f"{report.rows_skipped} already stored, {len(solve_jobs)} solver runs to do on {report.workers} {backend.name} worker(s)"
+        f"{report.rows_skipped} already stored, {len(solve_jobs)} solver runs to do on {report.workers} "
+        f"{backend.name} worker(s)"
     )
 
     inits = {key: InitOutcome.from_record(record) for key, record in store.load_inits().items()}
@@ -760,7 +715,8 @@ def run_grid(
         assert all(row_key(r) not in done for r in rows)
         store.append(rows, job.id)
         report.rows_written += len(rows)
-        report.fallbacks += sum(1 for r in rows if r["fallback"])
+        report.fallbacks += sum(1 for r in rows if r.fallback)
+        report.failed_rows += sum(1 for r in rows if r.failed)
         bar.update(weights[index])
     bar.close()
     fallbacks: dict[str, int] = {}

@@ -9,8 +9,8 @@ row key, so no row is ever stored twice.
 Several processes may write one store at once: compaction and the metadata
 journal take an exclusive lock (`<out>.lock`), and compaction removes only the
 journal files it has read, so parts appended meanwhile stay for the next one.
-A failed row (a solver or initializer raised, a worker died or hung) is kept
-with its error but does not count as done: a rerun retries it, and a later
+A failed row (column `failed`: a solver or initializer raised, a worker died
+or hung) is kept with its error but does not count as done: a rerun retries it, and a later
 successful row of the same key replaces it.
 """
 
@@ -21,125 +21,40 @@ import fcntl
 import hashlib
 import json
 import os
-import re
 import shutil
 import threading
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from olistvrp.core.errors import InputError
 from olistvrp.core.io import atomic_path, sweep_temporaries, write_json_atomic
-
-# The row key: a stored row with this key is a finished run.
-KEY_COLUMNS = ("dataset", "instance", "solver", "initializer", "budget_s", "seed", "tags")
-
-SCHEMA = pa.schema(
-    [
-        ("dataset", pa.string()),
-        ("instance", pa.string()),
-        ("solver", pa.string()),
-        ("initializer", pa.string()),
-        ("budget_s", pa.float64()),
-        ("seed", pa.int64()),
-        ("tags", pa.string()),  # JSON object, e.g. {"train_size": 40}; "{}" when none
-        ("city", pa.string()),
-        ("split", pa.string()),
-        ("size", pa.int64()),
-        ("capacity", pa.int64()),
-        ("fleet", pa.int64()),
-        ("fleet_lower_bound", pa.int64()),
-        ("cost_unit", pa.string()),
-        ("provenance", pa.string()),  # JSON of Instance.provenance
-        ("cost", pa.int64()),  # null when no solution came back
-        ("feasible", pa.bool_()),
-        ("n_routes", pa.int64()),  # null for trace-derived rows (the trace holds costs only)
-        ("verified", pa.bool_()),  # routes re-checked by check_solution and cost recomputed
-        ("trace_derived", pa.bool_()),  # answered from the anytime trace of a longer run
-        ("run_budget_s", pa.float64()),  # the budget of the solver call that produced the row
-        ("errors", pa.string()),  # JSON list of strings: what went wrong
-        ("notes", pa.string()),  # JSON list of strings: what the harness or solver did and why
-        ("fallback", pa.string()),  # what the initializer used instead, and why; null if none
-        ("init_s", pa.float64()),
-        ("init_n_solutions", pa.int64()),
-        ("init_meets_fleet", pa.int64()),
-        ("init_best_cost", pa.int64()),
-        ("init_best_routes", pa.int64()),
-        ("init_n_candidates", pa.int64()),  # raw candidates the initializer returned, before gating
-        ("init_checkpoint", pa.string()),  # file name of the model checkpoint the initializer ran (earli)
-        ("init_checkpoint_sha256", pa.string()),
-        ("init_profile", pa.string()),  # JSON: the start fitted to the solver's start use (earli), null otherwise
-        ("over_budget", pa.bool_()),  # the run ended past budget + max(0.1 s, 5 %): excluded from means
-        ("solver_s", pa.float64()),
-        ("wall_s", pa.float64()),  # the whole job in the worker, solver call included
-        ("routes", pa.string()),  # JSON list of routes; null for trace-derived rows
-        ("trace", pa.string()),  # JSON list of [elapsed_s, best feasible cost]
-        ("solver_version", pa.string()),
-        ("versions", pa.string()),  # JSON: olistvrp, python, numpy, solver library
-    ]
+from olistvrp.evaluation.rows import (  # noqa: F401  (re-exported: the store's public names)
+    ADDED_COLUMNS,
+    COLUMNS,
+    KEY_COLUMNS,
+    TIMING_COLUMNS,
+    ResultRow,
+    row_key,
+    rows_to_table,
+    schema,
+    upgrade_table,
 )
-COLUMNS = tuple(SCHEMA.names)
-# Added after results were first published: older files read them as nulls.
-ADDED_COLUMNS = ("init_n_candidates", "init_checkpoint", "init_checkpoint_sha256", "over_budget", "init_profile")
-# Columns that vary between identical runs: timings, the anytime trace, and
-# notes (they report wall-clock observations such as a solver's overrun).
-TIMING_COLUMNS = ("init_s", "solver_s", "wall_s", "trace", "notes", "over_budget")
+
+# The row type and its schema live in rows.py; these names stay importable from here.
+SCHEMA = schema()
 META_KEY = b"olistvrp.evaluate"
-
-
-# Errors the harness writes when a run did not finish (grid.py, backends.py):
-# such rows are stored for the record but retried by the next run.
-_FAILED_ERROR = re.compile(
-    r"^(solver '[^']*' raised |initializer '[^']*'( failed)?: |job raised |job ran past its "
-    r"deadline|worker process died)"
-)
-
-
-def is_failed(errors: str | None) -> bool:
-    """True when a row's `errors` JSON says its run raised, died or hung (not a solver's own finding)."""
-    if not errors:
-        return False
-    try:
-        messages = json.loads(errors)
-    except (TypeError, json.JSONDecodeError):
-        return False
-    return any(isinstance(m, str) and _FAILED_ERROR.match(m) for m in messages)
-
-
-def row_key(row: Mapping[str, Any]) -> tuple:
-    return tuple(float(row[c]) if c == "budget_s" else row[c] for c in KEY_COLUMNS)
 
 
 def canonical_tags(tags: Mapping[str, Any] | None) -> str:
     return json.dumps(dict(tags or {}), sort_keys=True, separators=(",", ":"))
-
-
-def rows_to_table(rows: Iterable[Mapping[str, Any]]) -> pa.Table:
-    rows = list(rows)
-    missing = [c for c in COLUMNS if rows and c not in rows[0]]
-    if missing:
-        raise ValueError(f"result rows lack columns {missing}")
-    return pa.Table.from_pylist([{c: _clean(c, r.get(c)) for c in COLUMNS} for r in rows], schema=SCHEMA)
-
-
-_FLOAT_COLUMNS = {f.name for f in SCHEMA if pa.types.is_floating(f.type)}
-
-
-def _clean(column: str, value: Any) -> Any:
-    """Rows that went through pandas carry NaN / pd.NA for missing ints and strings."""
-    if value is None or column in _FLOAT_COLUMNS:
-        return value
-    if value is pd.NA or (isinstance(value, float) and value != value):
-        return None
-    if hasattr(value, "item"):  # numpy scalars
-        return value.item()
-    return value
 
 
 def _sorted(df: pd.DataFrame) -> pd.DataFrame:
@@ -186,15 +101,15 @@ class ResultStore:
 
     # -- journal ---------------------------------------------------------------
 
-    def append(self, rows: list[Mapping[str, Any]], job_id: str) -> Path:
+    def append(self, rows: Sequence[ResultRow | Mapping[str, Any]], job_id: str) -> Path:
         """Store the rows of one finished run as one atomically written part file."""
         self.parts.mkdir(parents=True, exist_ok=True)
         digest = hashlib.sha1(job_id.encode()).hexdigest()[:20]
         target = self.parts / f"part-{digest}.parquet"
         table = rows_to_table(rows)
-        with self._locked():  # a compaction in another process must not remove the folder meanwhile
-            with atomic_path(target) as tmp:
-                pq.write_table(table, tmp)
+        # Locked: a compaction in another process must not remove the folder meanwhile.
+        with self._locked(), atomic_path(target) as tmp:
+            pq.write_table(table, tmp)
         self._written[target.name] = table
         return target
 
@@ -239,7 +154,7 @@ class ResultStore:
                     tables.append(self._written[part.name])
                     continue
                 try:
-                    tables.append(pq.read_table(part, schema=SCHEMA))
+                    tables.append(upgrade_table(pq.read_table(part)).select(list(COLUMNS)).cast(SCHEMA))
                 except Exception as error:  # parts are written atomically, so this is damage
                     raise ValueError(f"{part}: unreadable result part ({error}); delete it to rerun that job") from None
         return tables
@@ -259,7 +174,7 @@ class ResultStore:
             return SCHEMA.empty_table(), meta
         table = pa.concat_tables(tables)
         keys = table.select(list(KEY_COLUMNS)).to_pandas()
-        keys["_failed"] = [is_failed(e) for e in table.column("errors").to_pylist()]
+        keys["_failed"] = pc.fill_null(table.column("failed"), False).to_numpy(zero_copy_only=False)
         keys = keys.sort_values("_failed", kind="mergesort").drop_duplicates(list(KEY_COLUMNS), keep="first")
         keys = keys.sort_values(list(KEY_COLUMNS), kind="mergesort")
         return table.take(pa.array(keys.index.to_numpy())), meta
@@ -273,12 +188,12 @@ class ResultStore:
         sweep_temporaries(self.path.parent)  # a killed earlier run's half-written files
         sweep_temporaries(self.parts)
         table, _ = self.read_table()
-        return {row_key(r) for r in table.select([*KEY_COLUMNS, "errors"]).to_pylist() if not is_failed(r["errors"])}
+        return {row_key(r) for r in table.select([*KEY_COLUMNS, "failed"]).to_pylist() if not r["failed"]}
 
     def failed_rows(self, dataset: str | None = None) -> pd.DataFrame:
         """Stored rows whose run raised, died or hung (of `dataset`, when given)."""
         df, _ = self.read()
-        failed = df[[is_failed(e) for e in df["errors"]]] if len(df) else df
+        failed = df[df["failed"].astype(bool)] if len(df) else df
         return failed if dataset is None else failed[failed["dataset"] == dataset]
 
     # -- compaction --------------------------------------------------------------
@@ -332,9 +247,7 @@ def read_results_table(path: str | Path) -> tuple[pa.Table, dict[str, Any]]:
     except Exception as error:
         raise ValueError(f"{path}: not a readable parquet file ({error})") from None
     raw = (table.schema.metadata or {}).get(META_KEY)
-    for name in ADDED_COLUMNS:
-        if name not in table.column_names:
-            table = table.append_column(SCHEMA.field(name), pa.nulls(table.num_rows, SCHEMA.field(name).type))
+    table = upgrade_table(table)  # columns added since the file was written get their defaults
     missing = [c for c in COLUMNS if c not in table.column_names]
     if missing:
         raise ValueError(f"{path}: not an olistvrp results file (missing columns {missing})")

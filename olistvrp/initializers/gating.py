@@ -1,5 +1,5 @@
 """The paper's vehicle-gating rule, in one place for every initializer (RL included),
-applied once, by the evaluation harness (`olistvrp.evaluation.grid.run_init_job`),
+applied once, by the harness (`olistvrp.initializers.run.make_starts`),
 to the raw candidates an initializer returns.
 
 A solver is fed only initial solutions that keep within the instance's fleet
@@ -15,8 +15,8 @@ from __future__ import annotations
 import time
 
 from olistvrp.core.instance import Instance, Solution
-from olistvrp.initializers import InitResult
 from olistvrp.initializers.nearest import nearest_neighbour
+from olistvrp.initializers.result import InitResult
 
 
 def gate(instance: Instance, result: InitResult) -> InitResult:
@@ -56,7 +56,10 @@ def gate(instance: Instance, result: InitResult) -> InitResult:
 def _why_none(name: str, routes: list[int], fleet: int) -> str:
     if not routes:
         return f"{name} gave no candidate solutions"
-    return f"none of the {len(routes)} {name} solutions keeps within the fleet budget of {fleet} (fewest routes: {min(routes)})"
+    return (
+        f"none of the {len(routes)} {name} solutions keeps within the fleet budget of {fleet} "
+        f"(fewest routes: {min(routes)})"
+    )
 
 
 def _with(

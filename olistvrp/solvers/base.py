@@ -1,5 +1,5 @@
-"""One interface to every solver: time accounting, independent verification,
-anytime traces and a registry with lazy imports.
+"""One interface to every solver: independent verification of every answer, anytime
+traces and a registry with lazy imports (time accounting: `olistvrp.core.budget`).
 
 An adapter is a callable `adapter(instance, time_s, initial_solutions, seed,
 **options) -> SolverRun`; it solves within `time_s` wall-clock seconds and
@@ -16,10 +16,11 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from olistvrp.core import budget
+from olistvrp.core.budget import Trace
 from olistvrp.core.instance import Instance, Solution, check_solution
-from olistvrp.core.registry import Registry, SolverFacts, Unavailable
-
-Trace = tuple[tuple[float, int], ...]
+from olistvrp.core.registry import Registry, Unavailable
+from olistvrp.solvers.facts import SolverFacts
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,8 @@ class SolveResult:
     `solver_s` the wall-clock of the solver call, `total_s = init_s + solver_s`.
     `trace` entries are (seconds since the start of the whole budget, i.e.
     including `init_s`; best feasible cost). `cost` is recomputed from
-    `instance.cost`; `verified` is True only when `errors` is empty.
+    `instance.cost`; `verified` is True only when `errors` is empty, and
+    `feasible` only for a verified answer within capacity and fleet.
     """
 
     solution: Solution | None
@@ -73,11 +75,8 @@ class SolveResult:
 
     def best_at(self, elapsed_s: float) -> int | None:
         """Best feasible cost the trace had reached `elapsed_s` seconds into the budget."""
-        best = None
-        for t, cost in self.trace:
-            if t <= elapsed_s + 1e-9 and (best is None or cost < best):
-                best = cost
-        return best
+        best = budget.trace_answer(self.trace, elapsed_s)
+        return None if best is None else int(best)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form (routes as lists); `from_dict` inverts it."""
@@ -138,47 +137,49 @@ def verify(instance: Instance, solution: Solution | None, reported_cost: float |
 
     Each customer exactly once, valid indices, loads within capacity, at most
     `instance.fleet` routes, and the cost recomputed from the (asymmetric)
-    matrix; a solver-reported cost that differs from the recomputed one is an
-    error (the recomputed cost is the one kept).
+    matrix; a solver-reported cost that differs from the recomputed one (or is
+    not a finite number) is an error (the recomputed cost is the one kept).
+    `Verdict.feasible` speaks of the routes alone; a run is feasible only when
+    there is no error at all (`solve`).
     """
     if solution is None:
         return Verdict(None, False, ("solver returned no solution",))
+    if not isinstance(solution, Solution):
+        return Verdict(None, False, (f"solver returned a {type(solution).__name__}, not a Solution",))
     problems = check_solution(instance, solution)
     errors = [f"infeasible: {p}" for p in problems]
     n = instance.size
     if any(not 1 <= c < n for r in solution.routes for c in r):
-        return Verdict(None, False, tuple(errors))
+        return Verdict(None, False, tuple(errors))  # no cost: the routes leave the matrix
     cost = solution.cost(instance)
-    if reported_cost is not None and abs(float(reported_cost) - cost) > 1e-6 * max(1.0, abs(cost)):
+    if reported_cost is not None and not abs(float(reported_cost) - cost) <= 1e-6 * max(1.0, abs(cost)):
         errors.append(f"cost mismatch: solver reported {reported_cost}, recomputed from the matrix {cost}")
     return Verdict(cost, not problems, tuple(errors))
 
 
-def _check_trace(trace: Trace, final_cost: int | None, feasible: bool) -> list[str]:
-    """A trace may not claim a better cost than the verified final solution."""
-    if not trace or final_cost is None or not feasible:
+def check_trace(trace: Trace, verdict: Verdict) -> list[str]:
+    """A trace must end at the verified answer: its best cost is the answer's recomputed cost.
+
+    A trace claiming feasible costs while the answer is not a feasible solution, or a best
+    cost above or below the answer's, is an error (rows answered from it would carry a cost
+    nobody checked)."""
+    if not trace:
         return []
     best = min(c for _, c in trace)
-    if best < final_cost:
-        return [f"trace claims cost {best} below the verified final cost {final_cost}"]
+    if verdict.cost is None or not verdict.feasible:
+        return [f"trace claims a feasible cost {best}, but the run's answer is not a feasible solution"]
+    if best < verdict.cost:
+        return [f"trace claims cost {best} below the verified final cost {verdict.cost}"]
+    if best > verdict.cost:
+        return [f"trace claims best cost {best}, but the verified final solution costs {verdict.cost}"]
     return []
-
-
-def _normalise_trace(points: Sequence[tuple[float, float]], offset_s: float) -> Trace:
-    """Running best, shifted to budget time, keeping only improvements."""
-    out: list[tuple[float, int]] = []
-    for t, c in sorted(points, key=lambda p: p[0]):
-        c = int(round(c))
-        if not out or c < out[-1][1]:
-            out.append((round(offset_s + max(0.0, float(t)), 6), c))
-    return tuple(out)
 
 
 # --- registry -----------------------------------------------------------------
 
 # name -> "module:callable", imported on first use (an optional solver's missing
 # library costs nothing until that solver is asked for), with the solver's facts.
-# answers_budgets, measured by `olistvrp bench traces` (docs/solvers.md): pyvrp
+# answers_budgets, measured by `olistvrp perf traces` (docs/solvers.md): pyvrp
 # and ortools follow a budget-independent trajectory on a wall clock, so trace
 # and separate runs agree within the seed-to-seed spread; hgs limits CPU
 # seconds, so on a shared CPU a run at t overruns t in wall time and beats the
@@ -194,19 +195,6 @@ SOLVERS.register("cuopt", "olistvrp.solvers.cuopt_adapter:run")
 SOLVERS.register("deepaco", "olistvrp.models.deepaco.solver:solve_deepaco", SolverFacts(complete_pipeline=True))
 
 SolverUnavailable = Unavailable
-
-
-# Wall-clock past the budget beyond which a result notes that it overran, and
-# beyond which the overrun is an error (the result no longer answers its budget):
-# 0.1 s or 5 % of the budget, whichever is larger.
-OVERSHOOT_NOTE_S = 0.05
-BUDGET_TOLERANCE_S = 0.1
-BUDGET_TOLERANCE_SHARE = 0.05
-
-
-def budget_tolerance_s(budget_s: float) -> float:
-    """How far past `budget_s` a run may end and still answer its budget."""
-    return max(BUDGET_TOLERANCE_S, BUDGET_TOLERANCE_SHARE * float(budget_s))
 
 
 def register_solver(
@@ -288,49 +276,44 @@ def solve(
     dropped (and said so in `notes`). When no time is left the solver is not
     called and the answer is the best feasible initial solution, if any.
     """
-    budget_s = float(budget_s)
-    init_s = float(init_time_s)
-    if budget_s <= 0:
-        raise ValueError(f"budget_s must be positive, got {budget_s}")
-    if init_s < 0:
-        raise ValueError(f"init_time_s must be non-negative, got {init_s}")
+    budget_s = budget.seconds(budget_s, "budget_s", positive=True)
+    init_s = budget.seconds(init_time_s, "init_time_s")
     adapter = get_solver(solver)
     starts, notes = feasible_starts(instance, tuple(initial_solutions))
-    remaining = budget_s - init_s
+    remaining = budget.solver_time_s(budget_s, init_s)
     if remaining <= 0:
-        notes.append(
-            f"no time left for the solver: the initializer took {init_s:.3f} s of the {budget_s:g} s budget; "
-            + ("the answer is the best initial solution" if starts else "and left no feasible solution")
-        )
-        # The answer is the start, reached at time 0 of the solver (the end of the initializer's time).
-        start_trace = ((0.0, float(starts[0].cost(instance))),) if starts else ()
-        run = SolverRun(starts[0] if starts else None, None, start_trace, _version_of(solver), {"solver_called": False})
-        solver_s = 0.0
+        answer = budget.answer_from_start(instance, starts, init_s, budget_s)
+        notes.append(answer.note)
+        run = SolverRun(answer.solution, None, answer.trace, _version_of(solver), {"solver_called": False})
+        solver_s, offset_s = 0.0, 0.0  # the start's trace is in budget time already
     else:
         t0 = time.perf_counter()
         run = adapter(instance, remaining, tuple(starts), int(seed), **options)
-        solver_s = time.perf_counter() - t0
+        solver_s, offset_s = time.perf_counter() - t0, init_s
+        if not isinstance(run, SolverRun):
+            raise TypeError(f"solver {solver!r} returned {type(run).__name__}, not a SolverRun")
         notes.extend(run.notes)
     verdict = verify(instance, run.solution, run.reported_cost)
-    trace = _normalise_trace(run.trace, init_s)
     errors = list(verdict.errors)
-    errors.extend(_check_trace(trace, verdict.cost, verdict.feasible))
+    try:
+        trace = budget.normalise_trace(run.trace, offset_s)
+    except (TypeError, ValueError) as error:
+        trace = ()
+        errors.append(f"trace refused: {error}")
+    errors.extend(check_trace(trace, verdict))
     if run.solution is None and starts:
         errors.append("solver returned no solution although feasible initial solutions were given")
     extra = {"n_initial_given": len(initial_solutions), "n_initial_used": len(starts), **dict(run.extra)}
-    over = init_s + solver_s - budget_s
     # Past the tolerance the answer came too late for this budget, whether the solver or the initializer overran.
-    extra["over_budget"] = bool(over > budget_tolerance_s(budget_s))
-    if remaining > 0 and over > OVERSHOOT_NOTE_S:
-        extra["over_budget_s"] = round(over, 6)
-        message = f"the solver call ended {over:.3f} s after the {budget_s:g} s budget"
-        # Lateness is not a wrong answer: the solution still verifies, but `over_budget` marks
-        # that it does not answer this budget (the statistics leave such rows out and count them).
-        notes.append(f"budget overrun: {message}" if extra["over_budget"] else message)
+    extra["over_budget"] = budget.over_budget(budget_s, init_s + solver_s)
+    late = budget.overrun_note(budget_s, init_s + solver_s) if remaining > 0 else None
+    if late is not None:
+        extra["over_budget_s"] = round(init_s + solver_s - budget_s, 6)
+        notes.append(late)
     return SolveResult(
         solution=run.solution,
         cost=verdict.cost,
-        feasible=verdict.feasible,
+        feasible=verdict.feasible and not errors,  # an answer that failed any check is never feasible
         n_routes=run.solution.n_routes if run.solution is not None else 0,
         solver_s=solver_s,
         init_s=init_s,

@@ -5,7 +5,7 @@ builds a random initial population of 4 * mu individuals (each improved by
 local search) before the genetic loop starts, seeded or not; when seeds are
 given, `mu` is lowered (`seeded_mu`: 5 up to N = 200, fewer above, as that
 phase's cost grows with N) so it is short and the seeds compete at once
-(`olistvrp bench hgs_population`, docs/solvers.md).
+(`olistvrp perf hgs_population`, docs/solvers.md).
 
 Trace: the periodic log is too coarse, so the log is asked for after every
 iteration (`nbIterTraces = 1`) and each line is time-stamped as it arrives.
@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from olistvrp.core import budget
 from olistvrp.core.instance import Instance, Solution
 from olistvrp.solvers.base import SolverRun
 
@@ -141,13 +142,11 @@ def run(
     slices: list[dict[str, float]] = []
     notes: list[str] = []
     while True:
-        left = deadline - time.perf_counter()
-        cpu_limit = left * share
-        if shared or share < 0.95:
-            # A shared CPU: the share is a guess (the load average, then the
-            # last slice), and other work comes and goes; each slice takes
-            # half of what is left so a drop in share to half costs no overrun.
-            cpu_limit *= CONTENDED_FRACTION
+        # A shared CPU: the share is a guess (the load average, then the last slice), and other work
+        # comes and goes; each slice then takes a fraction of what is left so a drop in share costs no overrun.
+        cpu_limit = budget.cpu_limit_s(
+            deadline - time.perf_counter(), share, shared or share < 0.95, contended_fraction=CONTENDED_FRACTION
+        )
         if slices and (cpu_limit < MIN_SLICE_CPU_S or not sliced):
             break
         slice_mu = mu if not slices else reseeded_mu

@@ -7,7 +7,8 @@ import textwrap
 
 import pytest
 
-from olistvrp.core.registry import Registry, RegistryError, SolverFacts, Unavailable, UnknownName, load_plugin
+from olistvrp.core.registry import Registry, RegistryError, Unavailable, UnknownName, load_plugin
+from olistvrp.solvers.facts import SolverFacts
 
 
 def _module(tmp_path, name: str, body: str):
@@ -112,7 +113,7 @@ def test_parse_names_checks_each_name():
     assert registry.parse_names(" a, b") == ("a", "b")
     with pytest.raises(RegistryError, match="named twice"):
         registry.parse_names("a,a")
-    with pytest.raises(RegistryError, match="no initializer named; choose from a, b, gone"):
+    with pytest.raises(RegistryError, match="no initializer named .*; choose from a, b, gone"):
         registry.parse_names(" , ")
     with pytest.raises(Unavailable, match="gone"):
         registry.parse_names("a,gone")
@@ -161,8 +162,9 @@ def test_a_module_that_registers_its_own_entry_point_target_is_no_conflict(on_pa
 
 
 def test_solver_facts_say_how_starts_are_used():
-    from olistvrp.core.registry import RegistryError, SolverFacts
+    from olistvrp.core.registry import RegistryError
     from olistvrp.solvers import solver_facts
+    from olistvrp.solvers.facts import SolverFacts
 
     assert solver_facts("hgs").start_use == "population"
     assert solver_facts("pyvrp").start_use == solver_facts("ortools").start_use == "best"

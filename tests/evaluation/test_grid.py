@@ -3,12 +3,14 @@ where it reaches the optimum at once, so costs and routes are deterministic)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -43,7 +45,7 @@ def evaluate_cmd(dataset: Path, out: Path, *extra: str) -> list[str]:
         "1",
         "--workers",
         "1",
-        "--out",
+        "--results",
         str(out),
         "--no-progress",
         *extra,
@@ -112,10 +114,8 @@ def test_resume_after_sigkill_gives_the_same_rows(reference, dataset, tmp_path):
         os.kill(proc.pid, signal.SIGKILL)  # the driver, mid-grid
         proc.wait(timeout=10)
     finally:
-        try:
+        with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)  # and any orphaned worker
-        except ProcessLookupError:
-            pass
     n_parts = len(list(parts.glob("part-*.parquet")))
     assert 3 <= n_parts < 8, "the kill should land mid-grid (8 solver runs)"
     assert not out.exists()
@@ -146,11 +146,11 @@ def test_budget_spent_by_the_initializer():
     job, inst, nn = _nn_start_job(0.1, (0.05, 0.3))
     result = grid.run_solve_job(job)
     short, full = result.rows
-    assert short["budget_s"] == 0.05 and short["cost"] == nn.cost(inst) and short["feasible"]
-    assert "no time left for the solver" in json.loads(short["notes"])[0] and not short["trace_derived"]
-    assert full["feasible"] and full["cost"] <= nn.cost(inst) and full["init_s"] == 0.1
-    assert not short["over_budget"]  # the initializer's 0.1 s is within 0.05 s + the 0.1 s tolerance
-    assert full["over_budget"] is _late(full)
+    assert short.budget_s == 0.05 and short.cost == nn.cost(inst) and short.feasible
+    assert "no time left for the solver" in json.loads(short.notes)[0] and not short.trace_derived
+    assert full.feasible and full.cost <= nn.cost(inst) and full.init_s == 0.1
+    assert not short.over_budget  # the initializer's 0.1 s is within 0.05 s + the 0.1 s tolerance
+    assert full.over_budget is _late(full)
     assert result.call_s > 0.15  # the solver had the other 0.2 s
 
 
@@ -160,7 +160,7 @@ def test_initializer_failure_is_recorded_not_replaced():
     assert init.error and "n_solutions" in init.error and init.routes == ()
     assert grid.InitOutcome.from_record(json.loads(json.dumps(init.record()))) == init  # the journal round trip
     (row,) = grid.run_solve_job(_solve_job(inst, "nn", (0.1,), init)).rows
-    assert not row["feasible"] and row["cost"] is None and "failed" in json.loads(row["errors"])[0]
+    assert not row.feasible and row.cost is None and "failed" in json.loads(row.errors)[0]
 
 
 def test_plan_uses_traces_only_where_valid_and_deepaco_once_per_budget(monkeypatch):
@@ -217,9 +217,9 @@ def test_load_instances_takes_the_test_split_of_a_built_folder(tmp_path):
 def test_failed_jobs_become_rows_with_the_reason():
     inst = make_random_instance(size=8, seed=2)
     rows = grid.failed_rows(_solve_job(inst, "random", (0.5, 0.1)), "worker process died (exit code -11)")
-    assert [r["budget_s"] for r in rows] == [0.1, 0.5]
-    assert all(not r["feasible"] and r["cost"] is None for r in rows)
-    assert all(json.loads(r["errors"]) == ["worker process died (exit code -11)"] for r in rows)
+    assert [r.budget_s for r in rows] == [0.1, 0.5]
+    assert all(not r.feasible and r.cost is None for r in rows)
+    assert all(json.loads(r.errors) == ["worker process died (exit code -11)"] for r in rows)
 
 
 @pytest.fixture
@@ -243,9 +243,9 @@ def test_earli_is_gated_once_in_the_harness_and_its_checkpoint_recorded(tiny_che
     assert init.checkpoint == "tiny-earli.pt"
     assert init.checkpoint_sha256 == checkpoint_identity(tiny_checkpoint)["sha256"]
     (row,) = grid.run_solve_job(_solve_job(inst, "earli", (0.2,), init)).rows
-    assert row["init_n_candidates"] == 4 and row["init_meets_fleet"] == 0 and row["init_n_solutions"] == 0
-    assert row["init_checkpoint"] == "tiny-earli.pt" and len(row["init_checkpoint_sha256"]) == 64
-    assert row["over_budget"] is _late(row)
+    assert row.init_n_candidates == 4 and row.init_meets_fleet == 0 and row.init_n_solutions == 0
+    assert row.init_checkpoint == "tiny-earli.pt" and len(row.init_checkpoint_sha256) == 64
+    assert row.over_budget is _late(row)
 
 
 def test_init_options_key_the_init_job_and_reach_the_plan():
@@ -314,20 +314,20 @@ def test_a_start_fitted_to_the_solver_runs_once_per_start_use(tiny_checkpoint):
     )
     assert json.loads(init.profile) == {"start_use": "population", "n_solutions": 8, "polish": False}
     (row,) = grid.run_solve_job(_solve_job(inst.replace(fleet=7), "earli", (0.2,), init)).rows
-    assert json.loads(row["init_profile"])["start_use"] == "population"
+    assert json.loads(row.init_profile)["start_use"] == "population"
 
 
 def test_an_initializer_slower_than_budget_plus_tolerance_marks_the_row_over_budget():
     job, _, _ = _nn_start_job(0.35, (0.1, 0.5))
     short, full = grid.run_solve_job(job).rows
-    assert short["over_budget"] and short["feasible"] and full["over_budget"] is _late(full)
+    assert short.over_budget and short.feasible and full.over_budget is _late(full)
 
 
 def _late(row) -> bool:
     """The over-budget rule, from the row's own measured times (never a bound on this shared CPU's speed)."""
-    from olistvrp.solvers.base import budget_tolerance_s
+    from olistvrp.core.budget import tolerance_s as budget_tolerance_s
 
-    return row["init_s"] + row["solver_s"] - row["budget_s"] > budget_tolerance_s(row["budget_s"])
+    return row.init_s + row.solver_s - row.budget_s > budget_tolerance_s(row.budget_s)
 
 
 def test_over_budget_rows_are_left_out_of_the_gaps():
@@ -369,7 +369,7 @@ def test_evaluate_takes_a_checkpoint_option_and_records_it(dataset, tiny_checkpo
         "1",
         "--n-init",
         "12",
-        "--out",
+        "--results",
         str(out),
         "--no-progress",
         "--checkpoint",
@@ -385,3 +385,60 @@ def test_evaluate_takes_a_checkpoint_option_and_records_it(dataset, tiny_checkpo
         [*cmd[:-1], str(tmp_path / "gone.pt")], cwd=ROOT, capture_output=True, text=True, timeout=60
     )
     assert missing.returncode != 0 and "gone.pt: earli checkpoint not found" in missing.stderr
+
+
+def test_a_lying_initializer_is_charged_what_it_took_and_its_row_is_over_budget(monkeypatch):
+    """It sleeps 0.4 s and reports 1 ms: the rows charge the measured time and keep the claim beside it."""
+    from olistvrp.initializers import REGISTRY
+
+    monkeypatch.setitem(REGISTRY, "liar", "tests.evaluation._plugins:sleeps_and_says_fast")
+    inst = make_random_instance(size=8, seed=5)
+    init = grid.run_init_job(grid.InitJob("i", "d", inst, "liar", 0, 1, 0.1))
+    assert init.error is None and init.wall_s >= 0.4 and init.reported_s == 0.001
+    (row,) = grid.run_solve_job(_solve_job(inst, "liar", (0.1,), init)).rows
+    assert row.init_s >= 0.4 and row.init_reported_s == 0.001
+    assert row.over_budget and "no time left for the solver" in json.loads(row.notes)[0]
+
+
+@pytest.mark.parametrize("planted", ["trace_twice_the_cost", "infeasible_with_a_cheap_trace", "wrong_cost"])
+def test_rows_answered_from_a_trace_carry_the_runs_verification(monkeypatch, planted):
+    from olistvrp.solvers import SOLVERS
+
+    monkeypatch.setitem(SOLVERS, "planted", f"tests.solvers._planted:{planted}")
+    job, inst, nn = _nn_start_job(0.0, (0.1, 0.2))
+    job = replace(job, solver="planted")
+    rows = grid.run_solve_job(job).rows
+    assert [r.trace_derived for r in rows] == [True, False]
+    for row in rows:  # the run failed verification: no row of it is feasible, none has a cost from its trace
+        assert not row.feasible and not row.verified and not row.failed
+        assert json.loads(row.errors)
+    assert rows[0].cost is None
+
+
+def test_a_node_out_of_range_is_a_recorded_error_in_the_row(monkeypatch):
+    from olistvrp.solvers import SOLVERS
+
+    monkeypatch.setitem(SOLVERS, "planted", "tests.solvers._planted:node_out_of_range")
+    job, _, _ = _nn_start_job(0.0, (0.1,))
+    (row,) = grid.run_solve_job(replace(job, solver="planted")).rows
+    assert row.cost is None and not row.feasible and any("invalid node" in e for e in json.loads(row.errors))
+
+
+def test_the_row_builder_marks_runs_that_did_not_finish(monkeypatch):
+    from olistvrp.solvers import SOLVERS
+
+    monkeypatch.setitem(SOLVERS, "planted", "tests.solvers._planted:not_a_run")
+    job, inst, _ = _nn_start_job(0.0, (0.1,))
+    (raised,) = grid.run_solve_job(replace(job, solver="planted", command="olistvrp evaluate x")).rows
+    assert raised.failed and "not a SolverRun" in raised.errors and raised.command == "olistvrp evaluate x"
+    (ok,) = grid.run_solve_job(job).rows
+    assert not ok.failed and ok.feasible and json.loads(ok.versions)["olistvrp"]
+    assert all(r.failed for r in grid.failed_rows(job, "worker process died (exit code -9)"))
+
+
+def test_grid_budgets_and_n_init_are_refused_when_not_finite_or_negative():
+    for budgets in ((float("nan"),), (float("inf"),), (0.0,)):
+        with pytest.raises(ValueError, match="budget"):
+            grid.GridConfig(dataset="d", budgets=budgets, seeds=(1,))
+    with pytest.raises(ValueError, match="--n-init"):
+        grid.GridConfig(dataset="d", budgets=(1.0,), seeds=(1,), n_init_solutions=-5)

@@ -44,6 +44,7 @@ def row(instance="i1", budget=1.0, cost=100, **changes):
         wall_s=budget,
         trace="[]",
         versions="{}",
+        failed=False,
     )
     base.update(changes)
     return base
@@ -119,8 +120,9 @@ def test_bad_inputs_name_the_file(tmp_path):
 def test_failed_rows_are_not_done_and_a_later_success_replaces_them(tmp_path):
     store = ResultStore(tmp_path / "r.parquet")
     raised = json.dumps(["solver 'pyvrp' raised RuntimeError: boom"])
-    store.append([row("i1", cost=None, errors=raised), row("i2")], "job-a")
-    store.append([row("i3", cost=None, errors=json.dumps(["no feasible solution found"]))], "job-b")
+    store.append([row("i1", cost=None, errors=raised, failed=True), row("i2")], "job-a")
+    # The row builder's `failed` decides, never the wording of an error.
+    store.append([row("i3", cost=None, errors=json.dumps(["solver 'x' raised nothing, it says so"]))], "job-b")
     store.compact()
     # A solver's own finding is a result; only raised / died / hung runs are retried.
     assert store.done_keys() == {row_key(row("i2")), row_key(row("i3"))}
@@ -158,3 +160,19 @@ def test_an_initializer_record_without_its_id_is_a_one_line_error(tmp_path):
     next(store.parts.glob("init-*.json")).write_text('{"routes": []}')
     with pytest.raises(ValueError, match=r"init-.*\.json: damaged initializer record \(no id\)"):
         store.load_inits()
+
+
+def test_a_store_written_before_the_newer_columns_loads_with_their_defaults(tmp_path):
+    import pyarrow as pa
+
+    from olistvrp.evaluation.rows import ADDED_COLUMNS
+
+    rows = [row("i1", cost=None, errors=json.dumps(["worker process died (exit code -9)"])), row("i2")]
+    table = pa.Table.from_pylist(rows).drop_columns(list(ADDED_COLUMNS))
+    pq.write_table(table, tmp_path / "old.parquet")
+    df, _ = read_results(tmp_path / "old.parquet")
+    assert set(df.columns) == set(COLUMNS)
+    assert df["failed"].tolist() == [True, False]  # read from the errors as that version wrote them
+    assert df["command"].isna().all() and df["init_reported_s"].isna().all() and not df["over_budget"].any()
+    store = ResultStore(tmp_path / "old.parquet")
+    assert store.done_keys() == {row_key(row("i2"))}

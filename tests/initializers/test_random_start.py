@@ -13,7 +13,7 @@ def test_random_is_the_solvers_own_start():
     assert result.solutions == () and result.meets_fleet == ()
     assert result.fallback is None
     assert 0 <= result.wall_s < 0.1
-    assert result.record(instance)["n_solutions"] == 0
+    assert result.n_solutions == 0
     assert result.extra["requested"] == 8
 
 

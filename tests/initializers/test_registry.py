@@ -1,7 +1,5 @@
 from __future__ import annotations
 
-import json
-
 import pytest
 
 from olistvrp import initializers
@@ -10,14 +8,21 @@ from olistvrp.initializers import (
     InitResult,
     available_initializers,
     get_initializer,
+    initializer_order,
     initializer_status,
     make_result,
     parse_initializer_names,
-    run_initializer,
     unavailable_initializers,
     verify_result,
 )
 from tests.initializers._instances import random_instance
+
+
+def run_initializer(name, instance, n_solutions, seed, time_cap_s=None):
+    """The registered callable, its promise checked (what the harness does before gating)."""
+    result = get_initializer(name)(instance, n_solutions, seed, time_cap_s)
+    verify_result(instance, result)
+    return result
 
 
 def test_registry_names():
@@ -57,11 +62,19 @@ def test_every_baseline_through_the_registry(name):
     instance = random_instance(40, 30, 7, fleet_slack=1)
     result = run_initializer(name, instance, 4, seed=3, time_cap_s=5.0)
     assert result.name == name
-    record = result.record(instance)
-    json.dumps(record)  # storable
-    assert record["costs"] == [s.cost(instance) for s in result.solutions]
     again = run_initializer(name, instance, 4, seed=3, time_cap_s=5.0)
     assert again.solutions == result.solutions
+
+
+def test_the_results_order_is_the_registry_order():
+    assert initializer_order(["zeta", "none", "earli", "nn", "random", "alpha", "nn"]) == [
+        "random",
+        "nn",
+        "earli",
+        "alpha",
+        "zeta",
+        "none",
+    ]
 
 
 def test_verify_catches_broken_results():
@@ -81,6 +94,8 @@ def test_result_validates_its_fields():
         InitResult("x", (Solution(((1,),)),), 0.0, ())
     with pytest.raises(ValueError, match="negative wall_s"):
         InitResult("x", (), -1.0, ())
+    with pytest.raises(ValueError, match="wall_s must be a finite number"):
+        InitResult("x", (), float("nan"), ())
 
 
 @pytest.mark.realdata

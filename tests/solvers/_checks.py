@@ -7,10 +7,11 @@ import functools
 import numpy as np
 import pytest
 
+from olistvrp.core.budget import OVERSHOOT_NOTE_S
+from olistvrp.core.budget import tolerance_s as budget_tolerance_s
 from olistvrp.core.instance import Instance, Solution
 from olistvrp.instances.synthetic import generate
 from olistvrp.solvers import SOLVERS, get_solver, register_solver, solve
-from olistvrp.solvers.base import OVERSHOOT_NOTE_S, budget_tolerance_s
 from tests.conftest import make_random_instance
 
 
@@ -68,7 +69,7 @@ def check_injected_solution_is_used(name: str, budget: float = 0.3) -> None:
 def check_budget_accounting(name: str, budget: float = 0.5) -> None:
     """The budget rule, whatever the load of this shared CPU: the solver is given the budget less the
     initializer's time, and the result says it ended late exactly when it did (an error past the
-    tolerance). How closely each solver keeps its budget is measured by `olistvrp bench solvers`."""
+    tolerance). How closely each solver keeps its budget is measured by `olistvrp perf solvers`."""
     inst = make_random_instance(80, seed=9)
     adapter, given = get_solver(name), []
 

@@ -36,3 +36,24 @@ def sleeps_past_budget(instance, time_s, initial_solutions=(), seed=0, **options
     time.sleep(time_s + 0.6)
     sol = initial_solutions[0]
     return SolverRun(sol, sol.cost(instance), ((0.0, sol.cost(instance)),), "planted 0")
+
+
+def node_out_of_range(instance, time_s, initial_solutions=(), seed=0, **options):
+    sol = initial_solutions[0]
+    bad = Solution(((instance.size + 5,), *sol.routes))
+    return SolverRun(bad, None, (), "planted 0")
+
+
+def trace_twice_the_cost(instance, time_s, initial_solutions=(), seed=0, **options):
+    sol = initial_solutions[0]
+    cost = sol.cost(instance)
+    return SolverRun(sol, cost, ((0.0, 2 * cost),), "planted 0")
+
+
+def infeasible_with_a_cheap_trace(instance, time_s, initial_solutions=(), seed=0, **options):
+    merged = Solution((tuple(range(1, instance.size)),))  # one route over capacity
+    return SolverRun(merged, merged.cost(instance), ((0.0, 1),), "planted 0")
+
+
+def not_a_run(instance, time_s, initial_solutions=(), seed=0, **options):
+    return {"routes": [[1]]}

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from olistvrp.core.instance import Solution
-from olistvrp.core.registry import SolverFacts
 from olistvrp.solvers import (
     SOLVERS,
     SolveResult,
@@ -18,6 +17,7 @@ from olistvrp.solvers import (
     solver_status,
     verify,
 )
+from olistvrp.solvers.facts import SolverFacts
 from tests.conftest import make_random_instance
 
 
@@ -107,7 +107,7 @@ def test_a_solver_reporting_a_wrong_cost_is_not_verified(inst, planted):
     start = _feasible(inst)
     result = solve(inst, "liar", 1.0, initial_solutions=[start])
     assert result.cost == start.cost(inst)  # the recomputed cost, not the claim
-    assert not result.verified
+    assert not result.verified and not result.feasible  # a run that failed verification is never feasible
     assert any("cost mismatch" in e for e in result.errors)
 
 
@@ -151,6 +151,44 @@ def test_bad_budgets_are_refused(inst):
         solve(inst, "pyvrp", 0.0)
     with pytest.raises(ValueError, match="init_time_s"):
         solve(inst, "pyvrp", 1.0, init_time_s=-1)
+
+
+@pytest.mark.parametrize(
+    "budget_s, init_s", [(float("nan"), 0.0), (float("inf"), 0.0), (1.0, float("nan")), (1.0, float("inf")), ("1", 0.0)]
+)
+def test_non_finite_times_are_refused_before_any_solver_runs(inst, budget_s, init_s):
+    # A NaN budget compared false everywhere and the solver ran without a limit; a NaN init time
+    # left it the whole budget.
+    with pytest.raises(ValueError, match="budget_s|init_time_s"):
+        solve(inst, "pyvrp", budget_s, init_time_s=init_s)
+
+
+def test_a_node_out_of_range_is_a_recorded_error_not_a_crash(inst, planted):
+    planted("wanderer", "node_out_of_range")
+    result = solve(inst, "wanderer", 1.0, initial_solutions=[_feasible(inst)])
+    assert result.cost is None and not result.feasible and not result.verified
+    assert any("invalid node" in e for e in result.errors)
+
+
+def test_a_trace_above_the_answer_is_an_error(inst, planted):
+    planted("inflater", "trace_twice_the_cost")
+    start = _feasible(inst)
+    result = solve(inst, "inflater", 1.0, initial_solutions=[start])
+    assert not result.verified and not result.feasible
+    assert any(f"trace claims best cost {2 * start.cost(inst)}" in e for e in result.errors)
+
+
+def test_an_infeasible_answer_with_a_cheap_trace_is_never_feasible(inst, planted):
+    planted("cheat", "infeasible_with_a_cheap_trace")
+    result = solve(inst, "cheat", 1.0, initial_solutions=[_feasible(inst)])
+    assert not result.feasible and not result.verified
+    assert any("trace claims a feasible cost 1" in e for e in result.errors)
+
+
+def test_an_adapter_returning_something_else_raises(inst, planted):
+    planted("odd", "not_a_run")
+    with pytest.raises(TypeError, match="not a SolverRun"):
+        solve(inst, "odd", 1.0)
 
 
 def test_registry_lists_reasons_for_unavailable_solvers(planted):
@@ -208,10 +246,3 @@ def test_an_overrun_past_the_tolerance_is_flagged_and_noted_but_still_verifies(i
     assert result.verified and not result.errors  # late is not wrong: the routes check out
     assert any(n.startswith("budget overrun") for n in result.notes)
     assert result.extra["over_budget_s"] > 0.5 and result.extra["over_budget"] is True
-
-
-def test_the_budget_tolerance_is_a_tenth_of_a_second_or_five_percent():
-    from olistvrp.solvers.base import budget_tolerance_s
-
-    assert budget_tolerance_s(0.5) == 0.1 and budget_tolerance_s(2.0) == 0.1
-    assert budget_tolerance_s(10.0) == 0.5

@@ -34,7 +34,7 @@ def test_hgs_slices_keep_the_wall_clock_and_each_slice_is_recorded():
     one = solve(inst, "hgs", 0.4, seed=0, sliced=False)
     assert len(one.extra["slices"]) == 1 and one.extra["slices"][0]["cpu_limit_s"] > 0.39
     # unsliced, HGS limits CPU seconds: on a shared CPU it overruns, and the result says so
-    from olistvrp.solvers.base import budget_tolerance_s
+    from olistvrp.core.budget import tolerance_s as budget_tolerance_s
 
     late = one.total_s - 0.4 > budget_tolerance_s(0.4)
     assert one.extra["over_budget"] is late
