@@ -8,9 +8,10 @@ from pathlib import Path
 
 EXAMPLES = (
     "olistvrp suites",
-    "olistvrp suites pack datasets/sao-paulo --size 200 --name sp-roads-200 --version 1.0 --title TITLE",
-    "olistvrp suites recipe --size 100 --seed 1 --name synth-100 --version 1.0 --title TITLE",
-    "olistvrp suites seal suites/sp-roads-200",
+    "olistvrp suites pack --dataset datasets/sp-geo --size 200 --name sp-roads-200 --version 1.0 --title TITLE "
+    "--out datasets/suites/sp-roads-200",
+    "olistvrp suites recipe --size 100 --seed 1 --name synth-100 --version 1.0 --title TITLE --out DIR",
+    "olistvrp suites seal --suite datasets/suites/sp-roads-200",
 )
 
 
@@ -20,7 +21,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     actions = p.add_subparsers(dest="action", metavar="ACTION")
 
     pack = actions.add_parser("pack", help="pack the test instances of a built dataset as a pool suite")
-    pack.add_argument("dataset", type=Path, help="a dataset folder built by `olistvrp build`")
+    pack.add_argument("--dataset", type=Path, required=True, help="a dataset folder built by `olistvrp build`")
     pack.add_argument("--size", type=int, required=True, help="instance size N (nodes including the depot)")
     _naming(pack)
     pack.add_argument("--n", type=int, default=64, help="the first N test instances (default 64)")
@@ -43,7 +44,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     seal = actions.add_parser(
         "seal", help="after `olistvrp bks`: record the best-known runs, write the card and SHA256SUMS"
     )
-    seal.add_argument("folder", type=Path, help="the suite folder")
+    seal.add_argument("--suite", type=Path, required=True, dest="folder", help="the suite folder")
     seal.set_defaults(func=run_seal)
 
 
@@ -122,14 +123,15 @@ def run_pack(args: argparse.Namespace) -> int:
         build=[
             *args.built_with,
             command,
-            f"olistvrp bks {args.out} --budget SECONDS --solver hgs",
-            f"olistvrp suites seal {args.out}",
+            f"olistvrp bks --dataset {args.out} --budget SECONDS --solver hgs",
+            f"olistvrp suites seal --suite {args.out}",
         ],
     )
     suite = pack_pool_suite(args.out, instances, np.load(folder / "cost-test.npy"), nodes, meta)
     print(
         f"{suite.folder}: {suite.n} instances of {suite.size} nodes packed as {suite.key}; mean overlap "
-        f"{100 * (suite.meta.get('mean_overlap') or 0):.1f} %; next: `olistvrp bks {suite.folder}`, then seal"
+        f"{100 * (suite.meta.get('mean_overlap') or 0):.1f} %; next: `olistvrp bks --dataset {suite.folder}`, "
+        "then `olistvrp suites seal`"
     )
     return 0
 
@@ -143,8 +145,8 @@ def run_recipe(args: argparse.Namespace) -> int:
         build=[
             f"olistvrp suites recipe --size {args.size} --seed {args.seed} --n {args.n} --name {args.name} "
             f"--version {args.version} --out {args.out} --title ...",
-            f"olistvrp bks {args.out} --budget SECONDS --solver hgs",
-            f"olistvrp suites seal {args.out}",
+            f"olistvrp bks --dataset {args.out} --budget SECONDS --solver hgs",
+            f"olistvrp suites seal --suite {args.out}",
         ],
     )
     suite = write_recipe_suite(args.out, meta, {"sizes": [args.size], "n": args.n, "seed": args.seed, "split": "test"})

@@ -637,8 +637,8 @@ def card_text(suite: Suite, instances: Sequence[Instance]) -> str:
         f"costs in {first.cost_unit}. {meta.get('description', '')}".rstrip(),
         "",
         f"Results name it `{suite.key}`. `olistvrp evaluate --suite {suite.name}` runs a grid on it, "
-        f"`olistvrp verify {suite.name}` checks every file and every best-known solution, "
-        f"`olistvrp export --format vrplib {suite.name} OUT` writes VRPLIB files "
+        f"`olistvrp verify --dataset {suite.name}` checks every file and every best-known solution, "
+        f"`olistvrp export --format vrplib --dataset {suite.name} --out DIR` writes VRPLIB files "
         "(`--format pickle`: the EARLI pickle).",
         "",
         "## Instances",

@@ -1,0 +1,127 @@
+"""Studies: a TOML file names a result; one command runs it, resumes after a kill, and plans it first."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from olistvrp.evaluation import studies as St
+from olistvrp.evaluation.store import read_results
+from tests.instances._suites import make_suite
+
+STUDY = """
+[study]
+name = "tiny"
+suite = "test-roads-8"
+suite_version = "{version}"
+status = "current"
+workers = 1
+
+[best_known]
+solver = "pyvrp"
+budget_s = 0.05
+seeds = [0, 1]
+
+[[grid]]
+solvers = ["pyvrp", "hgs"]
+initializers = ["nn", "savings"]
+budgets = [0.05, 0.1]
+seeds = [1]
+limit = {limit}
+"""
+
+
+@pytest.fixture()
+def suite_env(tmp_path, monkeypatch):
+    monkeypatch.setenv("OLISTVRP_SUITES", str(tmp_path / "suites"))
+    make_suite(tmp_path / "suites")
+    return tmp_path
+
+
+def write_study(folder: Path, version: str = "1.0", limit: int = 3) -> Path:
+    path = folder / "tiny.toml"
+    path.write_text(STUDY.format(version=version, limit=limit))
+    return path
+
+
+def test_a_bad_study_file_is_refused_naming_the_file_and_key(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(STUDY.format(version="1.0", limit=3).replace("budgets = [0.05, 0.1]", "budgets = [0.05, -1]"))
+    with pytest.raises(St.StudyError, match=r"bad.toml: \[grid 1\] budgets must be positive"):
+        St.read_study(path)
+    path.write_text(STUDY.format(version="1.0", limit=3).replace('status = "current"', 'status = "old"'))
+    with pytest.raises(St.StudyError, match=r"bad.toml: \[study\] status = 'old'"):
+        St.read_study(path)
+    path.write_text("[study\n")
+    with pytest.raises(St.StudyError, match="bad.toml: not valid TOML"):
+        St.read_study(path)
+
+
+def test_dry_run_counts_trace_reuse_and_the_shipped_best_known_runs(suite_env):
+    study = St.read_study(write_study(suite_env))
+    plan = St.plan_study(study, suite_env / "out")
+    # The suite ships pyvrp 0.05 s seed 0 for every instance: only seed 1 is left to run.
+    best = [r for r in plan.runs if r.stage == "best-known"]
+    assert [(r.seed, r.count) for r in best] == [(1, 6)]
+    pyvrp = [r for r in plan.runs if r.solver == "pyvrp" and r.stage == "grid 1"]
+    hgs = [r for r in plan.runs if r.solver == "hgs"]
+    assert {r.answers for r in pyvrp} == {(0.05, 0.1)} and sum(r.count for r in pyvrp) == 6  # 3 instances x 2 starts
+    assert sorted({r.budget_s for r in hgs}) == [0.05, 0.1] and sum(r.count for r in hgs) == 12  # no trace reuse
+    assert plan.budget_s == pytest.approx(6 * 0.05 + 6 * 0.1 + 6 * 0.05 + 6 * 0.1)
+    assert plan.nominal_s > plan.budget_s
+
+
+def test_a_study_for_another_suite_version_is_refused(suite_env):
+    study = St.read_study(write_study(suite_env, version="0.9"))
+    with pytest.raises(St.StudyError, match="the study is for test-roads-8@0.9, this checkout has test-roads-8@1.0"):
+        St.plan_study(study, suite_env / "out")
+
+
+def _run(args: list[str], env: dict, **kwargs) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "olistvrp", *args],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        **kwargs,
+    )
+
+
+def test_study_run_resumes_after_a_kill(suite_env):
+    path = write_study(suite_env, limit=4)
+    out = suite_env / "out"
+    env = {**os.environ, "OLISTVRP_SUITES": str(suite_env / "suites")}
+    args = ["study", "run", str(path), "--out", str(out), "--no-report", "--no-progress"]
+    first = _run(args, env, start_new_session=True)
+    parts = out / "results.parquet.parts"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (parts.is_dir() and len(list(parts.glob("*.parquet"))) >= 2):
+        if first.poll() is not None:
+            break
+        time.sleep(0.05)
+    if first.poll() is None:
+        os.killpg(first.pid, signal.SIGKILL)  # the driver and its workers, as a stopped machine would
+    first.wait(timeout=30)
+    assert not (out / St.RUN_RECORD).exists(), "the first run finished before it could be killed"
+    second = _run(args, env)
+    text, _ = second.communicate(timeout=300)
+    assert second.returncode == 0, text
+    assert "rows already stored" in text
+    df, meta = read_results(out / "results.parquet")
+    keys = df[["instance", "solver", "initializer", "budget_s", "seed"]].apply(tuple, axis=1)
+    assert len(df) == 4 * 2 * 2 * 2 and keys.is_unique
+    assert (df["dataset"] == "test-roads-8@1.0").all()
+    assert meta["study"]["name"] == "tiny"
+    record = json.loads((out / St.RUN_RECORD).read_text())
+    assert record["suite"] == "test-roads-8@1.0" and record["measured"]["worker_s"] > 0
+    assert (out / "study.toml").read_bytes() == path.read_bytes()
+    # Done: a dry run now has nothing left.
+    assert St.plan_study(St.read_study(path), out).runs == ()
