@@ -1,0 +1,78 @@
+"""The README is a front door: short, and its Python snippets run as written."""
+
+from __future__ import annotations
+
+import csv
+import importlib
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+
+
+def _blocks(text: str, language: str) -> list[str]:
+    return re.findall(rf"^```{language}\n(.*?)^```$", text, flags=re.S | re.M)
+
+
+def test_readme_is_short_and_cites():
+    text = README.read_text(encoding="utf-8")
+    assert len(text) < 8000, f"README.md has {len(text)} characters; keep it under 8,000 (details go to docs/)"
+    for heading in ("## Two commands", "## Install", "## Quickstart", "## Add your initializer", "## Citation"):
+        assert heading in text
+    (bibtex,) = _blocks(text, "bibtex")
+    assert "@software{olistvrp" in bibtex and "Greenberg, Ido" in bibtex
+
+
+def test_readme_links_exist():
+    text = README.read_text(encoding="utf-8")
+    targets = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", text)
+    missing = [t for t in targets if "://" not in t and not (ROOT / t).exists()]
+    assert not missing, f"README.md links to files that do not exist: {missing}"
+
+
+def _headline_rows(text: str) -> list[list[str]]:
+    section = text.split("## Headline results", 1)[1].split("\n## ", 1)[0]
+    rows = [[c.strip().strip("*") for c in line.strip("|").split("|")] for line in section.splitlines()]
+    return [r for r in rows if len(r) == 5 and r[0] in ("pyvrp", "hgs")]
+
+
+def test_headline_table_matches_the_committed_results():
+    """Every number of the headline table is the 1 s mean gap of the committed result set it names."""
+    names = {"own start": "", "nearest neighbour": "nn", "savings": "savings", "earli": "earli"}
+    sets = ("synthetic-500", "synthetic-200", "road-200")
+    gaps: dict[tuple[str, str], float] = {}
+    for name in sets:
+        with open(ROOT / f"docs/results-fitted-{name}/mean_gap.csv", newline="") as f:
+            for row in csv.DictReader(f):
+                if float(row["budget_s"]) == 1.0:
+                    gaps[(name, row["method"])] = 100 * float(row["mean_gap"])
+    rows = _headline_rows(README.read_text(encoding="utf-8"))
+    assert len(rows) == 8
+    for solver, start, *values in rows:
+        method = f"{solver}+{names[start]}" if names[start] else solver
+        for name, value in zip(sets, values, strict=True):
+            assert float(value) == pytest.approx(gaps[(name, method)], abs=0.006), (name, method)
+
+
+@pytest.mark.slow
+def test_readme_python_snippets_run(tmp_path, monkeypatch, capsys):
+    """The quickstart and the initializer snippet, run for real in one namespace (the snippet uses
+    the quickstart's instances), in an empty folder."""
+    snippets = _blocks(README.read_text(encoding="utf-8"), "python")
+    assert len(snippets) == 2, "the README has two Python snippets: the quickstart and the initializer"
+    assert len(snippets[0].strip().splitlines()) <= 10, "the quickstart is at most 10 lines"
+    monkeypatch.chdir(tmp_path)
+    namespace: dict[str, object] = {"__name__": "readme"}
+    registry = importlib.import_module("olistvrp.initializers").REGISTRY
+    try:
+        for snippet in snippets:
+            exec(compile(snippet, str(README), "exec"), namespace)
+    finally:
+        registry.pop("shuffled", None)  # the registry is process-wide; leave it as the other tests expect
+    out = capsys.readouterr().out.splitlines()
+    assert out[1] == "[]", "check_solution found problems in the quickstart's solution"
+    assert out[0].split()[-1] == "True"
+    assert int(out[-1]) > 0
