@@ -3,17 +3,12 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.olistvrp-setup
-# Real data: $OLISTVRP_DATA when set; else ../shared/data when that folder exists;
-# else nothing, and the commands use fetched tables or the sample embedded in
-# the package (olistvrp/sample_data), saying which.
-SHARED_DATA := $(abspath ../shared/data)
-ifeq ($(origin OLISTVRP_DATA),undefined)
-ifneq ($(wildcard $(SHARED_DATA)/olist),)
-export OLISTVRP_DATA := $(SHARED_DATA)
-endif
-endif
+# Real data: the folder named by $OLISTVRP_DATA (with olist/, osm/, cvrplib/), passed
+# on from the environment (CI sets it); without it the commands use tables
+# fetched by `olistvrp fetch` or the sample embedded in the package
+# (olistvrp/sample_data), saying which.
 
-.PHONY: setup test demo clean-demo
+.PHONY: setup browser test docs demo clean-demo
 
 setup: $(STAMP)
 
@@ -23,11 +18,24 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q torch==2.13.0
-	$(BIN)/python -m pip install -q -e '.[all,test]'
+	$(BIN)/python -m pip install -q -e '.[all,test,docs]'
 	$(BIN)/olistvrp osrm install
+	$(MAKE) --no-print-directory browser
 	touch $(STAMP)
 
-test: setup
+# The HTML report's test drives a headless Chromium, which pip cannot install:
+# Debian's package, only when no chromium is on PATH (the test skips, saying so,
+# where it cannot be had).
+browser:
+	@command -v chromium >/dev/null || command -v chromium-browser >/dev/null || \
+	  { command -v apt-get >/dev/null && apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; } || \
+	  echo "chromium could not be installed: the HTML report's browser test will skip"
+
+# The docs site in strict mode: a broken link or an API name that does not resolve fails.
+docs: setup
+	$(BIN)/mkdocs build --strict --quiet --site-dir site
+
+test: setup docs
 	$(BIN)/python -m pytest -q
 
 demo: setup

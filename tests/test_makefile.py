@@ -1,4 +1,4 @@
-"""The Makefile's data default: ../shared/data only when it exists, else nothing (the sample is used)."""
+"""The Makefile's data default: $OLISTVRP_DATA from the environment, and no folder a user does not have."""
 
 from __future__ import annotations
 
@@ -14,30 +14,25 @@ MAKEFILE = Path(__file__).resolve().parents[1] / "Makefile"
 pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="make is not installed")
 
 
-def _data_variable(folder: Path, **env: str) -> str | None:
+def _recipe_sees(folder: Path, **env: str) -> str:
+    """What a recipe of the Makefile sees as $OLISTVRP_DATA (a copy of it, with one extra target)."""
+    (folder / "Makefile").write_text(MAKEFILE.read_text() + '\nshow-data:\n\t@echo "data=$$OLISTVRP_DATA"\n')
     base = {k: v for k, v in os.environ.items() if k != "OLISTVRP_DATA"}
-    printed = subprocess.run(
-        ["make", "-p", "-n", "-f", str(folder / "Makefile"), "demo"],
-        cwd=folder,
-        env={**base, **env},
-        capture_output=True,
-        text=True,
-    ).stdout
-    lines = [line for line in printed.splitlines() if line.startswith("OLISTVRP_DATA ")]
-    return lines[0].split("=", 1)[1].strip() if lines else None
+    done = subprocess.run(
+        ["make", "--no-print-directory", "show-data"], cwd=folder, env={**base, **env}, capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    return done.stdout.strip().removeprefix("data=")
 
 
-def test_no_shared_folder_sets_nothing(tmp_path: Path) -> None:
+def test_the_environment_names_the_data_folder(tmp_path: Path) -> None:
     clone = tmp_path / "clone"
     clone.mkdir()
-    shutil.copy(MAKEFILE, clone / "Makefile")
-    assert _data_variable(clone) is None
+    assert _recipe_sees(clone, OLISTVRP_DATA="/elsewhere") == "/elsewhere"
 
 
-def test_shared_folder_next_to_the_clone_is_used(tmp_path: Path) -> None:
+def test_a_shared_folder_beside_the_clone_is_not_guessed(tmp_path: Path) -> None:
     clone = tmp_path / "clone"
     clone.mkdir()
-    shutil.copy(MAKEFILE, clone / "Makefile")
     (tmp_path / "shared" / "data" / "olist").mkdir(parents=True)
-    assert _data_variable(clone) == str(tmp_path / "shared" / "data")
-    assert _data_variable(clone, OLISTVRP_DATA="/elsewhere") == "/elsewhere"
+    assert _recipe_sees(clone) == ""
