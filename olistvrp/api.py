@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 from olistvrp.core.instance import Instance, Solution
 from olistvrp.etl.splits import DEFAULT_DAYS, DEFAULT_FRACTIONS, DEFAULT_START, WITHOUT_ITEMS_POLICIES
+from olistvrp.evaluation import defaults as grid_defaults
 from olistvrp.instances.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, EXACT_METHODS
 from olistvrp.instances.sampling import DEFAULT_CAPACITY
 
@@ -43,7 +44,7 @@ if TYPE_CHECKING:  # only for annotations: importing these costs pandas / pyarro
 
 PathLike = str | os.PathLike
 STAGES = ("pools", "matrices", "instances")
-DEFAULT_BUDGETS = (0.5, 1.0, 2.0, 5.0, 10.0)
+DEFAULT_BUDGETS = grid_defaults.BUDGETS  # the grid's defaults are written once, in olistvrp/evaluation/defaults.py
 
 
 def _say(message: str) -> None:
@@ -362,16 +363,16 @@ def evaluate(
     dataset: PathLike,
     out: PathLike = "results.parquet",
     *,
-    solvers: Sequence[str] | str = "all",
-    initializers: Sequence[str] | str = "all",
-    budgets: Sequence[float] = DEFAULT_BUDGETS,
-    seeds: Sequence[int] = (1,),
-    workers: int = 2,
-    backend: str = "local",
+    solvers: Sequence[str] | str = grid_defaults.SOLVERS,
+    initializers: Sequence[str] | str = grid_defaults.INITIALIZERS,
+    budgets: Sequence[float] = grid_defaults.BUDGETS,
+    seeds: Sequence[int] = grid_defaults.SEEDS,
+    workers: int = grid_defaults.WORKERS,
+    backend: str = grid_defaults.BACKEND,
     scheduler: str | None = None,
-    n_init: int = 8,
+    n_init: int = grid_defaults.N_INIT,
     init_options: Mapping[str, Mapping[str, Any]] | None = None,
-    split: str = "test",
+    split: str = grid_defaults.SPLIT,
     limit: int | None = None,
     best_known: PathLike | None = None,
     tags: Mapping[str, Any] | None = None,
@@ -379,6 +380,7 @@ def evaluate(
     progress: bool = True,
     instances: Sequence[Instance] | None = None,
     extra_meta: Mapping[str, Any] | None = None,
+    command: str | None = None,
     say: Callable[[str], None] = _say,
 ) -> GridReport:
     """Run solvers x initializers x budgets x seeds on `dataset`, appending rows to `out`, as `olistvrp evaluate` does.
@@ -392,11 +394,13 @@ def evaluate(
     now). `best_known` (CSV name,cost or CVRPLIB .sol file/folder; default:
     the dataset's own reference results, when it has them) is checked now
     and stored for `report`. `instances` replaces loading `dataset` (which
-    then only names the rows).
+    then only names the rows). `command` is what every row records as the
+    command that ran it (default: this process's command line).
     """
-    from olistvrp.core.registry import load_plugins
+    from olistvrp.core.registry import load_plugins, names_or_all
     from olistvrp.evaluation.backends import make_backend, usable_cores
     from olistvrp.evaluation.grid import GridConfig, run_grid
+    from olistvrp.evaluation.rows import command_line
     from olistvrp.evaluation.store import canonical_tags
 
     if workers < 1:
@@ -421,8 +425,8 @@ def evaluate(
         meta["best_known"] = read_best_known_checked(known, [name])
     config = GridConfig(
         dataset=name,
-        solvers=_names(solvers),
-        initializers=_names(initializers),
+        solvers=names_or_all(solvers, "solver"),
+        initializers=names_or_all(initializers, "initializer"),
         budgets=tuple(float(b) for b in budgets),
         seeds=tuple(int(s) for s in seeds),
         n_init_solutions=int(n_init),
@@ -431,6 +435,7 @@ def evaluate(
         split=split,
         init_options=options,
         plugins=plugins,
+        command=command_line() if command is None else str(command),
     )
     with make_backend(backend, workers, scheduler) as runner:
         return run_grid(config, Path(out), runner, instances=instances, progress=progress, say=say, extra_meta=meta)
@@ -449,13 +454,6 @@ def _init_options(given: Mapping[str, Mapping[str, Any]]) -> tuple[tuple[str, st
                 value = str(path.resolve())
             triples.append((str(name), str(key), value))
     return tuple(sorted(triples))
-
-
-def _names(value: Sequence[str] | str) -> tuple[str, ...] | str:
-    """ "all", or the names: a sequence, or one string of comma-separated names."""
-    if isinstance(value, str):
-        return "all" if value.strip() == "all" else tuple(v.strip() for v in value.split(",") if v.strip())
-    return tuple(value)
 
 
 def _best_known_file(dataset: str, given: PathLike | None, say: Callable[[str], None]) -> Path | None:
@@ -607,36 +605,30 @@ def solve(
     """Solve one instance within a wall-clock `budget_s`; the cost is recomputed and the routes verified.
 
     With `initializer` (a registered name), its starts are computed first
-    under the harness's rules (checked and fleet-gated, as in `evaluate`) and
-    its time is charged to the budget; else `initial_solutions`, if any, are
-    the starts. `options` go to the solver's adapter.
+    under the harness's rules (`olistvrp.initializers.run.make_starts`:
+    checked, fleet-gated and timed, as in `evaluate`) and the measured time
+    is charged to the budget; else `initial_solutions`, if any, are the
+    starts. `options` go to the solver's adapter.
     """
+    from olistvrp.core import budget
     from olistvrp.core.registry import load_plugins
+    from olistvrp.initializers.run import make_starts
     from olistvrp.solvers import solve as solve_with
 
+    budget_s = budget.seconds(budget_s, "budget_s", positive=True)  # before an initializer runs on it
     load_plugins(tuple(str(p) for p in plugins))
     init_s = 0.0
     extra: dict[str, Any] = {}
     if initializer is not None:
         if initial_solutions:
             raise ValueError("pass initializer or initial_solutions, not both")
-        initial_solutions, init_s, extra = _starts(instance, initializer, n_init, seed, budget_s)
+        made = make_starts(instance, initializer, int(n_init), int(seed), budget_s)
+        initial_solutions, init_s = made.solutions, made.init_s
+        extra = {"initializer": initializer, "init_fallback": made.fallback, "init_reported_s": made.reported_s}
     result = solve_with(
         instance, solver, budget_s, initial_solutions=tuple(initial_solutions), seed=seed, init_time_s=init_s, **options
     )
     return replace(result, extra={**dict(result.extra), **extra}) if extra else result
-
-
-def _starts(
-    instance: Instance, initializer: str, n_init: int, seed: int, budget_s: float
-) -> tuple[tuple[Solution, ...], float, dict[str, Any]]:
-    """The grid's initializer job on one instance: (starts, seconds charged, what to record)."""
-    from olistvrp.evaluation.grid import InitJob, run_init_job
-
-    outcome = run_init_job(InitJob("", "", instance, initializer, int(seed), int(n_init), float(budget_s)))
-    if outcome.error:
-        raise ValueError(outcome.error)
-    return outcome.starts(), float(outcome.wall_s), {"initializer": initializer, "init_fallback": outcome.fallback}
 
 
 def load(path: PathLike) -> list[Instance]:

@@ -9,18 +9,16 @@ from pathlib import Path
 
 from olistvrp.cli import _values
 from olistvrp.cli._lists import comma_list
+from olistvrp.core.registry import names_or_all
+from olistvrp.evaluation import defaults
 
 
-def parse_names(text: str) -> list[str] | str:
-    text = text.strip()
-    if text == "all":
-        return "all"
-    names = [t.strip() for t in text.split(",") if t.strip()]
-    if not names:
-        raise argparse.ArgumentTypeError("name at least one, or 'all'")
-    if len(set(names)) != len(names):
-        raise argparse.ArgumentTypeError(f"a name is repeated in {text!r}")
-    return names
+def parse_names(text: str) -> tuple[str, ...] | str:
+    """`all`, or comma-separated names (the one reading: `olistvrp.core.registry.names_or_all`)."""
+    try:
+        return names_or_all(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 _budget_list = comma_list(float, "budgets in seconds", positive=True)
@@ -89,28 +87,28 @@ def init_options(args: argparse.Namespace) -> dict[str, dict[str, str]]:
 def add_grid_arguments(p: argparse.ArgumentParser) -> None:
     """Grid options, shared with `olistvrp demo` and `olistvrp bench harness`."""
     p.add_argument(
-        "--solvers", type=parse_names, default="all", help="comma list (pyvrp,hgs,ortools,deepaco,...) or all"
+        "--solvers", type=parse_names, default=defaults.SOLVERS, help="comma list (pyvrp,hgs,ortools,deepaco,...) or all"
     )
     p.add_argument(
         "--initializers",
         type=parse_names,
-        default="all",
+        default=defaults.INITIALIZERS,
         help="comma list (random,nn,tnt,qbl,earli,savings,sweep) or all; 'none' = no injection",
     )
     p.add_argument(
         "--budgets",
         type=parse_budgets,
-        default=(0.5, 1.0, 2.0, 5.0, 10.0),
+        default=defaults.BUDGETS,
         help="time budgets in seconds (default 0.5,1,2,5,10)",
     )
-    p.add_argument("--seeds", type=parse_seeds, default=(1,), help="seed values: 1, or 0,1,2, or 0-4 (default 1)")
-    p.add_argument("--workers", type=int, default=2, help="local worker processes, at most one per core (default 2)")
-    p.add_argument("--backend", choices=("local", "dask"), default="local", help="where runs execute (default local)")
+    p.add_argument("--seeds", type=parse_seeds, default=defaults.SEEDS, help="seed values: 1, or 0,1,2, or 0-4 (default 1)")
+    p.add_argument("--workers", type=int, default=defaults.WORKERS, help="local worker processes, at most one per core (default 2)")
+    p.add_argument("--backend", choices=("local", "dask"), default=defaults.BACKEND, help="where runs execute (default local)")
     p.add_argument(
         "--scheduler", default=None, help="Dask scheduler address for --backend dask, e.g. tcp://127.0.0.1:8786"
     )
     p.add_argument(
-        "--n-init", type=int, default=8, help="initial solutions asked of each initializer (default 8, the paper's)"
+        "--n-init", type=int, default=defaults.N_INIT, help="initial solutions asked of each initializer (default 8, the paper's)"
     )
     p.add_argument(
         "--checkpoint",
@@ -153,7 +151,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="results parquet (default results.parquet); reruns skip stored rows",
     )
     p.add_argument(
-        "--split", default="test", help="which split of a built dataset to evaluate: train, val, test (default) or all"
+        "--split", default=defaults.SPLIT, help="which split of a built dataset to evaluate: train, val, test (default) or all"
     )
     p.add_argument("--limit", type=int, default=None, help="use only the first N instances (of the split)")
     p.add_argument(
