@@ -87,7 +87,10 @@ def init_options(args: argparse.Namespace) -> dict[str, dict[str, str]]:
 def add_grid_arguments(p: argparse.ArgumentParser) -> None:
     """Grid options, shared with `olistvrp demo` and `olistvrp bench harness`."""
     p.add_argument(
-        "--solvers", type=parse_names, default=defaults.SOLVERS, help="comma list (pyvrp,hgs,ortools,deepaco,...) or all"
+        "--solvers",
+        type=parse_names,
+        default=defaults.SOLVERS,
+        help="comma list (pyvrp,hgs,ortools,deepaco,...) or all",
     )
     p.add_argument(
         "--initializers",
@@ -101,14 +104,26 @@ def add_grid_arguments(p: argparse.ArgumentParser) -> None:
         default=defaults.BUDGETS,
         help="time budgets in seconds (default 0.5,1,2,5,10)",
     )
-    p.add_argument("--seeds", type=parse_seeds, default=defaults.SEEDS, help="seed values: 1, or 0,1,2, or 0-4 (default 1)")
-    p.add_argument("--workers", type=int, default=defaults.WORKERS, help="local worker processes, at most one per core (default 2)")
-    p.add_argument("--backend", choices=("local", "dask"), default=defaults.BACKEND, help="where runs execute (default local)")
+    p.add_argument(
+        "--seeds", type=parse_seeds, default=defaults.SEEDS, help="seed values: 1, or 0,1,2, or 0-4 (default 1)"
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=defaults.WORKERS,
+        help="local worker processes, at most one per core (default 2)",
+    )
+    p.add_argument(
+        "--backend", choices=("local", "dask"), default=defaults.BACKEND, help="where runs execute (default local)"
+    )
     p.add_argument(
         "--scheduler", default=None, help="Dask scheduler address for --backend dask, e.g. tcp://127.0.0.1:8786"
     )
     p.add_argument(
-        "--n-init", type=int, default=defaults.N_INIT, help="initial solutions asked of each initializer (default 8, the paper's)"
+        "--n-init",
+        type=int,
+        default=defaults.N_INIT,
+        help="initial solutions asked of each initializer (default 8, the paper's)",
     )
     p.add_argument(
         "--checkpoint",
@@ -151,7 +166,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="results parquet (default results.parquet); reruns skip stored rows",
     )
     p.add_argument(
-        "--split", default=defaults.SPLIT, help="which split of a built dataset to evaluate: train, val, test (default) or all"
+        "--split",
+        default=defaults.SPLIT,
+        help="which split of a built dataset to evaluate: train, val, test (default) or all",
     )
     p.add_argument("--limit", type=int, default=None, help="use only the first N instances (of the split)")
     p.add_argument(
