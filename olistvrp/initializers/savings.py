@@ -12,11 +12,13 @@ saving and joins whenever i still ends a route, j still starts another and
 the joined load fits the capacity; pairs with no positive saving are never
 joined.
 
-Speed: the savings matrix and the pair order are numpy; only the join loop
-(O(1) per pair on linked lists) is Python, and it sees few pairs: the pairs
-are taken in rounds of the best remaining ones, and between rounds numpy drops
-every pair whose ends are already taken (see `parallel_savings`). The result
-is exactly the one-pass rule over all N^2 pairs.
+Speed: the savings matrix is numpy; the join runs compiled
+(`olistvrp.initializers.savings_kernel`, numba). Both it and the Python
+reference `parallel_savings` take the pairs in rounds of the best remaining
+ones and drop, between rounds, every pair whose ends are already taken; the
+result is exactly the one-pass rule over all N^2 pairs, and the two give the
+same solutions (tested). `clarke_wright(..., reference=True)` runs the
+reference.
 
 Candidates for a population: candidate 0 is the plain construction; candidate
 k >= 1 draws lambda uniformly in `LAMBDA_RANGE` and multiplies every saving by
@@ -26,6 +28,7 @@ Constructions over the fleet budget go through `olistvrp.initializers.fleet_repa
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
@@ -110,9 +113,13 @@ def parallel_savings(s: np.ndarray, demand: np.ndarray, capacity: int, block: in
         now, now_values = pairs[take], values[take]
         _join(now[np.argsort(-now_values, kind="stable")], state, capacity)
         pairs, values = pairs[~take], values[~take]
-    succ, pred = state["succ"], state["pred"]
+    return _routes(state["succ"], state["pred"])
+
+
+def _routes(succ: list[int], pred: list[int]) -> Solution:
+    """The routes of the linked lists, by first customer."""
     routes = []
-    for start in range(1, n):
+    for start in range(1, len(succ)):
         if pred[start]:
             continue
         route, node = [start], succ[start]
@@ -128,10 +135,37 @@ def clarke_wright(
     lam: float = 1.0,
     noise: float = 0.0,
     rng: np.random.Generator | None = None,
+    reference: bool = False,
 ) -> Solution:
-    """One parallel savings construction (capacity-feasible; the fleet budget is not looked at)."""
+    """One parallel savings construction (capacity-feasible; the fleet budget is not looked at).
+
+    Parameters
+    ----------
+    instance
+        The instance.
+    lam
+        The savings' lambda.
+    noise
+        Relative noise on every saving (needs `rng`).
+    rng
+        The random stream of the noise.
+    reference
+        Join with the Python reference `parallel_savings` instead of the compiled kernel (same result).
+
+    Returns
+    -------
+    Solution
+        The routes, by first customer.
+    """
     if noise and rng is None:
         raise ValueError("clarke_wright: noise needs an explicit rng")
+    if not reference:
+        from olistvrp.initializers import savings_kernel
+
+        m = instance.size - 1
+        u = rng.uniform(-1.0, 1.0, (m, m)) if noise else None  # the draw of the reference, below
+        succ, pred = savings_kernel.construct(instance.cost, lam, noise, u, instance.demand, instance.capacity)
+        return _routes(succ.tolist(), pred.tolist())
     s = savings_matrix(instance.cost, lam)
     if noise:
         s *= 1.0 + noise * rng.uniform(-1.0, 1.0, s.shape)
@@ -139,7 +173,7 @@ def clarke_wright(
 
 
 def savings_population(
-    instance: Instance, n_solutions: int, seed: int, time_cap_s: float | None = None
+    instance: Instance, n_solutions: int, seed: int, time_cap_s: float | None = None, reference: bool = False
 ) -> tuple[list[Solution], dict]:
     """The plain construction first, then randomised ones by cost; each repaired when over the fleet."""
     start = time.perf_counter()
@@ -147,9 +181,9 @@ def savings_population(
 
     def build(k: int):
         if k == 0:
-            return clarke_wright(instance), {"lambda": 1.0, "noise": 0.0}
+            return clarke_wright(instance, reference=reference), {"lambda": 1.0, "noise": 0.0}
         lam = float(rng.uniform(*LAMBDA_RANGE))
-        return clarke_wright(instance, lam, NOISE, rng), {"lambda": round(lam, 6), "noise": NOISE}
+        return clarke_wright(instance, lam, NOISE, rng, reference), {"lambda": round(lam, 6), "noise": NOISE}
 
     solutions, info = fleet_aware_candidates(instance, n_solutions, build, time_cap_s, start)
     return solutions, {"variant": "parallel savings on the directed matrix", **info}
@@ -158,7 +192,24 @@ def savings_population(
 def savings_initializer(instance: Instance, n_solutions: int, seed: int, time_cap_s: float | None = None) -> InitResult:
     """Registry entry `savings`: parallel Clarke-Wright plus randomised variants, fleet-repaired."""
     check_arguments("savings", n_solutions, time_cap_s)
+    from olistvrp.initializers import savings_kernel
+
     start = time.perf_counter()
+    # A compile inside the call is part of its time: say so (the workers call warm_up() before the clock).
+    compile_s = savings_kernel.warm_up() if n_solutions else 0.0
+    if compile_s:
+        print(
+            f"savings: compiling the numba kernel took {compile_s:.2f} s inside this call and is charged to it; "
+            "call olistvrp.initializers.savings.warm_up() before timed work",
+            file=sys.stderr,
+        )
     solutions, info = savings_population(instance, int(n_solutions), seed, time_cap_s)
     wall = time.perf_counter() - start
     return make_result("savings", instance, solutions, wall, extra=info)
+
+
+def warm_up() -> float:
+    """Compile the savings kernel (or load it from numba's disk cache); seconds taken, 0 when warm."""
+    from olistvrp.initializers import savings_kernel
+
+    return savings_kernel.warm_up()

@@ -16,3 +16,21 @@ def load_average() -> list[float] | None:
     import os
 
     return list(os.getloadavg()) if hasattr(os, "getloadavg") else None
+
+
+def load_note(before: list[float] | None, after: list[float] | None = None) -> str:
+    """'load average 1.2/0.9/0.7 (1/5/15 min) before, 1.9/1.0/0.7 after': printed beside every timing."""
+    if before is None:
+        return "load average: not available on this OS"
+    text = f"load average {'/'.join(f'{x:.1f}' for x in before)} (1/5/15 min)"
+    if after is not None:
+        text += f" before, {'/'.join(f'{x:.1f}' for x in after)} after"
+    return text
+
+
+def ratio(value: float | None, reference: float | None, spec: str = "6.2f") -> str:
+    """`value / reference` as 'N.NNx' (a dash where either is missing or the reference is 0)."""
+    width = int(spec.split(".")[0])
+    if value is None or not reference:
+        return f"{'-':>{width + 1}}"
+    return f"{format(value / reference, spec)}x"

@@ -6,8 +6,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from olistvrp.core.instance import Instance, check_solution
-from olistvrp.initializers import verify_result
-from olistvrp.initializers.savings import clarke_wright, parallel_savings, savings_initializer, savings_matrix
+from olistvrp.initializers import savings_kernel, verify_result
+from olistvrp.initializers.savings import (
+    clarke_wright,
+    parallel_savings,
+    savings_initializer,
+    savings_matrix,
+    savings_population,
+)
 from tests.initializers._instances import instances, random_instance
 
 
@@ -93,3 +99,64 @@ def test_default_rounds_match_the_literal_rule_on_a_larger_instance(seed):
     s = savings_matrix(instance.cost)
     solution = parallel_savings(s, instance.demand, instance.capacity)
     assert sorted(list(r) for r in solution.routes) == literal_savings(s, instance.demand, instance.capacity)
+
+
+# The compiled kernel against the Python reference (kept in the module) and the literal rule.
+
+
+@settings(max_examples=60, deadline=None)
+@given(instances(), st.sampled_from([1.0, 0.7, 1.3]), st.integers(1, 400))
+def test_kernel_join_matches_the_literal_rule_for_any_first_level(instance, lam, first):
+    s = savings_matrix(instance.cost, lam)
+    succ, pred = savings_kernel.join(s, instance.demand, instance.capacity, first=first)
+    solution = parallel_savings(s, instance.demand, instance.capacity)
+    routes = []
+    for start in range(1, instance.size):
+        if not pred[start]:
+            route, node = [start], int(succ[start])
+            while node:
+                route.append(node)
+                node = int(succ[node])
+            routes.append(route)
+    assert sorted(routes) == sorted(list(r) for r in solution.routes)
+    assert sorted(routes) == literal_savings(s, instance.demand, instance.capacity)
+
+
+@settings(max_examples=60, deadline=None)
+@given(instances(), st.floats(0.5, 1.5), st.sampled_from([0.0, 0.002, 0.5]), st.integers(0, 2**32 - 1))
+def test_kernel_construction_is_the_reference_construction(instance, lam, noise, seed):
+    # Same savings values bit for bit (the kernel computes them itself), same noise draw, same routes.
+    kernel = clarke_wright(instance, lam, noise, np.random.default_rng(seed))
+    reference = clarke_wright(instance, lam, noise, np.random.default_rng(seed), reference=True)
+    assert kernel == reference
+
+
+@pytest.mark.parametrize("size", [200, 500])
+def test_kernel_population_is_the_reference_population_on_synthetic_instances(size):
+    from olistvrp.instances.synthetic import generate
+
+    instance = generate(size, 1, size + 3)[0]
+    kernel, kernel_info = savings_population(instance, 8, 5)
+    reference, reference_info = savings_population(instance, 8, 5, reference=True)
+    assert kernel == reference and kernel_info == reference_info
+
+
+def test_ties_keep_the_row_major_order_in_the_kernel():
+    # Every saving equal: the first pair (1, 2) joins first, then (1, 3)? no: 1 has a successor; (2, 3) does.
+    cost = np.full((4, 4), 10)
+    np.fill_diagonal(cost, 0)
+    instance = Instance("ties", cost, [0, 1, 1, 1], capacity=3, fleet=1, x=np.zeros(4), y=np.zeros(4))
+    assert clarke_wright(instance).routes == clarke_wright(instance, reference=True).routes == ((1, 2, 3),)
+
+
+def test_warm_kernel_reports_no_compile_time(capsys):
+    savings_kernel.warm_up()
+    assert savings_kernel.compiled() and savings_kernel.warm_up() == 0.0
+    savings_initializer(random_instance(30, 20, 1), 4, 0)
+    assert "compiling" not in capsys.readouterr().err
+
+
+def test_kernel_refuses_a_bad_noise_draw():
+    instance = random_instance(10, 20, 0)
+    with pytest.raises(ValueError, match="noise draw must have shape"):
+        savings_kernel.construct(instance.cost, 1.0, 0.1, np.zeros((3, 3)), instance.demand, instance.capacity)
