@@ -20,6 +20,7 @@ markdown_extensions:
   - tables
   - fenced_code
   - admonition
+  - attr_list
 
 plugins:
   - search
@@ -93,3 +94,6 @@ nav:
       - EARLI inference: notes/earli-inference.md
       - EARLI starts per solver: notes/earli-starts.md
       - EARLI sensitivity runs: notes/earli-sensitivity.md
+      - DeepACO runs: notes/deepaco-runs.md
+      - ETL benchmark: notes/etl-benchmark.md
+      - HGS settings: notes/solvers-hgs.md
