@@ -13,7 +13,7 @@ import sys
 from typing import Any
 
 # Old command name -> new one (`olistvrp bench` runs `olistvrp perf`).
-COMMANDS: dict[str, str] = {}
+COMMANDS: dict[str, str] = {"bench": "perf"}
 
 
 def warn(old: str, new: str) -> None:
@@ -73,13 +73,16 @@ def positional(parser: argparse.ArgumentParser, target: argparse.Action) -> None
 
 
 def finish(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
-    """Move deprecated positionals onto their options (warning), then require what is still missing."""
-    for hidden, dest, option in getattr(args, "_positionals", ()):
-        value = getattr(args, hidden, None)
-        if value is None:
-            continue
-        if getattr(args, dest, None) is not None:
-            parser.error(f"{args.command}: give {option} once (a {dest.upper()} positional and {option} both given)")
+    """Move deprecated positionals onto their options (warning), then require what is still missing.
+
+    Positional values go, in order, to the options not given by name (`export --dataset D OUT` is OUT's)."""
+    moved = getattr(args, "_positionals", ())
+    values = [getattr(args, hidden) for hidden, _, _ in moved if getattr(args, hidden, None) is not None]
+    unset = [(dest, option) for _, dest, option in moved if getattr(args, dest, None) is None]
+    if len(values) > len(unset):
+        given = ", ".join(option for _, _, option in moved)
+        parser.error(f"{args.command}: give each of {given} once (by name or by position, not both)")
+    for value, (dest, option) in zip(values, unset, strict=False):
         warn(f"the positional {dest.upper()}", f"{option} {dest.upper()}")
         setattr(args, dest, value)
     missing = [dest for dest in getattr(args, "_required_options", ()) if getattr(args, dest, None) is None]

@@ -12,6 +12,13 @@ from pathlib import Path
 from olistvrp.cli import _values
 from olistvrp.cli.stages import STAGES, stage_module
 
+EXAMPLES = (
+    "olistvrp build --city rio",
+    "olistvrp build --city sao-paulo --sizes 100,200 --n-test 64 --seed 1",
+    "olistvrp build --orders my-orders.csv --depots my-depots.csv --metric haversine",
+    "olistvrp build --city sao-paulo --stage matrices --osm sao-paulo-centro --osrm-algorithm ch",
+)
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     stages = [stage_module(name) for name in STAGES]  # import first: a broken stage fails cleanly

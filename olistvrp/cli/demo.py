@@ -18,8 +18,14 @@ import sys
 import time
 from pathlib import Path
 
-from olistvrp.cli import CommandError
+from olistvrp.cli import CommandError, _compat
 from olistvrp.cli.evaluate import parse_budgets, parse_names
+
+EXAMPLES = (
+    "olistvrp demo",
+    "olistvrp demo --synthetic --n-test 4 --budgets 0.1,0.2",
+    "olistvrp demo --synth-solvers pyvrp,hgs --out reports/",
+)
 
 SIZE = 100
 SYNTH_SIZE = 100
@@ -33,19 +39,21 @@ EXTRA_GEOLOCATION = Path("olist-full-partial") / "olist_geolocation_first_per_zi
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="build Sao Paulo (centro, OSRM), evaluate a small grid, write reports/index.md")
     p.add_argument("--out", type=Path, default=Path("reports"), help="report folder (default reports/)")
-    p.add_argument(
-        "--dataset-dir",
+    dataset = p.add_argument(
+        "--dataset",
         type=Path,
         default=Path("datasets") / "demo-sao-paulo-geo",
         help="where the demo dataset is built (default datasets/demo-sao-paulo-geo)",
     )
+    _compat.renamed(p, "--dataset-dir", dataset)
     p.add_argument("--results", type=Path, default=None, help="results parquet (default <out>/results.parquet)")
     p.add_argument("--solvers", type=parse_names, default="all", help="default: every available solver")
     p.add_argument("--initializers", type=parse_names, default="all", help="default: every available initializer")
     p.add_argument(
         "--budgets", type=parse_budgets, default=(0.1, 0.2, 0.5, 1.0), help="seconds (default 0.1,0.2,0.5,1)"
     )
-    p.add_argument("--instances", type=int, default=8, help="test instances to evaluate (default 8)")
+    n_test = p.add_argument("--n-test", type=int, default=8, help="test instances built and evaluated (default 8)")
+    _compat.renamed(p, "--instances", n_test)
     p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--seed", type=int, default=0, help="build seed (default 0); the grid uses seed 1")
     p.add_argument(
@@ -143,7 +151,7 @@ def _grid(args: argparse.Namespace, results: Path, dataset: Path, solvers, budge
         seeds=(1,),
         workers=args.workers,
         n_init=8,
-        limit=args.instances,
+        limit=args.n_test,
         progress=not args.no_progress,
         extra_meta={"demo": {"synthetic": synthetic}},
     )
@@ -156,22 +164,22 @@ def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     results = args.results or args.out / "results.parquet"
     if args.synthetic:
-        folder = args.dataset_dir.with_name(args.dataset_dir.name + "-synthetic")
+        folder = args.dataset.with_name(args.dataset.name + "-synthetic")
         t = _step(1, f"synthetic instances (--synthetic: NOT the city benchmark) into {folder}")
-        dataset = build_synthetic(folder, args.instances, args.seed)
+        dataset = build_synthetic(folder, args.n_test, args.seed)
     else:
         t = _step(
             1,
             f"build Sao Paulo (geolocation points on the centro extract, OSRM driving seconds, N={SIZE}) "
-            f"into {args.dataset_dir}",
+            f"into {args.dataset}",
         )
-        dataset = build_city(args.dataset_dir, args.instances, args.seed, progress=not args.no_progress)
+        dataset = build_city(args.dataset, args.n_test, args.seed, progress=not args.no_progress)
     print(f"  done in {time.perf_counter() - t:.1f} s: {dataset}")
 
     t = _step(
         2,
         f"evaluate solvers={args.solvers} initializers={args.initializers} budgets={list(args.budgets)} "
-        f"on {args.instances} test instances -> {results}",
+        f"on {args.n_test} test instances -> {results}",
     )
     _grid(args, results, dataset, args.solvers, args.budgets, bool(args.synthetic))
     print(f"  done in {time.perf_counter() - t:.1f} s")
@@ -179,13 +187,13 @@ def run(args: argparse.Namespace) -> int:
     if args.synth_solvers == ["none"]:
         _step(3, "synthetic N=100 grid skipped (--synth-solvers none)")
     else:
-        folder = args.dataset_dir.with_name(f"demo-synthetic-n{SYNTH_SIZE}")
+        folder = args.dataset.with_name(f"demo-synthetic-n{SYNTH_SIZE}")
         t = _step(
             3,
             f"synthetic N={SYNTH_SIZE} (the paper's set; the shipped EARLI model's size): "
             f"solvers={args.synth_solvers} budgets={list(args.synth_budgets)} -> {results}",
         )
-        synth = build_synthetic(folder, args.instances, args.seed + 1, size=SYNTH_SIZE)
+        synth = build_synthetic(folder, args.n_test, args.seed + 1, size=SYNTH_SIZE)
         _grid(args, results, synth, args.synth_solvers, args.synth_budgets, True)
         print(f"  done in {time.perf_counter() - t:.1f} s")
 

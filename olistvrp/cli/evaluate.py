@@ -7,10 +7,16 @@ import os
 import sys
 from pathlib import Path
 
-from olistvrp.cli import _values
+from olistvrp.cli import _compat, _values
 from olistvrp.cli._lists import comma_list
 from olistvrp.core.registry import names_or_all
 from olistvrp.evaluation import defaults
+
+EXAMPLES = (
+    "olistvrp evaluate --dataset datasets/sao-paulo --solvers pyvrp,hgs --initializers all --results results.parquet",
+    "olistvrp evaluate --dataset bench.pkl --budgets 0.5,1,2 --seeds 0-4 --workers 2",
+    "olistvrp evaluate --suite sp-roads-200 --solvers pyvrp --plugin my_initializer.py",
+)
 
 
 def parse_names(text: str) -> tuple[str, ...] | str:
@@ -85,7 +91,7 @@ def init_options(args: argparse.Namespace) -> dict[str, dict[str, str]]:
 
 
 def add_grid_arguments(p: argparse.ArgumentParser) -> None:
-    """Grid options, shared with `olistvrp demo` and `olistvrp bench harness`."""
+    """Grid options, shared with `olistvrp demo` and `olistvrp perf harness`."""
     p.add_argument(
         "--solvers",
         type=parse_names,
@@ -159,12 +165,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="native dataset file/folder, folder of .vrp files, or a published pickle",
     )
     add_grid_arguments(p)
-    p.add_argument(
-        "--out",
+    results = p.add_argument(
+        "--results",
         type=Path,
         default=Path("results.parquet"),
         help="results parquet (default results.parquet); reruns skip stored rows",
     )
+    _compat.renamed(p, "--out", results)
     p.add_argument(
         "--split",
         default=defaults.SPLIT,
@@ -229,7 +236,7 @@ def run(args: argparse.Namespace) -> int:
 
     report = evaluate(
         args.dataset,
-        args.out,
+        args.results,
         split=args.split,
         limit=args.limit,
         best_known=args.best_known,
@@ -237,7 +244,7 @@ def run(args: argparse.Namespace) -> int:
         say=_warn,
         **grid_options(args),
     )
-    print(summary(report, args.out))
+    print(summary(report, args.results))
     return exit_status(args, report.dataset or os.path.normpath(str(args.dataset)))
 
 
@@ -246,7 +253,7 @@ def exit_status(args: argparse.Namespace, dataset: str) -> int:
     the command retries them. Rows of other grids in the same file do not count."""
     from olistvrp.evaluation.store import ResultStore, canonical_tags
 
-    failed = ResultStore(Path(args.out)).failed_rows(dataset)
+    failed = ResultStore(Path(args.results)).failed_rows(dataset)
     failed = failed[
         failed["budget_s"].isin([float(b) for b in args.budgets])
         & failed["seed"].isin(list(args.seeds))

@@ -17,6 +17,11 @@ KAGGLE_HANDLE = "olistbr/brazilian-ecommerce"
 KAGGLE_URL = "https://www.kaggle.com/api/v1/datasets/download/olistbr/brazilian-ecommerce"
 ZIP_NAME = "brazilian-ecommerce.zip"
 
+EXAMPLES = (
+    "olistvrp fetch",
+    "olistvrp fetch --dest data/olist --url https://example.org/brazilian-ecommerce.zip --sha256 HEX",
+)
+
 OFFLINE_HINT = (
     "If this machine is offline, download brazilian-ecommerce.zip from "
     "https://www.kaggle.com/datasets/olistbr/brazilian-ecommerce elsewhere and pass "
@@ -33,7 +38,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--url",
         default=None,
-        help=f"download this zip over plain HTTP instead of kagglehub (default when no Kaggle credentials: {KAGGLE_URL})",
+        help="download this zip over plain HTTP instead of kagglehub "
+        f"(default when no Kaggle credentials: {KAGGLE_URL})",
     )
     p.add_argument("--sha256", default=None, help="expected sha256 of the zip (checked before it is unpacked)")
     p.add_argument("--timeout", type=float, default=5.0, help="connect timeout in seconds (default 5)")

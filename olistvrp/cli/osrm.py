@@ -8,7 +8,14 @@ import sys
 import time
 from pathlib import Path
 
+from olistvrp.cli import _compat
 from olistvrp.roads import ALGORITHMS
+
+EXAMPLES = (
+    "olistvrp osrm install",
+    "olistvrp osrm prepare --osm sao-paulo-centro --osrm-algorithm mld",
+    "olistvrp osrm serve --osm sao-paulo-centro --port 5000",
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -30,16 +37,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _graph_options(p: argparse.ArgumentParser, required: bool) -> None:
-    p.add_argument(
-        "--pbf",
+    osm = p.add_argument(
+        "--osm",
         required=required,
         default=None,
         metavar="FILE|NAME",
         help="an .osm.pbf file or a named extract from olistvrp/roads/extracts.json"
         + ("" if required else " (default sao-paulo-centro)"),
     )
-    p.add_argument("--algorithm", choices=ALGORITHMS, default="mld", help="default mld")
-    p.add_argument("--profile", default="car", help="an OSRM profile shipped in the wheel (default car)")
+    _compat.renamed(p, "--pbf", osm)
+    algorithm = p.add_argument("--osrm-algorithm", choices=ALGORITHMS, default="mld", help="OSRM routing algorithm")
+    _compat.renamed(p, "--algorithm", algorithm)
+    p.add_argument("--profile", default="car", help="an OSRM profile shipped in the wheel")
 
 
 def _errors(fn):
@@ -80,9 +89,10 @@ def run_prepare(args: argparse.Namespace) -> int:
 
     osrm.install(quiet=False)
     start = time.perf_counter()
-    prepared = osrm.prepare(_pbf(args.pbf), algorithm=args.algorithm, profile=args.profile)
+    prepared = osrm.prepare(_pbf(args.osm), algorithm=args.osrm_algorithm, profile=args.profile)
     print(
-        f"prepared {prepared.pbf_name} ({args.algorithm}, {args.profile}) in {time.perf_counter() - start:.2f} s: {prepared.base}"
+        f"prepared {prepared.pbf_name} ({args.osrm_algorithm}, {args.profile}) in "
+        f"{time.perf_counter() - start:.2f} s: {prepared.base}"
     )
     return 0
 
@@ -93,7 +103,7 @@ def run_serve(args: argparse.Namespace) -> int:
     from olistvrp.roads import osrm
 
     osrm.install(quiet=False)
-    prepared = osrm.prepare(_pbf(args.pbf), algorithm=args.algorithm, profile=args.profile)
+    prepared = osrm.prepare(_pbf(args.osm), algorithm=args.osrm_algorithm, profile=args.profile)
     # SIGTERM (e.g. from a process manager) ends the loop like Ctrl-C, so the server is stopped. SIGINT is
     # set too: a process started in the background by a shell inherits it ignored, and Ctrl-C must still stop it.
     previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM, signal.SIGINT)}
@@ -102,7 +112,10 @@ def run_serve(args: argparse.Namespace) -> int:
             try:
                 # Inside the try: a signal that lands while the line is still being written (a client may
                 # read it and signal at once) stops the server like any other.
-                print(f"serving {prepared.pbf_name} ({args.algorithm}) at {server.url}  (Ctrl-C stops it)", flush=True)
+                print(
+                    f"serving {prepared.pbf_name} ({args.osrm_algorithm}) at {server.url}  (Ctrl-C stops it)",
+                    flush=True,
+                )
                 while server.running:
                     time.sleep(0.2)
             except KeyboardInterrupt:

@@ -5,10 +5,23 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from olistvrp.cli import _compat
+
+EXAMPLES = (
+    "olistvrp report --results results.parquet --out reports/",
+    "olistvrp report --results results.parquet --best-known bks.csv --osrm-url http://127.0.0.1:5000",
+)
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("report", help="regenerate figures, CSV tables and index.md from a results parquet")
-    p.add_argument("results", type=Path, help="results parquet written by olistvrp evaluate (or its .parts journal)")
+    results = p.add_argument(
+        "--results",
+        type=Path,
+        required=True,
+        help="results parquet written by olistvrp evaluate (or its .parts journal)",
+    )
+    _compat.positional(p, results)
     p.add_argument(
         "--out",
         type=Path,
@@ -21,14 +34,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="external best-known costs (CSV name,cost or CVRPLIB .sol file/folder), merged with the results' own",
     )
-    p.add_argument(
-        "--instances",
+    dataset = p.add_argument(
+        "--dataset",
         type=Path,
         action="append",
         default=[],
         help="dataset holding the instances of the --best-known .sol files, to check their routes "
         "(repeatable; default: the datasets named in the results)",
     )
+    _compat.renamed(p, "--instances", dataset)
     p.add_argument(
         "--osrm-url",
         default=None,
@@ -50,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
         args.results,
         args.out,
         best_known=args.best_known,
-        instances=args.instances,
+        instances=args.dataset,
         osrm_url=args.osrm_url,
         focus=args.focus,
     )

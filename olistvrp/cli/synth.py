@@ -5,32 +5,40 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from olistvrp.cli import _compat, _values
 from olistvrp.cli._lists import comma_list
 from olistvrp.instances.distortions import KINDS
 
 _sizes = comma_list(int, "integers")
 
+EXAMPLES = (
+    "olistvrp synth --sizes 100 --count 128 --seed 1 --out datasets/synthetic-n100",
+    "olistvrp synth --sizes 100,200 --count 64 --seed 2 --out datasets/barrel --distortion barrel --alpha 0.3",
+)
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("synth", help="generate synthetic instances (uniform unit square, Euclidean; paper settings)")
-    p.add_argument(
-        "--size",
+    sizes = p.add_argument(
+        "--sizes",
         type=_sizes,
         required=True,
-        metavar="N[,N2,...]",
+        metavar="N1,N2,...",
         help="nodes per instance including the depot (the paper's N=100 has 99 customers)",
     )
-    p.add_argument("--n", type=int, required=True, help="instances per size")
-    p.add_argument("--seed", type=int, required=True, help="seed of the set (same seed: byte-identical files)")
+    _compat.renamed(p, "--size", sizes)
+    count = p.add_argument("--count", type=int, required=True, help="instances per size")
+    _compat.renamed(p, "--n", count)
+    p.add_argument("--seed", type=_values.seed, required=True, help="seed of the set (same seed: byte-identical files)")
     p.add_argument("--out", type=Path, required=True, help="output folder (instances-<split>-n<size>.npz + .parquet)")
-    p.add_argument("--split", default="test", help="split label of the set (default test)")
+    p.add_argument("--split", default="test", help="split label of the set")
     p.add_argument(
         "--distortion", choices=KINDS, default=None, help="warp the customer coordinates (paper section 2.2)"
     )
-    p.add_argument("--alpha", type=float, default=None, help="distortion strength (needs --distortion)")
+    p.add_argument("--alpha", type=_values.real(), default=None, help="distortion strength (needs --distortion)")
     p.add_argument(
         "--capacity",
-        type=int,
+        type=_values.CAPACITY,
         default=None,
         help="fixed capacity instead of the paper's rule (50 up to 150 nodes, else uniform 40..80)",
     )
@@ -42,8 +50,8 @@ def run(args: argparse.Namespace) -> int:
 
     for made in synth(
         args.out,
-        args.size,
-        args.n,
+        args.sizes,
+        args.count,
         args.seed,
         split=args.split,
         distortion=args.distortion,

@@ -5,10 +5,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from olistvrp.cli import _compat
+
+EXAMPLES = ("olistvrp verify --dataset datasets/sao-paulo",)
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("verify", help="check every file of a built dataset against its manifest (sha256)")
-    p.add_argument("dataset", type=Path, help="a dataset folder built by `olistvrp build`")
+    dataset = p.add_argument("--dataset", type=Path, required=True, help="a dataset folder built by `olistvrp build`")
+    _compat.positional(p, dataset)
     p.set_defaults(func=run)
 
 

@@ -1,1 +1,1 @@
-"""Benchmarks run by `olistvrp bench NAME`; one module each."""
+"""Benchmarks run by `olistvrp perf NAME`; one module each."""

@@ -128,7 +128,7 @@ def test_evaluate_reads_the_datasets_reference_results(dataset: Path, tmp_path: 
                 "1",
                 "--workers",
                 "1",
-                "--out",
+                "--results",
                 str(out),
                 "--no-progress",
             ]

@@ -37,7 +37,7 @@ def test_a_raising_initializer_exits_non_zero_and_the_rerun_retries_its_rows(tmp
         "1",
         "--workers",
         "1",
-        "--out",
+        "--results",
         str(tmp_path / "r.parquet"),
         "--no-progress",
     ]
@@ -75,7 +75,7 @@ def test_failed_rows_of_another_grid_do_not_fail_this_command(tmp_path):
         "1",
         "--workers",
         "1",
-        "--out",
+        "--results",
         str(tmp_path / "r.parquet"),
         "--no-progress",
     ]

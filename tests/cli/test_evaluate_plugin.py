@@ -50,7 +50,7 @@ def test_the_documented_plugin_runs_through_olistvrp_evaluate(tmp_path):
         "2",
         "--n-init",
         "3",
-        "--out",
+        "--results",
         str(out),
         "--no-progress",
     ]
@@ -89,7 +89,7 @@ def test_a_missing_or_broken_plugin_is_one_line_and_nothing_runs(tmp_path):
                 "nn",
                 "--budgets",
                 "0.1",
-                "--out",
+                "--results",
                 str(tmp_path / "r.parquet"),
                 "--no-progress",
             ],

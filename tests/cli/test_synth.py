@@ -11,7 +11,7 @@ def _sha(path):
 
 def test_synth_writes_native_files_and_manifest(tmp_path, capsys):
     out = tmp_path / "syn"
-    assert main(["synth", "--size", "30,40", "--n", "3", "--seed", "4", "--out", str(out)]) == 0
+    assert main(["synth", "--sizes", "30,40", "--count", "3", "--seed", "4", "--out", str(out)]) == 0
     insts = olistvrp.load(out)
     assert [i.size for i in insts] == [30] * 3 + [40] * 3
     assert all(i.split == "test" and i.capacity == 50 for i in insts)
@@ -50,15 +50,15 @@ def test_synth_same_seed_byte_identical_and_distortion(tmp_path):
 
 
 def test_synth_bad_arguments(tmp_path, capsys):
-    assert main(["synth", "--size", "25", "--n", "2", "--seed", "1", "--out", str(tmp_path), "--alpha", "0.3"]) == 2
+    assert main(["synth", "--sizes", "25", "--count", "2", "--seed", "1", "--out", str(tmp_path), "--alpha", "0.3"]) == 2
     assert "--distortion and --alpha go together" in capsys.readouterr().err
     assert (
         main(
             [
                 "synth",
-                "--size",
+                "--sizes",
                 "25",
-                "--n",
+                "--count",
                 "2",
                 "--seed",
                 "1",
@@ -73,3 +73,18 @@ def test_synth_bad_arguments(tmp_path, capsys):
         == 2
     )
     assert "barrel alpha must be <= 0.5" in capsys.readouterr().err
+
+
+def test_synth_old_spellings_still_work_with_a_warning(tmp_path, capsys):
+    assert main(["synth", "--size", "12", "--n", "2", "--seed", "1", "--out", str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    assert "--size is deprecated" in err and "use --sizes" in err and "--n is deprecated" in err
+    assert [i.size for i in olistvrp.load(tmp_path)] == [12, 12]
+
+
+def test_synth_required_options_are_required_in_either_spelling(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit):
+        main(["synth", "--sizes", "12", "--seed", "1", "--out", "x"])
+    assert "required: --count" in capsys.readouterr().err

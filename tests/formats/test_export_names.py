@@ -26,7 +26,7 @@ def _crafted_dataset(tmp_path, name=None, split=None):
 def test_export_refuses_a_name_that_is_not_one_file_name(tmp_path, capsys, crafted, fmt, field):
     data = _crafted_dataset(tmp_path, **{field: crafted})
     out = tmp_path / "out" / "deep"
-    assert main(["export", "--format", fmt, str(data), str(out)]) == 2
+    assert main(["export", "--format", fmt, "--dataset", str(data), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert "cannot be a file name" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "evil").exists() and not (tmp_path / "out" / "evil").exists()
@@ -36,5 +36,5 @@ def test_export_refuses_a_name_that_is_not_one_file_name(tmp_path, capsys, craft
 def test_export_of_ordinary_names_still_works(tmp_path):
     data = _crafted_dataset(tmp_path)
     for fmt in ("vrplib", "pickle", "native"):
-        assert main(["export", "--format", fmt, str(data), str(tmp_path / fmt)]) == 0
+        assert main(["export", "--format", fmt, "--dataset", str(data), "--out", str(tmp_path / fmt)]) == 0
         assert any((tmp_path / fmt).iterdir())

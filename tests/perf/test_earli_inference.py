@@ -1,4 +1,4 @@
-"""`olistvrp bench earli_inference` runs end to end on tiny sizes (timings are measured, never asserted)."""
+"""`olistvrp perf earli_inference` runs end to end on tiny sizes (timings are measured, never asserted)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""`olistvrp bench init` runs end to end on tiny sizes (figures are not asserted: benchmarks measure, tests don't)."""
+"""`olistvrp perf init` runs end to end on tiny sizes (figures are not asserted: benchmarks measure, tests don't)."""
 
 from __future__ import annotations
 

@@ -8,7 +8,7 @@ def test_bench_sampling_runs_small_and_writes_figures(tmp_path, capsys):
     assert (
         main(
             [
-                "bench",
+                "perf",
                 "sampling_speed",
                 "--pool",
                 "120",
@@ -32,5 +32,5 @@ def test_bench_sampling_runs_small_and_writes_figures(tmp_path, capsys):
 
 
 def test_bench_sampling_rejects_too_large_size(capsys):
-    assert main(["bench", "sampling_speed", "--pool", "50", "--depots", "10", "--size", "45"]) == 2
+    assert main(["perf", "sampling_speed", "--pool", "50", "--depots", "10", "--size", "45"]) == 2
     assert "the pool has 40" in capsys.readouterr().err

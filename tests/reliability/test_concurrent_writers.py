@@ -66,7 +66,7 @@ def test_two_evaluate_commands_with_different_grids_on_one_out_keep_every_row(tm
             seeds,
             "--workers",
             "1",
-            "--out",
+            "--results",
             str(out),
             "--no-progress",
         ]

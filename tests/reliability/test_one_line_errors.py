@@ -64,7 +64,7 @@ def test_evaluate_values_are_checked_before_any_journal(tmp_path, capsys, datase
             "random",
             option,
             value,
-            "--out",
+            "--results",
             str(out),
             "--no-progress",
         ],
@@ -76,9 +76,9 @@ def test_evaluate_values_are_checked_before_any_journal(tmp_path, capsys, datase
 def test_out_paths_that_cannot_be_written_name_the_path(tmp_path, capsys, dataset):
     afile = tmp_path / "afile"
     afile.write_text("x")
-    code, last = _run(capsys, ["export", "--format", "vrplib", str(dataset), str(afile)])
+    code, last = _run(capsys, ["export", "--format", "vrplib", "--dataset", str(dataset), "--out", str(afile)])
     assert code == 2 and last == f"olistvrp export: error: {afile}: exists and is not a folder"
-    code, last = _run(capsys, ["export", "--format", "vrplib", str(dataset), str(afile / "sub")])
+    code, last = _run(capsys, ["export", "--format", "vrplib", "--dataset", str(dataset), "--out", str(afile / "sub")])
     assert code == 2 and "a part of this path is a file, not a folder" in last
     code, last = _run(
         capsys,
@@ -92,7 +92,7 @@ def test_out_paths_that_cannot_be_written_name_the_path(tmp_path, capsys, datase
             "random",
             "--budgets",
             "0.1",
-            "--out",
+            "--results",
             str(tmp_path),
             "--no-progress",
         ],

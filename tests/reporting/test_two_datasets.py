@@ -47,7 +47,7 @@ def two_datasets(tmp_path_factory) -> Path:
                 "1,2",
                 "--workers",
                 "1",
-                "--out",
+                "--results",
                 str(out),
                 "--no-progress",
             ],

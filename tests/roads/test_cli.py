@@ -110,7 +110,7 @@ def test_osrm_install_command(capsys) -> None:
 def test_serve_runs_until_ctrl_c_and_stops_its_server(tmp_cache: Path, centro_pbf: Path, stop: signal.Signals) -> None:
     port = osrm.free_port()
     proc = subprocess.Popen(
-        [sys.executable, "-m", "olistvrp", "osrm", "serve", "--pbf", str(centro_pbf), "--port", str(port)],
+        [sys.executable, "-m", "olistvrp", "osrm", "serve", "--osm", str(centro_pbf), "--port", str(port)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from olistvrp.api import BuildResult, MatrixOptions
+from olistvrp.cli import _compat, _values
 from olistvrp.instances.manifest import format_funnel
 from olistvrp.roads import ALGORITHMS, METRICS
 
@@ -25,14 +26,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--max-snap-m",
-        type=float,
+        type=_values.SNAP_M,
         default=200.0,
         help="drop points farther than this from the road network (default 200 m)",
     )
-    g.add_argument("--algorithm", choices=ALGORITHMS, default="mld", help="OSRM algorithm (default mld)")
+    algorithm = g.add_argument("--osrm-algorithm", choices=ALGORITHMS, default="mld", help="OSRM routing algorithm")
+    _compat.renamed(g, "--algorithm", algorithm)
     g.add_argument(
         "--tile-size",
-        type=int,
+        type=_values.TILE,
         default=500,
         help="sources x destinations per Table request; finished tiles are kept for a resume (default 500)",
     )
@@ -40,7 +42,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def options(args: argparse.Namespace) -> MatrixOptions:
     return MatrixOptions(
-        metric=args.metric, osm=args.osm, max_snap_m=args.max_snap_m, algorithm=args.algorithm, tile_size=args.tile_size
+        metric=args.metric,
+        osm=args.osm,
+        max_snap_m=args.max_snap_m,
+        algorithm=args.osrm_algorithm,
+        tile_size=args.tile_size,
     )
 
 

@@ -1,4 +1,5 @@
-"""`olistvrp bench NAME`: performance benchmarks (never timing assertions in tests).
+"""`olistvrp perf NAME`: performance benchmarks (never timing assertions in tests). `olistvrp bench NAME`, the
+old name, still works for one release (the toolkit's benchmark proper is `olistvrp evaluate`).
 
 Each benchmark is a module in olistvrp/perf/ with `add_arguments(parser)`,
 `run(args)` and a one-line docstring."""
@@ -11,10 +12,16 @@ import importlib
 import pkgutil
 from pathlib import Path
 
+EXAMPLES = (
+    "olistvrp perf harness --budgets 0.5",
+    "olistvrp perf solvers --help",
+    "olistvrp perf matrix --points 500 --repeat 3",
+)
+
 
 class _BenchParser(argparse.ArgumentParser):
     """A benchmark's parser: its module (and what that imports) is loaded only when this
-    benchmark is the one parsed, so `olistvrp --help` and `olistvrp bench --help` stay light."""
+    benchmark is the one parsed, so `olistvrp --help` and `olistvrp perf --help` stay light."""
 
     def __init__(self, *args, module: str | None = None, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -45,9 +52,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     import olistvrp.perf as bench
 
     p = sub.add_parser(
-        "bench", help="performance benchmarks (etl, matrix, sampling_speed, solvers, init, earli_inference, ...)"
+        "perf",
+        aliases=["bench"],  # the old name, deprecated (olistvrp/cli/_compat.py)
+        help="performance benchmarks (etl, matrix, sampling_speed, solvers, init, earli_inference, ...)",
     )
-    bench_sub = p.add_subparsers(dest="bench", metavar="NAME", required=True, parser_class=_BenchParser)
+    bench_sub = p.add_subparsers(dest="perf", metavar="NAME", required=True, parser_class=_BenchParser)
     for info in sorted(pkgutil.iter_modules(bench.__path__), key=lambda m: m.name):
         if info.name.startswith("_"):
             continue
