@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from olistvrp.core import numbers
 from olistvrp.core.instance import Instance, Solution
 from olistvrp.etl.splits import DEFAULT_DAYS, DEFAULT_FRACTIONS, DEFAULT_START, WITHOUT_ITEMS_POLICIES
 from olistvrp.evaluation import defaults as grid_defaults
@@ -86,6 +87,8 @@ class PoolOptions:
         set_ = object.__setattr__
         _choice("orders_without_items", self.orders_without_items, WITHOUT_ITEMS_POLICIES)
         _choice("locations", self.locations, LOCATIONS)
+        set_(self, "start", numbers.calendar_date(self.start, "start"))
+        set_(self, "days", numbers.integer(self.days, "days", low=1, high=numbers.DAYS_MAX))
         set_(self, "split_fractions", tuple(float(f) for f in self.split_fractions))
         if len(self.split_fractions) != 3:
             raise ValueError(f"split_fractions: three shares (train, val, test), got {self.split_fractions}")
@@ -118,10 +121,9 @@ class MatrixOptions:
     def __post_init__(self) -> None:
         _choice("metric", self.metric, METRICS)
         _choice("algorithm", self.algorithm, ALGORITHMS)
-        if not self.max_snap_m > 0:
-            raise ValueError(f"max_snap_m must be positive, got {self.max_snap_m}")
-        if int(self.tile_size) < 1:
-            raise ValueError(f"tile_size must be at least 1, got {self.tile_size}")
+        set_ = object.__setattr__
+        set_(self, "max_snap_m", numbers.number(self.max_snap_m, "max_snap_m", above=0, high=numbers.SNAP_MAX_M))
+        set_(self, "tile_size", numbers.integer(self.tile_size, "tile_size", low=1, high=numbers.TILE_MAX))
 
 
 @dataclass(frozen=True)
@@ -143,10 +145,12 @@ class InstanceOptions:
             raise ValueError(f"sizes must be at least 2 nodes (the depot and a customer), got {self.sizes}")
         _choice("fleet_search", self.fleet_search, EXACT_METHODS)
         for name in ("n_train", "n_val", "n_test"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be non-negative, got {getattr(self, name)}")
-        if self.capacity < 1:
-            raise ValueError(f"capacity must be positive, got {self.capacity}")
+            set_(self, name, numbers.integer(getattr(self, name), name, low=0, high=numbers.COUNT_MAX))
+        set_(self, "capacity", numbers.integer(self.capacity, "capacity", low=1, high=numbers.QUANTITY_MAX))
+        limit = numbers.integer(self.fleet_node_limit, "fleet_node_limit", low=1, high=numbers.NODE_LIMIT_MAX)
+        set_(self, "fleet_node_limit", limit)
+        cap = numbers.number(self.fleet_time_cap_s, "fleet_time_cap_s", above=0, high=numbers.TIME_CAP_MAX_S)
+        set_(self, "fleet_time_cap_s", cap)
 
     @property
     def counts(self) -> dict[str, int]:
@@ -409,6 +413,7 @@ def evaluate(
         raise ValueError(f"--out {out}: is a folder; give the results file, e.g. {Path(out) / 'results.parquet'}")
     if backend == "local" and workers > usable_cores():
         say(
+    _refuse_writing_over_an_input(out, dataset, best_known, plugins, init_options)
             f"warning: --workers {workers} exceeds the {usable_cores()} usable cores; solver timings will be "
             "unfair (more than one solver process per core)"
         )
@@ -446,6 +451,22 @@ def _init_options(given: Mapping[str, Mapping[str, Any]]) -> tuple[tuple[str, st
     triples = []
     for name, options in given.items():
         for key, value in options.items():
+def _refuse_writing_over_an_input(
+    out: PathLike, dataset: PathLike, best_known: PathLike | None, plugins: Sequence[str], init_options: Any
+) -> None:
+    """The results file must not be a file the grid reads (the dataset, best-known, a plugin, a checkpoint)."""
+    from olistvrp.core.io import files_of, overwritten_input
+
+    given = [dataset, best_known, *plugins]
+    given += [value for options in (init_options or {}).values() for value in dict(options).values()]
+    inputs = [f for path in given if isinstance(path, (str, os.PathLike)) and path for f in files_of(path)]
+    if overwritten_input([out], inputs) is not None:
+        raise ValueError(
+            f"{out}: the results file would be written over a file this grid reads (the dataset, best-known "
+            "costs, a plugin or a checkpoint); give another results file"
+        )
+
+
             value = str(value)
             if key == "checkpoint":
                 path = Path(value).expanduser()

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
+
+from olistvrp.core import numbers
+from olistvrp.core.errors import InputError
 
 SEED_MAX = 2**63 - 1  # numpy's generators take any non-negative integer; int64 keeps it storable
 
@@ -46,3 +50,50 @@ def finite(values: tuple[float, ...], what: str, text: str) -> tuple[float, ...]
     if not all(math.isfinite(v) for v in values):
         raise argparse.ArgumentTypeError(f"{what} must be finite numbers, got {text!r}")
     return values
+
+
+def whole(low: int | None = None, high: int | None = None) -> Callable[[str], int]:
+    """An argparse type: a whole number in [low, high], written as digits (1e3 and 2.0 too, 2.5 never)."""
+
+    def parse(text: str) -> int:
+        try:
+            return numbers.integer(text, "value", low=low, high=high)
+        except InputError:
+            raise argparse.ArgumentTypeError(
+                f"expected a whole number {numbers.span(low, high)}, got {text!r}"
+            ) from None
+
+    parse.__name__ = "whole number"
+    return parse
+
+
+def real(low: float | None = None, high: float | None = None, *, above: float | None = None) -> Callable[[str], float]:
+    """An argparse type: a finite number in range (nan and inf would reach the manifest as invalid JSON)."""
+
+    def parse(text: str) -> float:
+        try:
+            return numbers.number(text, "value", low=low, high=high, above=above)
+        except InputError:
+            span = numbers.span(low, high, above=above)
+            raise argparse.ArgumentTypeError(f"expected a finite number {span}, got {text!r}") from None
+
+    parse.__name__ = "number"
+    return parse
+
+
+def date(text: str) -> str:
+    """An argparse type: a calendar date YYYY-MM-DD in the range pandas can hold; kept as given."""
+    try:
+        return numbers.calendar_date(text, "value")
+    except InputError as error:
+        raise argparse.ArgumentTypeError(str(error).removeprefix("value: ")) from None
+
+
+DAYS = whole(1, numbers.DAYS_MAX)
+COUNT = whole(0, numbers.COUNT_MAX)
+CAPACITY = whole(1, numbers.QUANTITY_MAX)
+N_INIT = whole(0, numbers.N_INIT_MAX)
+TILE = whole(1, numbers.TILE_MAX)
+NODE_LIMIT = whole(1, numbers.NODE_LIMIT_MAX)
+SNAP_M = real(above=0, high=numbers.SNAP_MAX_M)
+TIME_CAP_S = real(above=0, high=numbers.TIME_CAP_MAX_S)

@@ -127,7 +127,7 @@ def add_grid_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--n-init",
-        type=int,
+        type=_values.N_INIT,
         default=defaults.N_INIT,
         help="initial solutions asked of each initializer (default 8, the paper's)",
     )

@@ -42,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
     if not instances:
         raise ValueError(f"{args.dataset}: no instances")
     groups = group_by_split_size(instances)
+    _refuse_writing_over_the_input(args, instances, groups)
     if args.format == "vrplib":
         from olistvrp.formats.vrplib import write_vrplib_folder
 
@@ -67,3 +68,25 @@ def run(args: argparse.Namespace) -> int:
             path = write_native(args.out, group, meta={"stage": "export", "source": str(args.dataset)})
             print(f"{path}: {len(group)} instances")
     return 0
+
+
+def _refuse_writing_over_the_input(args: argparse.Namespace, instances: list, groups: dict) -> None:
+    """Every file this export would write, checked against the files it read, before anything is written."""
+    from olistvrp.core.io import files_of, overwritten_input, safe_file_name
+    from olistvrp.formats.native import native_stem
+
+    out = args.out
+    if args.format == "vrplib":
+        targets = [out / f"{safe_file_name(inst.name, 'instance name')}.vrp" for inst in instances]
+    elif args.format == "pickle":
+        targets = (
+            [out]
+            if out.suffix in {".pkl", ".pickle"}
+            else [out / f"{safe_file_name(s, 'split')}-n{n}.pkl" for s, n in groups]
+        )
+    else:
+        stems = [native_stem(split, size) for split, size in groups]
+        targets = [out / f"{stem}{suffix}" for stem in stems for suffix in (".npz", ".parquet")]
+    clash = overwritten_input(targets, files_of(args.dataset))
+    if clash is not None:
+        raise ValueError(f"{clash}: is a file of the dataset being exported ({args.dataset}); give another --out")

@@ -8,7 +8,7 @@ import json
 import os
 import re
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +28,11 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             os.fsync(handle.fileno())
         os.chmod(tmp_path, 0o644)  # mkstemp's 0600 would hide datasets from other users
         os.replace(tmp_path, path)
+    except OSError as error:
+        # A full disk (ENOSPC) or a file-size limit fails a write() that names no file: name the output.
+        if error.filename is None or error.filename == str(tmp_path):
+            raise OSError(error.errno, error.strerror or str(error), str(path)) from error
+        raise
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
@@ -94,6 +99,32 @@ def safe_file_name(name: str, what: str = "name") -> str:
             "a path separator or a control character); rename it in the input"
         )
     return text
+
+
+def overwritten_input(outputs: Iterable[str | os.PathLike], inputs: Iterable[str | os.PathLike]) -> Path | None:
+    """The first of `outputs` that is one of `inputs` (the same file by device and inode, so that a link
+    or another spelling of the path is caught too), or None: no command writes over a file it reads."""
+    read = set()
+    for path in inputs:
+        with contextlib.suppress(OSError, ValueError):  # missing, or a name no file can have
+            info = os.stat(path)
+            read.add((info.st_dev, info.st_ino))
+    for path in outputs:
+        with contextlib.suppress(OSError, ValueError):  # missing, or a name no file can have
+            info = os.stat(path)
+            if (info.st_dev, info.st_ino) in read:
+                return Path(path)
+    return None
+
+
+def files_of(path: str | os.PathLike) -> list[Path]:
+    """The files a dataset path stands for: a file (with its native `.npz` / `.parquet` sibling), or every
+    file directly inside a folder."""
+    path = Path(path)
+    if path.is_dir():
+        return sorted(p for p in path.iterdir() if p.is_file())
+    native = (path.with_suffix(".npz"), path.with_suffix(".parquet")) if path.suffix in (".npz", ".parquet") else ()
+    return [p for p in (path, *native) if p.is_file()]
 
 
 def sha256_file(path: str | os.PathLike, chunk: int = 1 << 20) -> str:

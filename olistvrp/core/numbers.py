@@ -220,3 +220,28 @@ def numbers(
     if bad.any():
         raise _refuse(array, bad, where, label, f"a finite number {span(low, high, above=above)}")
     return floats
+
+
+# The ranges of the build's and the grid's options, for the command line and the API alike: past these a run
+# would not finish, or its numbers would overflow.
+DAYS_MAX = 36_500  # a date window of a century
+COUNT_MAX = 10_000_000  # instances per split and size
+N_INIT_MAX = 10_000  # initial solutions asked of an initializer
+TILE_MAX = 100_000  # sources x destinations of one OSRM Table request
+NODE_LIMIT_MAX = 10**9  # nodes of one exact fleet search
+SNAP_MAX_M = 1_000_000.0  # metres from the road network
+TIME_CAP_MAX_S = 7 * 86_400.0  # seconds of one MILP fleet search
+FIRST_DATE, LAST_DATE = "1900-01-01", "2200-12-31"  # within pandas' nanosecond timestamps, with room for a window
+
+
+def calendar_date(text: Any, where: str) -> str:
+    """`text` when it is a date YYYY-MM-DD between FIRST_DATE and LAST_DATE, else an InputError naming `where`."""
+    import datetime
+
+    try:
+        day = datetime.date.fromisoformat(str(text).strip())
+    except ValueError:
+        raise InputError(f"{where}: expected a date YYYY-MM-DD, got {text!r}") from None
+    if not FIRST_DATE <= day.isoformat() <= LAST_DATE:
+        raise InputError(f"{where}: expected a date between {FIRST_DATE} and {LAST_DATE}, got {text!r}")
+    return str(text).strip()

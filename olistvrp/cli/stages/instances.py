@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from olistvrp.api import BuildResult, InstanceOptions
+from olistvrp.cli import _values
 from olistvrp.cli._lists import comma_list
 from olistvrp.instances.fleet import DEFAULT_NODE_LIMIT, DEFAULT_TIME_CAP_S, EXACT_METHODS
 from olistvrp.instances.sampling import DEFAULT_CAPACITY
@@ -22,12 +23,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="N1,N2,...",
         help="instance sizes N, nodes including the depot (default 100,200,500)",
     )
-    g.add_argument("--n-train", type=int, default=1000, help="train instances per size (default 1000)")
-    g.add_argument("--n-val", type=int, default=64, help="validation instances per size (default 64)")
-    g.add_argument("--n-test", type=int, default=256, help="test instances per size (default 256)")
+    g.add_argument("--n-train", type=_values.COUNT, default=1000, help="train instances per size (default 1000)")
+    g.add_argument("--n-val", type=_values.COUNT, default=64, help="validation instances per size (default 64)")
+    g.add_argument("--n-test", type=_values.COUNT, default=256, help="test instances per size (default 256)")
     g.add_argument(
         "--capacity",
-        type=int,
+        type=_values.CAPACITY,
         default=DEFAULT_CAPACITY,
         help=f"vehicle capacity in mL (default {DEFAULT_CAPACITY}: 160 L)",
     )
@@ -40,13 +41,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--fleet-node-limit",
-        type=int,
+        type=_values.NODE_LIMIT,
         default=DEFAULT_NODE_LIMIT,
         help=f"nodes per exact fleet search and K (default {DEFAULT_NODE_LIMIT})",
     )
     g.add_argument(
         "--fleet-time-cap",
-        type=float,
+        type=_values.TIME_CAP_S,
         default=DEFAULT_TIME_CAP_S,
         help=f"seconds per MILP fleet search and K (milp only; default {DEFAULT_TIME_CAP_S:g})",
     )

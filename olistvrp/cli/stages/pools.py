@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from olistvrp.api import LOCATIONS, BuildResult, PoolOptions
+from olistvrp.cli import _values
 from olistvrp.cli._lists import comma_list
 from olistvrp.etl.splits import DEFAULT_DAYS, DEFAULT_START, WITHOUT_ITEMS_POLICIES
 from olistvrp.instances.manifest import format_funnel
@@ -28,10 +29,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "default $OLISTVRP_DATA/olist, else the cache filled by `olistvrp fetch`",
     )
     g.add_argument(
-        "--start", default=DEFAULT_START, help=f"first estimated delivery date kept (default {DEFAULT_START})"
+        "--start",
+        type=_values.date,
+        default=DEFAULT_START,
+        help=f"first estimated delivery date kept (default {DEFAULT_START})",
     )
     g.add_argument(
-        "--days", type=int, default=DEFAULT_DAYS, help=f"length of the date window in days (default {DEFAULT_DAYS})"
+        "--days",
+        type=_values.DAYS,
+        default=DEFAULT_DAYS,
+        help=f"length of the date window in days (default {DEFAULT_DAYS})",
     )
     g.add_argument(
         "--split-fractions",
