@@ -144,6 +144,7 @@ class InstanceOptions:
         if not self.sizes or min(self.sizes) < 2:
             raise ValueError(f"sizes must be at least 2 nodes (the depot and a customer), got {self.sizes}")
         _choice("fleet_search", self.fleet_search, EXACT_METHODS)
+        set_ = object.__setattr__
         for name in ("n_train", "n_val", "n_test"):
             set_(self, name, numbers.integer(getattr(self, name), name, low=0, high=numbers.COUNT_MAX))
         set_(self, "capacity", numbers.integer(self.capacity, "capacity", low=1, high=numbers.QUANTITY_MAX))
@@ -411,9 +412,9 @@ def evaluate(
         raise ValueError(f"--workers must be at least 1, got {workers}")
     if Path(out).is_dir():
         raise ValueError(f"--out {out}: is a folder; give the results file, e.g. {Path(out) / 'results.parquet'}")
+    _refuse_writing_over_an_input(out, dataset, best_known, plugins, init_options)
     if backend == "local" and workers > usable_cores():
         say(
-    _refuse_writing_over_an_input(out, dataset, best_known, plugins, init_options)
             f"warning: --workers {workers} exceeds the {usable_cores()} usable cores; solver timings will be "
             "unfair (more than one solver process per core)"
         )
@@ -446,11 +447,6 @@ def evaluate(
         return run_grid(config, Path(out), runner, instances=instances, progress=progress, say=say, extra_meta=meta)
 
 
-def _init_options(given: Mapping[str, Mapping[str, Any]]) -> tuple[tuple[str, str, str], ...]:
-    """{initializer: {key: value}} as the grid's sorted triples; checkpoint paths made absolute and checked."""
-    triples = []
-    for name, options in given.items():
-        for key, value in options.items():
 def _refuse_writing_over_an_input(
     out: PathLike, dataset: PathLike, best_known: PathLike | None, plugins: Sequence[str], init_options: Any
 ) -> None:
@@ -467,6 +463,11 @@ def _refuse_writing_over_an_input(
         )
 
 
+def _init_options(given: Mapping[str, Mapping[str, Any]]) -> tuple[tuple[str, str, str], ...]:
+    """{initializer: {key: value}} as the grid's sorted triples; checkpoint paths made absolute and checked."""
+    triples = []
+    for name, options in given.items():
+        for key, value in options.items():
             value = str(value)
             if key == "checkpoint":
                 path = Path(value).expanduser()
