@@ -38,7 +38,7 @@ import torch
 from olistvrp.core.io import write_bytes_atomic
 from olistvrp.instances.sampling import SampledBatch
 from olistvrp.models.earli.data import TensorBatch
-from olistvrp.models.earli.decode import Rollout
+from olistvrp.models.earli.decode_torch import Rollout
 from olistvrp.models.earli.env import CVRPEnv
 from olistvrp.models.earli.policy import AttentionPolicy
 

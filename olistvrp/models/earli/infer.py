@@ -33,10 +33,10 @@ from olistvrp.core.instance import Instance, Solution
 from olistvrp.initializers import InitResult, check_arguments, make_result
 from olistvrp.instances.sampling import SampledBatch
 from olistvrp.models.earli import checkpoint as checkpoints
-from olistvrp.models.earli import cpu_decode
+from olistvrp.models.earli import decode_numpy
 from olistvrp.models.earli.checkpoint import SHIPPED_DIR, checkpoint_identity, choose_checkpoint, load_checkpoint
 from olistvrp.models.earli.data import TensorBatch
-from olistvrp.models.earli.decode import rollout
+from olistvrp.models.earli.decode_torch import rollout
 from olistvrp.models.earli.policy import AttentionPolicy
 
 __all__ = [
@@ -99,7 +99,7 @@ def sample_solutions(
 ) -> list[Solution]:
     """Row 0 greedy, rows 1.. sampled with an explicit generator seeded by `seed`.
     `fleet_aware` masks depot returns that would leave too much demand for the
-    vehicles left (see `CVRPEnv`). `decoder`: "numpy" (`cpu_decode`, the CPU's
+    vehicles left (see `CVRPEnv`). `decoder`: "numpy" (`decode_numpy`, the CPU's
     fast path), "torch" (`decode.rollout`, one batched pass; any device), or
     "auto" (numpy on the CPU, torch elsewhere). Both give the same greedy
     solution; the sampled ones come from different generators."""
@@ -107,8 +107,8 @@ def sample_solutions(
     decoder = decoder_for(device, decoder)
     batch = TensorBatch.from_sampled(SampledBatch.from_instances([instance]), device)
     if decoder == "numpy":
-        tables = cpu_decode.decoder_tables(policy, batch)
-        tours = cpu_decode.decode(
+        tables = decode_numpy.decoder_tables(policy, batch)
+        tours = decode_numpy.decode(
             tables,
             instance.demand,
             instance.capacity,

@@ -20,7 +20,7 @@ from __future__ import annotations
 import torch
 
 from olistvrp.models.earli.data import TensorBatch
-from olistvrp.models.earli.decode import Rollout, rollout
+from olistvrp.models.earli.decode_torch import Rollout, rollout
 from olistvrp.models.earli.policy import AttentionPolicy, Cache
 from olistvrp.models.earli.ppo import PPOConfig, step_rewards
 

@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass
 import torch
 
 from olistvrp.models.earli.data import TensorBatch, select
-from olistvrp.models.earli.decode import Rollout, evaluate, rollout
+from olistvrp.models.earli.decode_torch import Rollout, evaluate, rollout
 from olistvrp.models.earli.policy import AttentionPolicy
 
 REGULARISERS = ("capacity", "vehicle")

@@ -47,7 +47,7 @@ from olistvrp.core.io import sweep_temporaries, write_bytes_atomic, write_json_a
 from olistvrp.instances.sampling import SampledBatch
 from olistvrp.models.earli.checkpoint import read_checkpoint, save_checkpoint
 from olistvrp.models.earli.data import TensorBatch
-from olistvrp.models.earli.decode import rollout
+from olistvrp.models.earli.decode_torch import rollout
 from olistvrp.models.earli.imitation import imitation_update
 from olistvrp.models.earli.infer import resolve_device
 from olistvrp.models.earli.policy import AttentionPolicy, PolicyConfig, init_weights

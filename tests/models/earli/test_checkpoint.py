@@ -2,7 +2,7 @@ import pytest
 import torch
 
 from olistvrp.models.earli.checkpoint import load_checkpoint, save_checkpoint
-from olistvrp.models.earli.decode import rollout
+from olistvrp.models.earli.decode_torch import rollout
 
 from .conftest import random_batch, tiny_policy
 

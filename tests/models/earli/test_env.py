@@ -2,7 +2,7 @@ import numpy as np
 import torch
 
 from olistvrp.core.instance import Instance, Solution, check_solution
-from olistvrp.models.earli.decode import rollout
+from olistvrp.models.earli.decode_torch import rollout
 from olistvrp.models.earli.env import CVRPEnv
 
 from .conftest import random_batch, tensors

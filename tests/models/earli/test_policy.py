@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from olistvrp.models.earli.data import N_NODE_FEATURES
-from olistvrp.models.earli.decode import rollout
+from olistvrp.models.earli.decode_torch import rollout
 from olistvrp.models.earli.env import CVRPEnv
 from olistvrp.models.earli.policy import AttentionPolicy, PolicyConfig
 
@@ -82,7 +82,7 @@ def test_width_must_split_into_heads():
 
 
 def test_inverse_cdf_sampling_never_draws_forbidden_moves_and_follows_the_probabilities():
-    from olistvrp.models.earli.decode import _sample
+    from olistvrp.models.earli.decode_torch import _sample
 
     probs = torch.tensor([[0.0, 0.25, 0.0, 0.75, 0.0]]).repeat(20000, 1)
     draws = _sample(probs, torch.Generator().manual_seed(0))

@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from olistvrp.models.earli.decode import evaluate, rollout
+from olistvrp.models.earli.decode_torch import evaluate, rollout
 from olistvrp.models.earli.pomo import _log_probs, pomo_update, shared_baseline_advantages
 from olistvrp.models.earli.ppo import PPOConfig
 

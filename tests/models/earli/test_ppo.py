@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from olistvrp.models.earli.decode import Rollout, rollout
+from olistvrp.models.earli.decode_torch import Rollout, rollout
 from olistvrp.models.earli.ppo import PPOConfig, ppo_update, returns_to_go, step_rewards
 
 from .conftest import random_batch, tiny_policy

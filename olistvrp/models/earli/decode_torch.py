@@ -1,5 +1,5 @@
-"""Run the policy through the environment (greedy or sampled), and re-evaluate
-a recorded rollout in one parallel pass (PPO's update).
+"""Decoding in torch (any device; training and batched inference): run the policy through the environment
+(greedy or sampled), and re-evaluate a recorded rollout in one parallel pass (PPO's update).
 
 Inference encodes each instance once and decodes K rows from that cache
 (one greedy + K-1 sampled). Training records each step's state (current

@@ -3,8 +3,8 @@ import pytest
 import torch
 
 from olistvrp.core.instance import Solution
-from olistvrp.models.earli import cpu_decode
-from olistvrp.models.earli.decode import rollout
+from olistvrp.models.earli import decode_numpy
+from olistvrp.models.earli.decode_torch import rollout
 from olistvrp.models.earli.env import CVRPEnv
 from olistvrp.models.earli.infer import decoder_for, sample_solutions
 from tests.conftest import make_random_instance
@@ -21,7 +21,7 @@ def _one(batch, i):
 def test_step_logits_match_the_torch_policy_at_recorded_states():
     policy = tiny_policy(seed=3)
     batch = _one(random_batch(30, 2, seed=5, capacity=25), 1)
-    tables = cpu_decode.decoder_tables(policy, batch)
+    tables = decode_numpy.decoder_tables(policy, batch)
     env = CVRPEnv(batch, rows=3)
     cache = policy.decoder_cache(batch, 3)
     gen = torch.Generator().manual_seed(0)
@@ -29,7 +29,7 @@ def test_step_logits_match_the_torch_policy_at_recorded_states():
         for _ in range(12):  # a dozen states along sampled rollouts, depot returns included
             mask, context, current = env.mask(), env.context(), env.current
             ref, _ = policy.step(cache, current, context, mask)
-            got = cpu_decode.step_logits(tables, current.numpy(), context.numpy(), mask.numpy())
+            got = decode_numpy.step_logits(tables, current.numpy(), context.numpy(), mask.numpy())
             allowed = mask.numpy()
             assert np.array_equal(np.isinf(got), ~allowed)
             assert np.allclose(got[allowed], ref.numpy()[allowed], atol=1e-4)
@@ -45,8 +45,8 @@ def test_greedy_tours_equal_the_torch_rollout(fleet_aware):
         one = _one(batch, i)
         fleet = int(np.ceil(one.demand.sum().item() / 30)) + 1
         ro = rollout(policy, one, greedy=True, fleet=torch.tensor([fleet]) if fleet_aware else None)
-        tables = cpu_decode.decoder_tables(policy, one)
-        tours = cpu_decode.decode(tables, one.demand[0].numpy(), 30, 1, fleet=fleet if fleet_aware else None)
+        tables = decode_numpy.decoder_tables(policy, one)
+        tours = decode_numpy.decode(tables, one.demand[0].numpy(), 30, 1, fleet=fleet if fleet_aware else None)
         assert Solution.from_giant_tour(tours[0]) == Solution.from_giant_tour(ro.actions[0].tolist())
 
 
@@ -56,22 +56,23 @@ def test_sampled_tours_are_feasible_seeded_and_unchanged_by_dropping_columns(mon
     from olistvrp.instances.sampling import SampledBatch
     from olistvrp.models.earli.data import TensorBatch
 
-    tables = cpu_decode.decoder_tables(policy, TensorBatch.from_sampled(SampledBatch.from_instances([inst])))
-    run = lambda seed: cpu_decode.decode(
-        tables,
-        inst.demand,
-        inst.capacity,
-        6,
-        temperature=0.5,  # noqa: E731
-        rng=np.random.default_rng(seed),
-    )
+    tables = decode_numpy.decoder_tables(policy, TensorBatch.from_sampled(SampledBatch.from_instances([inst])))
+    def run(seed):
+        return decode_numpy.decode(
+            tables,
+            inst.demand,
+            inst.capacity,
+            6,
+            temperature=0.5,
+            rng=np.random.default_rng(seed),
+        )
     a, b, c = run(0), run(0), run(1)
     assert a == b and a != c
     for tour in a + c:
         sol = Solution.from_giant_tour(tour)
         assert sol.is_feasible(inst, respect_fleet=False)
         assert sorted(x for x in tour if x) == list(range(1, inst.size))
-    monkeypatch.setattr(cpu_decode, "COMPACT_EVERY", 10**9)  # never drop a column: the same tours
+    monkeypatch.setattr(decode_numpy, "COMPACT_EVERY", 10**9)  # never drop a column: the same tours
     assert run(0) == a
 
 
@@ -87,8 +88,8 @@ def test_sample_solutions_picks_numpy_on_cpu_and_both_decoders_agree_on_the_gree
     with pytest.raises(ValueError, match="numpy decoder runs on the CPU"):
         decoder_for("cuda", "numpy")
     with pytest.raises(ValueError, match="explicit rng"):
-        cpu_decode.decode(
-            cpu_decode.decoder_tables(policy, _one(random_batch(10, 1, seed=0), 0)),
+        decode_numpy.decode(
+            decode_numpy.decoder_tables(policy, _one(random_batch(10, 1, seed=0), 0)),
             np.r_[0, np.ones(9, dtype=int)],
             20,
             2,

@@ -1,12 +1,12 @@
 """Inference decoding of one instance in numpy, for the CPU.
 
-`decode.rollout` steps the torch policy and environment in lock-step over a
+`decode_torch.rollout` steps the torch policy and environment in lock-step over a
 batch. On a CPU thread, with the few rows inference decodes (K solutions of
 one instance), each of its ~40 small tensor operations per step costs more in
 dispatch than in arithmetic: about 0.8 ms a step at N=500, and a solution
 takes ~N steps. The same maths on numpy arrays of one instance runs the step
 several times faster. The encoder still runs in torch, once; training and
-GPU decoding keep the torch path. `tests/rl/test_cpu_decode.py` checks that
+GPU decoding keep the torch path. `tests/models/earli/test_decode_numpy.py` checks that
 both give the same step logits and the same greedy tours.
 
 The environment rules are `CVRPEnv`'s: visited customers, customers that do
