@@ -1,9 +1,10 @@
 """Statistics over the results table (pure functions of DataFrames).
 
 Definitions (the paper's, section 4.6):
-- best-known cost of an instance: the lowest feasible cost over all stored
-  results (every method, budget and seed), optionally lowered by an external
-  best-known file; gap = (cost - best) / best.
+- best-known cost of an instance: the lowest feasible, verified cost over all
+  stored results (every method, budget and seed), optionally lowered by an
+  external best-known file (a .sol must pass `best_known.check_entry`);
+  gap = (cost - best) / best.
 - mean gap per method and budget: over the instances on which EVERY compared
   method found a feasible solution (for every seed), with a 95% percentile
   bootstrap CI over instances; the number of excluded instances is reported.
@@ -29,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from olistvrp.core.instance import Instance, check_solution
+from olistvrp.core.instance import Instance
 
 UNIT = ["dataset", "instance"]  # what a CI resamples over
 BASELINE = "random"
@@ -113,6 +114,7 @@ def read_best_known(path: str | Path, instances: Mapping[str, Instance] | None =
 def checked_solution_cost(path: Path, instance: Instance | None) -> int:
     """The cost of the .sol at `path` once its routes are checked against `instance`."""
     from olistvrp.formats.cvrplib import read_cvrplib_solution
+    from olistvrp.instances.best_known import check_entry
 
     if instance is None:
         raise ValueError(
@@ -120,13 +122,10 @@ def checked_solution_cost(path: Path, instance: Instance | None) -> int:
             "not among the loaded ones (give the dataset that holds it, e.g. `olistvrp report --instances DATASET`)"
         )
     solution, stated = read_cvrplib_solution(path)
-    problems = check_solution(instance, solution, respect_fleet=False)
+    problems = check_entry(instance, solution, stated)  # the one best-known rule, fleet budget included
     if problems:
-        raise ValueError(f"{path}: not a feasible solution of {instance.name}: {'; '.join(problems)}")
-    actual = solution.cost(instance)
-    if stated != actual:
-        raise ValueError(f"{path}: states cost {stated}, but its routes cost {actual} on {instance.name}")
-    return actual
+        raise ValueError(f"{path}: {'; '.join(problems)}")
+    return stated
 
 
 def read_best_known_checked(path: str | Path, datasets: Sequence[str | Path]) -> dict[str, float]:
@@ -150,7 +149,9 @@ def instances_by_name(datasets: Sequence[str | Path]) -> dict[str, Instance]:
 
 def best_known(df: pd.DataFrame, external: Mapping[str, float] | None = None) -> pd.Series:
     """Lowest feasible cost per (dataset, instance), merged with `external` by instance name."""
-    feasible = df[df["feasible"].astype(bool) & df["cost"].notna()]
+    # Only verified answers: a trace-derived row counts through its source run's verification.
+    verified = df["verified"].fillna(False).astype(bool) if "verified" in df else True
+    feasible = df[df["feasible"].astype(bool) & df["cost"].notna() & verified]
     best = feasible.groupby(UNIT)["cost"].min().astype(float)
     if external:
         outside = pd.Series(
@@ -194,7 +195,9 @@ def mean_gaps(
         methods = group.groupby(by, sort=True)
         n_methods = methods.ngroups
         per = group.groupby(UNIT + by)[value].agg(lambda g: g.notna().all())
-        ok_units = per.groupby(level=list(range(len(UNIT)))).agg(lambda s: bool(s.all()) and len(s) == n_methods)
+        ok_units = per.groupby(level=list(range(len(UNIT)))).agg(
+            lambda s, n=n_methods: bool(s.all()) and len(s) == n
+        )
         common = set(ok_units.index[ok_units.to_numpy()])
         total = len(ok_units)
         for method_key, rows in methods:

@@ -150,3 +150,31 @@ def read_cvrplib_solution(path: str | Path) -> tuple[Solution, int]:
             for k, r in enumerate(data["routes"])
         )
         return Solution(routes), integer(data["cost"], f"{path}: Cost", low=0)
+
+
+def cvrplib_solution_text(solution: Solution, cost: int) -> str:
+    """A `.sol` file's text: `Route #k: ...` lines (node indices as read_cvrplib numbers them) and `Cost C`."""
+    lines = [f"Route #{k + 1}: {' '.join(str(c) for c in route)}" for k, route in enumerate(solution.routes) if route]
+    return "\n".join([*lines, f"Cost {int(cost)}", ""])
+
+
+def write_cvrplib_solution(path: str | Path, solution: Solution, cost: int) -> Path:
+    """Write `solution` and its `cost` as a CVRPLIB `.sol` file, atomically; `read_cvrplib_solution` reads it back.
+
+    Parameters
+    ----------
+    path
+        The file to write.
+    solution, cost
+        The routes and the cost stated with them (the caller has checked it, e.g. `best_known.check_entry`).
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    from olistvrp.core.io import write_bytes_atomic
+
+    path = Path(path)
+    write_bytes_atomic(path, cvrplib_solution_text(solution, cost).encode())
+    return path

@@ -1,6 +1,7 @@
 """Reference results of a dataset: a best-known cost per instance, each backed by a
-`.sol` file whose routes were checked by `check_solution` and whose cost was
-re-computed from the instance's matrix.
+`.sol` file (read and written by `olistvrp.formats.cvrplib`) whose solution passed
+`check_entry`, the one best-known rule (feasible within the fleet budget, the stated
+cost the one re-computed from the matrix), and came from a verified solver run.
 
 Layout, inside the dataset folder (or `<file stem>-best-known/` beside a file):
 
@@ -104,17 +105,31 @@ def table_bytes(entries: Iterable[Entry]) -> bytes:
     return out.getvalue().encode()
 
 
-def solution_text(solution: Solution, cost: int) -> str:
-    lines = [f"Route #{k + 1}: {' '.join(str(c) for c in route)}" for k, route in enumerate(solution.routes) if route]
-    return "\n".join([*lines, f"Cost {cost}", ""])
-
-
 def check_entry(instance: Instance, solution: Solution, cost: int) -> list[str]:
-    """Why a solution cannot serve as the instance's reference (empty when it can)."""
+    """Why a solution cannot serve as the instance's reference (empty when it can).
+
+    The one best-known rule: every customer once, loads within capacity, at most the
+    instance's fleet budget of routes, and the stated cost the one re-computed from the matrix.
+
+    Parameters
+    ----------
+    instance
+        The instance the solution claims to solve.
+    solution, cost
+        Its routes and the cost stated with them.
+
+    Returns
+    -------
+    list of str
+        The problems; empty when the solution is a valid reference.
+    """
     problems = check_solution(instance, solution)
-    if not problems and solution.cost(instance) != cost:
-        problems.append(f"stated cost {cost} != {solution.cost(instance)} re-computed from the matrix")
-    return problems
+    if problems:
+        return [f"not a feasible solution of {instance.name}: {'; '.join(problems)}"]
+    actual = solution.cost(instance)
+    if actual != cost:
+        return [f"states cost {cost}, but its routes cost {actual} on {instance.name}"]
+    return []
 
 
 # -- solving ---------------------------------------------------------------------------
@@ -142,6 +157,7 @@ def improve(
     write each .sol and the table atomically as it goes. Returns the table."""
     from tqdm import tqdm
 
+    from olistvrp.formats.cvrplib import write_cvrplib_solution
     from olistvrp.solvers.base import solve
 
     folder = _open(folder)
@@ -176,7 +192,7 @@ def improve(
                 "solved",
                 safe_file_name(instance.name, "instance name") + ".sol",
             )
-            write_bytes_atomic(folder / entry.sol, solution_text(result.solution, cost).encode())
+            write_cvrplib_solution(folder / entry.sol, result.solution, cost)
             table[instance.name] = entry
             write_bytes_atomic(folder / TABLE, table_bytes(table.values()))
         _remember(folder, instance.name, solver, budget_s, seed, cost, improved)

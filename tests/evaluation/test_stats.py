@@ -239,6 +239,15 @@ def test_best_known_sol_is_checked_against_its_instance(tmp_path):
         stats.read_best_known(tmp_path / "low", {"tiny": inst})
     with pytest.raises(ValueError, match="cannot be checked: the instance is not among the loaded ones"):
         stats.read_best_known(good)
+    # The fleet budget is part of the best-known rule (best_known.check_entry), here as in `olistvrp bks`.
+    with pytest.raises(ValueError, match="2 routes exceed the fleet budget of 1"):
+        stats.read_best_known(good, {"tiny": inst.replace(fleet=1, capacity=10_000)})
+
+
+def test_best_known_costs_come_only_from_verified_rows():
+    df = pd.DataFrame({"dataset": ["d"] * 3, "instance": ["a"] * 3, "feasible": [True, True, True],
+                       "cost": [100, 1, 90], "verified": [True, False, True]})
+    assert stats.best_known(df).tolist() == [90.0]  # the unverified claim of cost 1 is not a best-known cost
 
 
 def test_report_refuses_an_invalid_best_known_sol(tmp_path):
