@@ -233,8 +233,11 @@ def _val_instances(sampled: Any) -> list[Instance]:
 
 
 def validation_set(source: Source, size: int, n: int, seconds: float, cache_dir: Path, log: Callable = print) -> ValSet:
-    """The fixed validation instances of `size` and their best-known costs (computed once, cached)."""
-    from olistvrp.models.earli.pyvrp_bridge import reference_solve
+    """The fixed validation instances of `size` and their best-known costs (computed once, cached).
+
+    The reference costs are PyVRP's through `olistvrp.solvers.solve`, the harness's one way to run a
+    solver (verified routes, recomputed cost); a run without a verified feasible answer stops here."""
+    from olistvrp.solvers import solve
 
     sampled = source.sample_val(size, n, np.random.default_rng([VAL_SEED, size]))
     instances = _val_instances(sampled)
@@ -248,17 +251,21 @@ def validation_set(source: Source, size: int, n: int, seconds: float, cache_dir:
     if cached is None:
         from tqdm import tqdm
 
-        costs, routes = [], []
+        costs, routes, version = [], [], "pyvrp"
         for inst in tqdm(instances, desc=f"best-known costs n={size} (PyVRP {seconds:g} s each)", leave=False):
-            sol = reference_solve(inst, seconds, seed=0)
-            costs.append(sol.cost(inst))
-            routes.append(sol.n_routes)
+            result = solve(inst, "pyvrp", seconds, seed=0)
+            if not result.feasible:
+                why = "; ".join(result.errors) or "none found"
+                raise RuntimeError(f"PyVRP gave no verified feasible solution for {inst.name} in {seconds:g} s: {why}")
+            costs.append(int(result.cost))
+            routes.append(result.n_routes)
+            version = result.solver_version
         cached = {
             "dataset": source.name,
             "size": size,
             "n": n,
             "seconds": seconds,
-            "solver": "pyvrp 0.14.1 solve",
+            "solver": f"{version} through olistvrp.solvers.solve",
             "fingerprint": fingerprint,
             "costs": costs,
             "routes": routes,
