@@ -47,6 +47,7 @@ from olistvrp.evaluation.rows import (  # noqa: F401  (re-exported: the store's 
     schema,
     upgrade_table,
 )
+from olistvrp.evaluation.rows import legacy_failed as is_failed  # noqa: F401  (for frames of old stores)
 
 # The row type and its schema live in rows.py; these names stay importable from here.
 SCHEMA = schema()
