@@ -22,7 +22,8 @@ def test_the_api_names_clash_with_no_module(tmp_path):
     code = (
         "import olistvrp.evaluation.grid as grid, olistvrp.reporting.index, olistvrp; "
         "from olistvrp import build, evaluate, report, solve, load; "
-        "import types; assert not any(isinstance(f, types.ModuleType) for f in (build, evaluate, report, solve, load)); "
+        "import types; "
+        "assert not any(isinstance(f, types.ModuleType) for f in (build, evaluate, report, solve, load)); "
         "assert olistvrp.evaluate is olistvrp.api.evaluate and olistvrp.report is olistvrp.api.report; "
         "assert olistvrp.evaluation.grid is grid; print('ok')"
     )

@@ -45,9 +45,8 @@ def download(
     """
     dest = Path(dest)
     expected = sha256.lower() if sha256 else None
-    if dest.exists() and not overwrite:
-        if expected is None or sha256_file(dest) == expected:
-            return dest
+    if dest.exists() and not overwrite and (expected is None or sha256_file(dest) == expected):
+        return dest
     dest.parent.mkdir(parents=True, exist_ok=True)
     part = dest.with_name(dest.name + ".part")
     have = part.stat().st_size if part.exists() else 0

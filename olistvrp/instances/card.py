@@ -207,7 +207,8 @@ def card_text(manifest: Mapping[str, Any], identity: DatasetIdentity, folder: Pa
         "",
         "Cite the toolkit (CITATION.cff in the olistvrp repository), the data and the method:",
         "",
-        "- Olist, *Brazilian E-Commerce Public Dataset by Olist*, Kaggle, olistbr/brazilian-ecommerce, CC BY-NC-SA 4.0.",
+        "- Olist, *Brazilian E-Commerce Public Dataset by Olist*, Kaggle, olistbr/brazilian-ecommerce, "
+        "CC BY-NC-SA 4.0.",
         "- OpenStreetMap contributors, OpenStreetMap, https://www.openstreetmap.org, ODbL.",
         "- *Accelerating Vehicle Routing via AI-Initialized Genetic Algorithms* (EARLI), arXiv:2504.06126.",
         "",

@@ -40,9 +40,7 @@ def distort(xy: np.ndarray, kind: str, alpha: float) -> np.ndarray:
         raise ValueError("distortions apply to points in the unit square [0, 1]^2")
     u = 2.0 * xy - 1.0
     r2 = (u * u).sum(axis=-1, keepdims=True)
-    if kind == "pincushion":
-        factor = (1.0 + alpha * r2) / (1.0 + 2.0 * alpha)
-    else:
-        factor = (1.0 + alpha) / (1.0 + alpha * r2)
+    pincushion = kind == "pincushion"
+    factor = (1.0 + alpha * r2) / (1.0 + 2.0 * alpha) if pincushion else (1.0 + alpha) / (1.0 + alpha * r2)
     # Clip only the last-ulp overshoot of the boundary points.
     return np.clip((u * factor + 1.0) / 2.0, 0.0, 1.0)

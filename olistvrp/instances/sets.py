@@ -127,7 +127,8 @@ def build_instance_sets(
                 "inputs": {
                     k: v for k, v in inputs.items() if k.endswith(f"-{split}.parquet") or k.endswith(f"-{split}.npy")
                 },
-                "sampling": "N-1 customers without replacement, 1 depot uniformly; stream SeedSequence([seed, split, size])",
+                "sampling": "N-1 customers without replacement, 1 depot uniformly; "
+                "stream SeedSequence([seed, split, size])",
                 "chunk": CHUNK,
                 "dataset": identity.key,
             }

@@ -9,6 +9,7 @@ import argparse
 import statistics
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +41,10 @@ def _time_call(fn, repeat: int):
     return best, result
 
 
+def _median(rows: list[dict], key: str) -> float:
+    return statistics.median(row[key] for row in rows)
+
+
 def run(args: argparse.Namespace) -> int:
     import torch
 
@@ -67,21 +72,16 @@ def run(args: argparse.Namespace) -> int:
         if checkpoint is None:
             raise FileNotFoundError("no shipped EARLI checkpoint and no --checkpoint given: nothing to benchmark")
         identity = checkpoint_identity(checkpoint)
-        earli = lambda inst, **kw: earli_initializer(
-            inst,
-            args.n_solutions,
-            args.seed,
-            checkpoint=checkpoint,  # noqa: E731
-            device=args.device,
-            **kw,
+        earli = partial(
+            earli_initializer, n_solutions=args.n_solutions, seed=args.seed, checkpoint=checkpoint, device=args.device
         )
         earli(instances[0])  # warm-up: loads the checkpoint, first-call allocations
         for inst in instances:
-            e_s, res = _time_call(lambda: earli(inst), args.repeat)
-            n_s, nn_res = _time_call(lambda: nn_initializer(inst, args.n_solutions, args.seed), args.repeat)
+            e_s, res = _time_call(partial(earli, inst), args.repeat)
+            n_s, nn_res = _time_call(partial(nn_initializer, inst, args.n_solutions, args.seed), args.repeat)
             x = res.extra
             _, torch_res = _time_call(
-                lambda: earli(inst, local_search=False, repair=False, decoder="torch"), args.repeat
+                partial(earli, inst, local_search=False, repair=False, decoder="torch"), args.repeat
             )
             # Fleet compliance where it is hardest: the budget at the lower bound ceil(sum d / Q).
             tight = inst.replace(fleet=inst.fleet_lower_bound)
@@ -126,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     )
     for size in sizes:
         r = [row for row in rows if row["size"] == size]
-        med = lambda k: statistics.median(row[k] for row in r)  # noqa: E731
+        med = partial(_median, r)
         ratios = [row["best_cost"] / row["nn_best_cost"] - 1 for row in r if row["best_cost"] and row["nn_best_cost"]]
         s = {
             "size": size,
@@ -164,7 +164,8 @@ def run(args: argparse.Namespace) -> int:
         "rows": rows,
         "note": "medians over instances of the fastest of --repeat calls; shared CPU, timings are noisy; "
         "'at LB' / 'aware' / 'repaired': share of solutions (no local search) within a fleet budget set "
-        "to the lower bound: decoded plainly / decoded fleet-aware / decoded plainly, then the fleet repair; network_decoder_s / network_torch_s: the network "
+        "to the lower bound: decoded plainly / decoded fleet-aware / decoded plainly, then the fleet repair; "
+        "network_decoder_s / network_torch_s: the network "
         "time with the default decoder (the timed call's) / the torch decoder",
     }
     write_json_atomic(args.out / "bench-earli.json", payload)

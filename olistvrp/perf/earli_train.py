@@ -71,7 +71,10 @@ def run(args: argparse.Namespace) -> int:
                     opt = torch.optim.Adam(policy.parameters(), lr=3e-4)
                     rng = np.random.default_rng(args.seed)
                     gen = torch.Generator().manual_seed(args.seed)
-                    draw = lambda: TensorBatch.from_sampled(synthetic.sample_batch(size, batch_n, rng))  # noqa: E731
+
+                    def draw(size: int = size, batch_n: int = batch_n, rng: np.random.Generator = rng) -> TensorBatch:
+                        return TensorBatch.from_sampled(synthetic.sample_batch(size, batch_n, rng))
+
                     ppo_update(policy, opt, draw(), PPOConfig(), gen)  # warm-up
                     start = time.perf_counter()
                     for _ in range(args.iters):

@@ -99,14 +99,16 @@ def run(args: argparse.Namespace) -> int:
         f"  driver setup before the first job            {report.setup_s:9.2f} s  (loading, planning, imports)",
         f"  idle workers, start-up, dispatch, writes     {capacity - report.job_s:9.2f} s, of which:",
         f"    before each worker's first job (start-up)  {idle['startup']:9.2f} s",
-        f"    between jobs (hand-offs)                   {idle['between']:9.2f} s  ({idle['between_ms']:.1f} ms per job)",
+        f"    between jobs (hand-offs)                   {idle['between']:9.2f} s  "
+        f"({idle['between_ms']:.1f} ms per job)",
         f"    after each worker's last job (tail, exit)  {idle['tail']:9.2f} s",
         f"  harness overhead = 1 - calls / available     {100 * (1 - report.busy_s / capacity):8.2f} %  (target < 5 %)",
         "CPU time (insensitive to other users of the cores):",
         f"  driver process                               {driver_cpu:9.2f} s",
         f"  worker processes (start-up included)         {workers_cpu:9.2f} s",
         f"  inside solver and initializer calls          {report.busy_cpu_s:9.2f} s",
-        f"  harness CPU overhead = 1 - calls / all       {100 * (1 - report.busy_cpu_s / (driver_cpu + workers_cpu)):8.2f} %",
+        f"  harness CPU overhead = 1 - calls / all       "
+        f"{100 * (1 - report.busy_cpu_s / (driver_cpu + workers_cpu)):8.2f} %",
         f"  harness CPU per run (driver + workers outside calls) {1000 * harness_cpu / runs:6.1f} ms",
         "Without other users of the cores the calls would take their wall time in CPU; estimate:",
         f"  harness CPU / (harness CPU + call wall time) {100 * harness_cpu / (harness_cpu + report.busy_s):8.2f} %",

@@ -189,7 +189,8 @@ def run(args: argparse.Namespace) -> int:
     )
     print(
         f"instances: {context['instances']}; median of {args.repeats} calls per instance, median over instances;"
-        f" load average {context['load_average']} on {context['cpu_count']} CPUs (timings on a shared machine are noisy)"
+        f" load average {context['load_average']} on {context['cpu_count']} CPUs"
+        " (timings on a shared machine are noisy)"
     )
     if args.out is not None:
         write_json_atomic(Path(args.out) / "bench-init.json", {"context": context, "rows": rows})
@@ -211,7 +212,8 @@ def _table(rows: list[dict[str, Any]]) -> str:
         gap = None if r.get("mean_best_gap_to_pyvrp") is None else 100 * r["mean_best_gap_to_pyvrp"]
         lines.append(
             f"{r['size']:>4} {r['name']:<7} {r['n_solutions']:>4} {r['call_s'] * 1e3:>8.3f} "
-            f"{r['per_solution_s'] * 1e3:>7.3f} {cell(r.get('time_per_solution_vs_nn'), '6.2f')} {target:>8} {ok:>3} {cell(r['mean_cost'], '10.0f')} "
+            f"{r['per_solution_s'] * 1e3:>7.3f} {cell(r.get('time_per_solution_vs_nn'), '6.2f')} {target:>8} {ok:>3} "
+            f"{cell(r['mean_cost'], '10.0f')} "
             f"{cell(r['mean_best_cost'], '10.0f')} {cell(r.get('cost_vs_nn'), '7.3f')} "
             f"{cell(r['mean_routes_over_budget'], '8.2f')} {cell(share, '6.1f')} "
             f"{100 * r['instances_within_fleet_share']:>5.0f} {cell(gap, '6.2f')}"
@@ -233,7 +235,7 @@ def _plot(rows: list[dict[str, Any]], path: Path) -> None:
             ax_t.plot(sizes, [r["call_s"] * 1e3 for r in sel], marker="o", label=label)
         if all(r.get("cost_vs_nn") is not None for r in sel):
             ax_c.plot(sizes, [r["cost_vs_nn"] for r in sel], marker="o", label=label)
-    for (name, n), target in TARGETS_N500_S.items():
+    for target in TARGETS_N500_S.values():
         ax_t.scatter([500], [target * 1e3], marker="_", s=400, color="black")
     ax_t.set(xlabel="N (nodes)", ylabel="wall ms per call", yscale="log", title="time (black bars: targets at N=500)")
     ax_c.set(xlabel="N (nodes)", ylabel="mean cost / greedy nn cost", title="start quality before any solver")

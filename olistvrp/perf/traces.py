@@ -122,7 +122,8 @@ def run(args: argparse.Namespace) -> int:
             records.extend(pairs(name, instances, args.seeds, args.long, short, bar))
     rows = summarise(records)
     context = {
-        "instances": f"olistvrp.instances.synthetic.generate(size, {args.instances}, {args.seed} + size), sizes {sizes}",
+        "instances": f"olistvrp.instances.synthetic.generate(size, {args.instances}, {args.seed} + size), "
+        f"sizes {sizes}",
         "long_s": args.long,
         "short_s": short,
         "seeds": args.seeds,

@@ -64,7 +64,8 @@ def profile_path(profile: str = "car", root: Path | None = None) -> Path:
     if not path.exists():
         available = sorted(p.stem for p in path.parent.glob("*.lua")) if path.parent.is_dir() else []
         raise FileNotFoundError(
-            f"OSRM profile {profile!r} not found at {path}; available: {available or 'none (run `olistvrp osrm install`)'}"
+            f"OSRM profile {profile!r} not found at {path}; "
+            f"available: {available or 'none (run `olistvrp osrm install`)'}"
         )
     return path
 
@@ -134,7 +135,8 @@ def _check_version(root: Path | None) -> None:
         version = binary_version(root)
     except (OSError, subprocess.SubprocessError) as error:
         raise RoadsError(
-            f"the OSRM binaries in {bin_dir(root)} do not run ({error}); delete {install_dir(root)} and rerun `olistvrp osrm install`"
+            f"the OSRM binaries in {bin_dir(root)} do not run ({error}); delete {install_dir(root)} "
+            "and rerun `olistvrp osrm install`"
         ) from None
     if version != f"v{OSRM_VERSION}":
         raise RoadsError(f"{bin_dir(root)}/osrm-routed --version printed {version!r}, expected v{OSRM_VERSION}")
@@ -225,7 +227,8 @@ def prepare(
             if result.returncode != 0:
                 tail = "\n".join((result.stdout + result.stderr).strip().splitlines()[-8:])
                 raise PrepareError(
-                    f"{Path(cmd[0]).name} failed on {pbf} (exit {result.returncode}); is it a valid OSM extract?\n{tail}"
+                    f"{Path(cmd[0]).name} failed on {pbf} (exit {result.returncode}); "
+                    f"is it a valid OSM extract?\n{tail}"
                 )
         bar.close()
         (work / "graph.osm.pbf").unlink()
@@ -320,7 +323,8 @@ class OsrmServer:
             )
         if self.requested_port is not None and not port_free(self.requested_port):
             raise PortInUseError(
-                f"port {self.requested_port} on {HOST} is already in use; pick another with --port or leave it out for a free one"
+                f"port {self.requested_port} on {HOST} is already in use; "
+                "pick another with --port or leave it out for a free one"
             )
         attempts = 1 if self.requested_port is not None else 3
         for attempt in range(attempts):
@@ -386,7 +390,8 @@ class OsrmServer:
         while True:
             if self.process is not None and self.process.poll() is not None:
                 raise ServerError(
-                    f"osrm-routed exited with status {self.process.returncode} while starting on port {self.port}: {self.log_tail()}"
+                    f"osrm-routed exited with status {self.process.returncode} while starting on port {self.port}: "
+                    f"{self.log_tail()}"
                 )
             try:
                 response = requests.get(probe, timeout=2)
@@ -396,7 +401,8 @@ class OsrmServer:
                 pass
             if time.monotonic() > deadline:
                 raise ServerError(
-                    f"osrm-routed did not answer on port {self.port} within {self.startup_timeout_s:.0f} s: {self.log_tail()}"
+                    f"osrm-routed did not answer on port {self.port} within {self.startup_timeout_s:.0f} s: "
+                    f"{self.log_tail()}"
                 )
             time.sleep(0.05)
 

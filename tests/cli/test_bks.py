@@ -110,7 +110,12 @@ def test_bks_on_a_published_pickle_merges_its_csv(tmp_path: Path, small_instance
 def test_evaluate_reads_the_datasets_reference_results(dataset: Path, tmp_path: Path, capsys) -> None:
     from olistvrp.evaluation.store import read_results
 
-    assert main(["bks", "--dataset", str(dataset), "--budget", "0.2", "--solver", "pyvrp", "--limit", "1", "--no-progress"]) == 0
+    assert (
+        main(
+            ["bks", "--dataset", str(dataset), "--budget", "0.2", "--solver", "pyvrp", "--limit", "1", "--no-progress"]
+        )
+        == 0
+    )
     out = tmp_path / "results.parquet"
     assert (
         main(

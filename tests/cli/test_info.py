@@ -3,8 +3,8 @@ import json
 import numpy as np
 
 from olistvrp.cli import main
-from olistvrp.instances.statistics import group_stats
 from olistvrp.formats.native import write_native
+from olistvrp.instances.statistics import group_stats
 from tests.conftest import make_random_instance
 
 

@@ -50,7 +50,9 @@ def test_synth_same_seed_byte_identical_and_distortion(tmp_path):
 
 
 def test_synth_bad_arguments(tmp_path, capsys):
-    assert main(["synth", "--sizes", "25", "--count", "2", "--seed", "1", "--out", str(tmp_path), "--alpha", "0.3"]) == 2
+    assert (
+        main(["synth", "--sizes", "25", "--count", "2", "--seed", "1", "--out", str(tmp_path), "--alpha", "0.3"]) == 2
+    )
     assert "--distortion and --alpha go together" in capsys.readouterr().err
     assert (
         main(

@@ -160,9 +160,7 @@ def test_the_api_trains_deepaco_one_network_per_size(tmp_path):
     from olistvrp.models.deepaco.model import load_checkpoint
 
     config = DeepACOConfig(n_ants=4, batch=1, steps_per_epoch=1, depth=2, ls="before", val_instances=2)
-    made = api.train(
-        tmp_path, model="deepaco", sizes=(10, 12), epochs=(1,), seed=3, deepaco=config, progress=False
-    )
+    made = api.train(tmp_path, model="deepaco", sizes=(10, 12), epochs=(1,), seed=3, deepaco=config, progress=False)
     assert made.checkpoints == (tmp_path / "synthetic-10.pt", tmp_path / "synthetic-12.pt")
     for path in made.checkpoints:
         meta = load_checkpoint(path).metadata

@@ -69,9 +69,9 @@ def test_complete_part_is_finished_without_body(tmp_path: Path, payload: bytes) 
 def test_checksum_mismatch_deletes_and_reports(tmp_path: Path, payload: bytes) -> None:
     state = Behaviour(files={"/data.zip": payload})
     wrong = "0" * 64
-    with serve(state) as url:
-        with pytest.raises(DownloadError, match=f"sha256 mismatch: expected {wrong}, got {_sha(payload)}"):
-            download(f"{url}/data.zip", tmp_path / "data.zip", sha256=wrong, progress=False)
+    mismatch = f"sha256 mismatch: expected {wrong}, got {_sha(payload)}"
+    with serve(state) as url, pytest.raises(DownloadError, match=mismatch):
+        download(f"{url}/data.zip", tmp_path / "data.zip", sha256=wrong, progress=False)
     assert not (tmp_path / "data.zip").exists() and not (tmp_path / "data.zip.part").exists()
 
 

@@ -99,16 +99,20 @@ def test_streaming_writer_checks_counts_and_leaves_nothing_on_failure(tmp_path):
         writer.add(insts[2:])
     assert load_native(writer.path) == insts
     assert _sha(writer.path) == _sha(write_native(tmp_path / "whole", insts, stem="chunked"))
-    with pytest.raises(ValueError, match="2 instances written, 3 announced"):
-        with NativeWriter(tmp_path, "short", n=3, size=15) as writer:
-            writer.add(insts[:2])
+    with (
+        pytest.raises(ValueError, match="2 instances written, 3 announced"),
+        NativeWriter(tmp_path, "short", n=3, size=15) as writer,
+    ):
+        writer.add(insts[:2])
     with pytest.raises(RuntimeError), NativeWriter(tmp_path, "boom", n=3, size=15) as writer:
         writer.add(insts[:1])
         raise RuntimeError("killed")
     big = insts[0].replace(cost=insts[0].cost * 10**6)
-    with pytest.raises(ValueError, match="does not fit int32"):
-        with NativeWriter(tmp_path, "big", n=1, size=15, cost_dtype=np.int32) as writer:
-            writer.add([big])
+    with (
+        pytest.raises(ValueError, match="does not fit int32"),
+        NativeWriter(tmp_path, "big", n=1, size=15, cost_dtype=np.int32) as writer,
+    ):
+        writer.add([big])
     leftovers = sorted(p.name for p in tmp_path.iterdir() if p.is_file())
     assert leftovers == ["chunked.npz", "chunked.parquet"]  # no partial or temporary files
 

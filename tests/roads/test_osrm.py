@@ -122,9 +122,9 @@ def test_port_in_use_is_a_clear_error(prepared: osrm.Prepared) -> None:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        with pytest.raises(osrm.PortInUseError, match=f"port {port} on 127.0.0.1 is already in use"):
-            with osrm.OsrmServer(prepared, port=port):
-                pass
+        in_use = f"port {port} on 127.0.0.1 is already in use"
+        with pytest.raises(osrm.PortInUseError, match=in_use), osrm.OsrmServer(prepared, port=port):
+            pass
 
 
 def test_given_free_port_is_used(prepared: osrm.Prepared) -> None:

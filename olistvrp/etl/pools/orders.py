@@ -554,7 +554,8 @@ def _parse_cuts(split_dates: Sequence[str], start: pd.Timestamp, days: int) -> t
     end = start + pd.Timedelta(days=days)
     if not start < d1 < d2 < end:
         raise ValueError(
-            f"--split-dates must satisfy start {start.date()} < D1 < D2 < end {end.date()}, got {d1.date()}, {d2.date()}"
+            f"--split-dates must satisfy start {start.date()} < D1 < D2 < end {end.date()}, "
+            f"got {d1.date()}, {d2.date()}"
         )
     return d1, d2
 

@@ -488,7 +488,8 @@ def train(
         optim_state = payload["optimizer"]
         _log_up_to(out / "log.jsonl", state["epochs_total"], log)
         log(
-            f"resuming from {state_path}: stage {state['stage']} (N={cfg.stages[min(state['stage'], len(cfg.stages) - 1)].size}), "
+            f"resuming from {state_path}: stage {state['stage']} "
+            f"(N={cfg.stages[min(state['stage'], len(cfg.stages) - 1)].size}), "
             f"{state['stage_epochs']} epochs, {state['seconds'] / 60:.1f} min trained"
         )
     else:
@@ -585,7 +586,8 @@ def train(
             _plot_curve(state["curve"], out / "curve.png")
         bar.close()
         log(
-            f"stage N={stage.size} done: {state['stage_epochs']} epochs, {state['stage_seconds'] / 60:.1f} min -> {paths[si]}"
+            f"stage N={stage.size} done: {state['stage_epochs']} epochs, {state['stage_seconds'] / 60:.1f} min "
+            f"-> {paths[si]}"
         )
         state["stage"] += 1
         state["stage_epochs"] = 0

@@ -33,7 +33,8 @@ def test_budget_is_respected_roughly_and_the_trace_is_monotone(instance, tiny_ch
     wall = time.perf_counter() - t0
     assert res.verified and res.feasible, res.errors
     assert check_solution(instance, res.solution) == []
-    # Not a timing assertion on speed: the loop must stop near its budget (one LS call late at most, plus slack for a loaded CI machine).
+    # Not a timing assertion on speed: the loop must stop near its budget (one LS call late at most, plus slack
+    # for a loaded CI machine).
     assert 0.6 <= res.solver_s < 0.6 + 1.0 and wall < 3.0
     times = [t for t, _ in res.trace]
     costs = [c for _, c in res.trace]
