@@ -170,3 +170,13 @@ def test_solver_facts_say_how_starts_are_used():
     assert solver_facts("pyvrp").start_use == solver_facts("ortools").start_use == "best"
     with pytest.raises(RegistryError, match="start_use must be one of best, population"):
         SolverFacts(start_use="all")
+
+
+def test_names_or_all_is_the_one_reading_of_a_name_list():
+    from olistvrp.core.registry import names_or_all
+
+    assert names_or_all("all") == "all" and names_or_all(" all ") == "all" and names_or_all(["all"]) == "all"
+    assert names_or_all(" a, b,c ") == ("a", "b", "c") == names_or_all(["a", "b", "c"])
+    for bad, message in ((" , ", "no solver named"), ("a,a", "named twice: a"), ("a,all", "stands alone"), ([], "no")):
+        with pytest.raises(ValueError, match=message):
+            names_or_all(bad, "solver")
