@@ -404,9 +404,10 @@ def evaluate(
     """
     from olistvrp.core.registry import load_plugins, names_or_all
     from olistvrp.evaluation.backends import make_backend, usable_cores
-    from olistvrp.evaluation.grid import GridConfig, run_grid
+    from olistvrp.evaluation.grid import GridConfig, load_instances, run_grid
     from olistvrp.evaluation.rows import command_line
     from olistvrp.evaluation.store import canonical_tags
+    from olistvrp.evaluation.warm import prepare as prepare_workers
 
     if workers < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
@@ -444,6 +445,9 @@ def evaluate(
         command=command_line() if command is None else str(command),
     )
     with make_backend(backend, workers, scheduler) as runner:
+        if instances is None:
+            instances = load_instances(name, limit, split)
+        prepare_workers(runner, config, instances)  # they start and warm up while the driver plans
         return run_grid(config, Path(out), runner, instances=instances, progress=progress, say=say, extra_meta=meta)
 
 

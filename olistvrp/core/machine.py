@@ -7,6 +7,7 @@ import importlib.util
 import os
 import platform
 import sys
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -30,22 +31,69 @@ def usable_cores() -> int:
     return os.cpu_count() or 1
 
 
-def torch_threads() -> int | None:
-    """The intra-op thread count torch uses in this process (None without torch).
+# One solver process per core: the evaluation's worker processes run numeric libraries single-threaded.
+WORKER_THREAD_ENV = {
+    k: "1" for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")
+}
 
-    Nothing in the evaluation sets it, so worker processes use this same
-    default; torch is imported for it (about a second, once per run).
+
+def worker_env(env: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The environment a worker process runs with: `env` (default this process's) plus `WORKER_THREAD_ENV`."""
+    return {**(os.environ if env is None else env), **WORKER_THREAD_ENV}
+
+
+def physical_cores(cpus: Iterable[int] | None = None, sysfs: Path = Path("/sys/devices/system/cpu")) -> int:
+    """Physical cores among `cpus` (default: those this process may run on); hyper-threads of one core count once.
+
+    Where the topology is not readable, every logical CPU counts as a core."""
+    if cpus is None:
+        cpus = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
+    cores = set()
+    for cpu in cpus:
+        topology = sysfs / f"cpu{cpu}" / "topology"
+        try:
+            package = (topology / "physical_package_id").read_text().strip()
+            cores.add((package, (topology / "core_id").read_text().strip()))
+        except OSError:
+            cores.add(("cpu", str(cpu)))
+    return max(1, len(cores))
+
+
+def _positive_int(text: str | None) -> int | None:
+    try:
+        value = int(str(text).strip())
+    except ValueError:
+        return None
+    return value if value > 0 else None
+
+
+def torch_threads(env: Mapping[str, str] | None = None) -> int | None:
+    """The intra-op thread count torch uses in a process with environment `env` (None without torch).
+
+    torch is not imported for it (that takes seconds): its rule is applied
+    instead: MKL_NUM_THREADS, else OMP_NUM_THREADS (a positive integer), at
+    most the machine's logical CPUs; else the physical cores the process may
+    run on (tests/core/test_machine.py checks it against a real torch). A torch already
+    imported here answers itself when `env` is None (a program may have called
+    `torch.set_num_threads`).
     """
     torch = sys.modules.get("torch")
-    if torch is None:
-        if importlib.util.find_spec("torch") is None:
-            return None
-        import torch
-    return int(torch.get_num_threads())
+    if env is None and torch is not None and hasattr(torch, "get_num_threads"):
+        return int(torch.get_num_threads())
+    if torch is None and importlib.util.find_spec("torch") is None:
+        return None
+    env = os.environ if env is None else env
+    for name in ("MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+        value = _positive_int(env.get(name))
+        if value is not None:
+            return min(value, os.cpu_count() or value)
+    return physical_cores()
 
 
-def machine_facts() -> dict[str, Any]:
-    """A JSON-ready record of the machine now."""
+def machine_facts(env: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """A JSON-ready record of the machine now, and of the thread settings of a process with environment
+    `env` (default this one's; `worker_env()` for the evaluation's workers). Imports nothing heavy."""
+    env = os.environ if env is None else env
     try:
         load = [round(x, 2) for x in os.getloadavg()]
     except OSError:
@@ -55,8 +103,8 @@ def machine_facts() -> dict[str, Any]:
         "logical_cores": os.cpu_count(),
         "usable_cores": usable_cores(),
         "load_average_1_5_15": load,
-        "torch_threads": torch_threads(),
-        "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
+        "torch_threads": torch_threads(None if env is os.environ else env),
+        "omp_num_threads": env.get("OMP_NUM_THREADS"),
         "platform": platform.platform(),
         "python": platform.python_version(),
     }
@@ -67,7 +115,8 @@ def describe(facts: dict[str, Any]) -> str:
     load = facts.get("load_average_1_5_15")
     torch = facts.get("torch_threads")
     return (
-        f"{facts.get('cpu_model', 'unknown')}, {facts.get('usable_cores', '?')} of {facts.get('logical_cores', '?')} cores, "
+        f"{facts.get('cpu_model', 'unknown')}, "
+        f"{facts.get('usable_cores', '?')} of {facts.get('logical_cores', '?')} cores, "
         f"load {' / '.join(f'{x:.2f}' for x in load) if load else 'unknown'}, "
         f"torch threads: {torch if torch is not None else 'no torch'}"
         + (f", OMP_NUM_THREADS={facts['omp_num_threads']}" if facts.get("omp_num_threads") else "")

@@ -5,30 +5,43 @@ of picklable jobs (with a `deadline_s`, as an attribute or a key, or none),
 and yield (job index, result) as jobs finish. A job that cannot finish (it
 raised, its worker died, or it ran past its deadline) yields `JobFailed`
 instead, so the grid records it and goes on.
+
+`prepare(calls, jobs)` starts the workers before the first job and runs
+`calls` (("module:function", kwargs) pairs, e.g. imports and model loads)
+once in each, so a job's clock never pays a worker's start-up.
+
+Processes and signals (local pool): workers ignore SIGINT (Ctrl-C reaches the
+whole process group; the driver stops them) and exit at once, even mid-job,
+when their pipe to the driver closes: when the driver closes the pool, and
+when it dies (on Linux the kernel also kills them when it does).
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import importlib
+import math
 import multiprocessing as mp
 import os
+import signal
+import threading
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
-# One solver process per core: keep numeric libraries single-threaded in workers.
-THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")}
+from olistvrp.core.machine import WORKER_THREAD_ENV, machine_facts, usable_cores, worker_env
 
+# Kept for callers of the old names (the values live with the other machine facts).
+THREAD_ENV = WORKER_THREAD_ENV
+__all__ = ["DaskBackend", "JobFailed", "LocalBackend", "WarmCall", "make_backend", "usable_cores"]
 
-def usable_cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        return os.cpu_count() or 1
+WarmCall = tuple[str, Mapping[str, Any]]  # ("module:function", keyword arguments)
+_MASKS = hasattr(signal, "pthread_sigmask")  # POSIX
 
 
 @dataclass(frozen=True)
@@ -43,7 +56,7 @@ def _deadline(job: Any) -> float:
     return float("inf") if value is None else float(value)
 
 
-def resolve(path: str) -> Callable[[dict], dict]:
+def resolve(path: str) -> Callable[..., Any]:
     module, _, name = path.partition(":")
     return getattr(importlib.import_module(module), name)
 
@@ -53,48 +66,116 @@ def _failure(error: BaseException) -> JobFailed:
     return JobFailed(f"job raised {last}")
 
 
-def _worker_main(conn: Connection, warm: tuple[str, ...]) -> None:
+def run_calls(calls: Sequence[WarmCall]) -> list[str]:
+    """Run the warm-up `calls` here, in order; returns what failed (each job reports its own failure)."""
+    failed = []
+    for path, kwargs in calls:
+        try:
+            resolve(path)(**dict(kwargs))
+        except Exception as error:
+            failed.append(f"{path}: {type(error).__name__}: {error}")
+    return failed
+
+
+def run_batch(path: str, jobs: Sequence[Any]) -> list[Any]:
+    """Run `jobs` one after the other with the job function at `path` (one Dask task per batch)."""
+    fn = resolve(path)
+    results = []
+    for job in jobs:
+        try:
+            results.append(fn(job))
+        except Exception as error:
+            results.append(_failure(error))
+    return results
+
+
+# -- the local pool ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Warm:
+    """A message to a running worker: run these calls before the next job."""
+
+    calls: tuple[WarmCall, ...]
+
+
+def _die_with_parent(parent: int) -> None:
+    """Ask the kernel (Linux) to SIGKILL this process when the driver dies: a job stuck in C code that holds
+    the GIL cannot notice the closed pipe. Elsewhere the pipe alone ends the worker."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # the driver died before the request was made
+        os._exit(0)
+
+
+def _worker_main(conn: Connection, calls: tuple[WarmCall, ...], parent: int) -> None:
     """Loop of one worker process: receive (index, function path, job), send (index, result).
 
     A reader thread drains the pipe into a local queue, so the driver's send of
     the next job never blocks on a busy worker (the job waits here instead).
+    When the pipe closes (the driver closed the pool, or died) the reader ends
+    the process at once if a job is running or waiting (nobody would read its
+    result); an idle worker exits normally.
     """
     import queue
-    import threading
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if _MASKS:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked by the driver around the start
+    _die_with_parent(parent)
     inbox: queue.SimpleQueue = queue.SimpleQueue()
+    state = threading.Lock()
+    busy = [False]  # a job is running (under `state`)
+    closed = [False]  # the pipe is closed (under `state`)
 
     def reader() -> None:
         while True:
             try:
                 message = conn.recv()
             except (EOFError, OSError):
-                message = None
+                with state:
+                    closed[0] = True
+                    if busy[0] or not inbox.empty():
+                        os._exit(0)  # no traceback, and no waiting for the job
+                inbox.put(None)
+                return
             inbox.put(message)
             if message is None:
                 return
 
+    inbox.put(_Warm(calls))  # first, as a job: a pipe closed meanwhile ends the warm-up at once
     threading.Thread(target=reader, daemon=True).start()
-    # Thread counts come from THREAD_ENV (torch reads OMP_NUM_THREADS too);
-    # importing torch here would cost every worker seconds it may not need.
-    for module in warm:
-        try:
-            importlib.import_module(module)
-        except Exception:
-            pass  # the job itself reports an import failure where it matters
+    # Thread counts come from WORKER_THREAD_ENV (torch reads OMP_NUM_THREADS too).
     while True:
-        try:
-            message = inbox.get()
-        except KeyboardInterrupt:
-            return
+        message = inbox.get()
         if message is None:
             return
-        index, path, job = message
-        try:
-            result = resolve(path)(job)
-        except Exception as error:
-            result = _failure(error)
+        with state:
+            if closed[0]:
+                os._exit(0)
+            busy[0] = True
+        if isinstance(message, _Warm):
+            run_calls(message.calls)
+        else:
+            _answer(conn, *message)
+        with state:
+            busy[0] = False
+
+
+def _answer(conn: Connection, index: int, path: str, job: Any) -> None:
+    try:
+        result = resolve(path)(job)
+    except Exception as error:
+        result = _failure(error)
+    try:
         conn.send((index, result))
+    except (BrokenPipeError, ConnectionResetError):
+        os._exit(0)  # the driver is gone
+    except Exception as error:  # a result that cannot be pickled: the job fails, the worker lives
+        conn.send((index, JobFailed(f"job result cannot be sent: {type(error).__name__}: {error}")))
 
 
 @dataclass
@@ -113,29 +194,58 @@ class LocalBackend:
     job's `deadline_s` is replaced, and only that job is marked failed (jobs
     queued behind it go back to the pending list). Each worker holds up to
     `depth` jobs, so it starts the next one without waiting for the driver.
+    `warm` modules are imported by every worker as it starts; `prepare` adds
+    warm-up calls. `stop_timeout_s`: how long `close` waits for a worker to
+    exit once its pipe is closed before killing it.
     """
 
     workers: int = 1
     warm: tuple[str, ...] = ("olistvrp.evaluation.grid",)
     depth: int = 2
     name: str = "local"
+    stop_timeout_s: float = 1.0
     _pool: list[_Worker] = field(default_factory=list, repr=False)
+    _calls: tuple[WarmCall, ...] = field(default=(), repr=False)
 
     def __post_init__(self) -> None:
         if self.workers < 1:
             raise ValueError(f"--workers must be at least 1, got {self.workers}")
         if self.depth < 1:
             raise ValueError(f"depth must be at least 1, got {self.depth}")
+        self._calls = tuple(("importlib:import_module", {"name": m}) for m in self.warm)
+
+    def machine_facts(self) -> dict[str, Any]:
+        """The machine and the thread settings the workers run with."""
+        return machine_facts(worker_env())
+
+    def prepare(self, calls: Sequence[WarmCall] = (), jobs: int | None = None) -> None:
+        """Start the workers now (no more than `jobs`) and have each run `calls` before its first job.
+
+        The driver does not wait: the workers start and warm up while it goes on."""
+        calls = tuple(calls)
+        for worker in self._pool:
+            self._send(worker, _Warm(calls))
+        self._calls += calls
+        self._grow(self.workers if jobs is None else jobs)
+
+    def _grow(self, jobs: int) -> None:
+        while len(self._pool) < min(self.workers, max(1, jobs)):
+            self._pool.append(self._start())
 
     def _start(self) -> _Worker:
         ctx = mp.get_context("spawn")
         parent, child = ctx.Pipe()
-        saved = {k: os.environ.get(k) for k in THREAD_ENV}
-        os.environ.update(THREAD_ENV)
+        saved = {k: os.environ.get(k) for k in WORKER_THREAD_ENV}
+        os.environ.update(WORKER_THREAD_ENV)
+        # SIGINT blocked while the child starts: it inherits the mask, so a Ctrl-C during its
+        # start-up (before it ignores SIGINT) prints no traceback; the driver gets it once unblocked.
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if _MASKS else None
         try:
-            process = ctx.Process(target=_worker_main, args=(child, self.warm), daemon=True)
+            process = ctx.Process(target=_worker_main, args=(child, self._calls, os.getpid()), daemon=True)
             process.start()
         finally:
+            if blocked is not None:
+                signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
             for k, v in saved.items():
                 if v is None:
                     os.environ.pop(k, None)
@@ -144,24 +254,25 @@ class LocalBackend:
         child.close()
         return _Worker(process, parent)
 
+    @staticmethod
+    def _send(worker: _Worker, message: Any) -> None:
+        # A dead worker's sentinel fires on the next wait and its head job is marked failed.
+        with contextlib.suppress(BrokenPipeError, OSError):
+            worker.conn.send(message)
+
     def _stop(self, worker: _Worker, kill: bool = False) -> None:
+        """End one worker: closing its pipe ends it at once (even mid-job); killed if it has not exited."""
         if kill:
             worker.process.kill()
-        else:
-            try:
-                worker.conn.send(None)
-            except (BrokenPipeError, OSError):
-                pass
-        worker.process.join(timeout=10)
+        worker.conn.close()
+        worker.process.join(timeout=self.stop_timeout_s)
         if worker.process.is_alive():
             worker.process.kill()
             worker.process.join()
-        worker.conn.close()
 
     def imap_unordered(self, path: str, jobs: list[Any]) -> Iterator[tuple[int, Any]]:
         pending = deque(range(len(jobs)))
-        while len(self._pool) < min(self.workers, len(jobs)):
-            self._pool.append(self._start())
+        self._grow(len(jobs))
         outstanding = len(jobs)
         deaths_in_a_row = 0
         while outstanding:
@@ -174,7 +285,7 @@ class LocalBackend:
             busy = [w for w in self._pool if w.jobs]
             timeout = max(0.0, min(w.deadline for w in busy) - time.monotonic())
             ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=min(timeout, 3600))
-            finished: list[tuple[int, dict]] = []
+            finished: list[tuple[int, Any]] = []
             for i, worker in enumerate(self._pool):
                 if not worker.jobs:
                     continue
@@ -223,12 +334,12 @@ class LocalBackend:
                 if not worker.jobs:
                     worker.deadline = time.monotonic() + _deadline(jobs[index])
                 worker.jobs.append(index)
-                try:
-                    worker.conn.send((index, path, jobs[index]))
-                except (BrokenPipeError, OSError):
-                    pass  # its sentinel fires on the next wait and the head job is marked failed
+                self._send(worker, (index, path, jobs[index]))
 
     def close(self) -> None:
+        # Every pipe first, then the waits: the workers exit together, not one after the other.
+        for worker in self._pool:
+            worker.conn.close()
         for worker in self._pool:
             self._stop(worker)
         self._pool.clear()
@@ -240,17 +351,31 @@ class LocalBackend:
         self.close()
 
 
+# -- Dask ----------------------------------------------------------------------------
+
+
+def batch_size(remaining: int, slots: int, share: int = 2) -> int:
+    """Jobs in the next Dask task: a `share`-th of each slot's part of what is left (guided
+    self-scheduling), so early tasks are long (scheduling is a small share of short runs)
+    and the last ones single jobs (the slots finish together)."""
+    return max(1, math.ceil(remaining / (share * max(1, slots))))
+
+
 @dataclass
 class DaskBackend:
     """An existing dask.distributed cluster at `scheduler` (e.g. tcp://127.0.0.1:8786).
 
-    Each job is one task; give workers one thread each (`--nthreads 1`) for
-    fair timing. Deadlines are not enforced here: Dask cannot kill one task.
+    Jobs go in batches, one task each (`batch_size`), with two tasks per
+    worker thread in flight, so a worker starts its next task without
+    waiting for the scheduler. Give workers one thread each (`--nthreads 1`)
+    for fair timing. Deadlines are not enforced here: Dask cannot kill one
+    task; a task that fails (its worker died) fails each job of its batch.
     """
 
     scheduler: str
     connect_timeout_s: float = 20.0
     name: str = "dask"
+    in_flight_per_slot: int = 2
     _client: Any = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -268,19 +393,43 @@ class DaskBackend:
         info = self._client.scheduler_info()
         return sum(int(w.get("nthreads", 1)) for w in info.get("workers", {}).values())
 
+    def machine_facts(self) -> dict[str, Any]:
+        """The machine of one of the cluster's workers, and the thread settings it runs with."""
+        facts = self._client.run(machine_facts)
+        return next(iter(facts.values())) if facts else machine_facts()
+
+    def prepare(self, calls: Sequence[WarmCall] = (), jobs: int | None = None) -> None:
+        """Run `calls` once in every worker of the cluster now (workers that join later do not)."""
+        if calls:
+            self._client.run(run_calls, list(calls))
+
     def imap_unordered(self, path: str, jobs: list[Any]) -> Iterator[tuple[int, Any]]:
         from distributed import as_completed
 
-        fn = resolve(path)
-        futures = {self._client.submit(fn, job, pure=False): index for index, job in enumerate(jobs)}
-        for future in as_completed(futures):
-            index = futures[future]
+        remaining = deque(range(len(jobs)))
+        slots = max(1, self.workers)
+        batches: dict[Any, list[int]] = {}
+        done = as_completed()
+
+        def submit() -> None:
+            indices = [remaining.popleft() for _ in range(min(len(remaining), batch_size(len(remaining), slots)))]
+            future = self._client.submit(run_batch, path, [jobs[i] for i in indices], pure=False)
+            batches[future] = indices
+            done.add(future)
+
+        for _ in range(self.in_flight_per_slot * slots):
+            if remaining:
+                submit()
+        for future in done:
+            indices = batches.pop(future)
             try:
-                result = future.result()
+                results = future.result()
             except Exception as error:
-                result = _failure(error)
-            yield index, result
+                results = [_failure(error)] * len(indices)
             future.release()
+            if remaining:
+                submit()
+            yield from zip(indices, results, strict=True)
 
     def close(self) -> None:
         if self._client is not None:

@@ -1,15 +1,19 @@
-"""Backends: local worker isolation (a dying or overrunning job fails alone) and a real
-two-worker Dask LocalCluster on loopback giving the same rows as the local pool."""
+"""Backends: local worker isolation (a dying or overrunning job fails alone), workers that ignore Ctrl-C and
+leave at once when their pipe closes, warm-up with only the grid's modules, and a real two-worker Dask
+LocalCluster on loopback giving the same rows as the local pool, in batched tasks."""
 
 from __future__ import annotations
 
 import os
+import signal
+import sys
+import threading
 import time
 
 import pandas as pd
 import pytest
 
-from olistvrp.evaluation.backends import DaskBackend, LocalBackend, make_backend
+from olistvrp.evaluation.backends import DaskBackend, JobFailed, LocalBackend, batch_size, make_backend
 from olistvrp.evaluation.grid import GridConfig, run_grid
 from olistvrp.evaluation.store import KEY_COLUMNS, TIMING_COLUMNS, read_results
 from olistvrp.formats.native import write_native
@@ -31,6 +35,26 @@ def sleepy(job: dict) -> dict:
     return {"slept": job["sleep"]}
 
 
+def interrupted(job: dict) -> dict:
+    os.kill(os.getpid(), signal.SIGINT)  # as a terminal's Ctrl-C reaches every process of the group
+    time.sleep(0.2)
+    return {"pid": os.getpid()}
+
+
+def unpicklable(job: dict) -> object:
+    return threading.Lock()
+
+
+def loaded(job: dict) -> list[str]:
+    return sorted(sys.modules)
+
+
+def task_key(job: dict) -> str:
+    from distributed.worker import thread_state
+
+    return thread_state.key
+
+
 def test_local_backend_isolates_crashes_and_overruns():
     jobs = [{"x": 1}, {"x": 2}, {"x": 3}]
     with LocalBackend(workers=2) as backend:
@@ -45,6 +69,42 @@ def test_local_backend_isolates_crashes_and_overruns():
         assert again[0]["value"] == 10
         raised = dict(backend.imap_unordered(f"{HERE}:echo", [{}]))
         assert "KeyError" in raised[0].reason
+
+
+def test_a_worker_leaves_at_once_when_its_pipe_closes_mid_job():
+    backend = LocalBackend(workers=1, stop_timeout_s=60)
+    jobs = iter(backend.imap_unordered(f"{HERE}:sleepy", [{"sleep": 0.0}, {"sleep": 600}]))
+    next(jobs)  # the first answer came: the worker is now in the 600 s job
+    worker = backend._pool[0].process
+    backend.close()  # closes the pipe; the worker must not finish (or wait out) its job
+    assert worker.exitcode == 0  # it left by itself: not killed (-9) after the stop timeout
+
+
+def test_workers_ignore_sigint_and_an_unsendable_result_fails_alone():
+    with LocalBackend(workers=1) as backend:
+        got = dict(backend.imap_unordered(f"{HERE}:interrupted", [{}]))
+        assert "pid" in got[0], got  # the job finished: Ctrl-C is the driver's to handle
+        bad = dict(backend.imap_unordered(f"{HERE}:unpicklable", [{}]))
+        assert isinstance(bad[0], JobFailed) and "cannot be sent" in bad[0].reason
+        assert dict(backend.imap_unordered(f"{HERE}:echo", [{"x": 4}]))[0]["value"] == 8  # the same worker lives
+        assert len(backend._pool) == 1 and backend._pool[0].process.is_alive()
+
+
+def test_prepare_starts_the_workers_and_warms_them_before_the_first_job():
+    with LocalBackend(workers=2) as backend:
+        backend.prepare(jobs=1)
+        assert len(backend._pool) == 1  # never more workers than jobs
+        backend.prepare([("importlib:import_module", {"name": "json.tool"})])
+        modules = dict(backend.imap_unordered(f"{HERE}:loaded", [{}]))[0]
+        assert "json.tool" in modules and "torch" not in modules
+
+
+def test_batch_sizes_shrink_to_single_jobs():
+    sizes, left = [], 48
+    while left:
+        sizes.append(batch_size(left, 2))
+        left -= sizes[-1]
+    assert sizes[0] == 12 and sizes[-1] == 1 and sizes == sorted(sizes, reverse=True) and len(sizes) < 48 // 2
 
 
 def test_backend_arguments_are_checked():
@@ -73,7 +133,9 @@ def test_dask_cluster_gives_the_same_rows_as_local(tmp_path):
     ):
         assert backend.workers == 2
         report = run_grid(config, tmp_path / "dask.parquet", backend, **names)
+        keys = [r for _, r in backend.imap_unordered(f"{HERE}:task_key", [{} for _ in range(20)])]
     assert report.failed_jobs == 0 and report.rows_written == 12
+    assert len(keys) == 20 and len(set(keys)) < 20  # batched: fewer tasks than jobs
     local, _ = read_results(tmp_path / "local.parquet")
     dask, _ = read_results(tmp_path / "dask.parquet")
     drop = list(TIMING_COLUMNS)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -47,6 +48,7 @@ __all__ = [
     "choose_checkpoint",
     "earli_initializer",
     "sample_solutions",
+    "warm_up",
 ]
 
 TEMPERATURE = 0.3  # sampling temperature of the reference implementation
@@ -285,6 +287,29 @@ def earli_initializer(
     if local_search:
         solutions = _polish(instance, decoded, seed, start + setup_s, time_cap_s, extra)
     return make_result("earli", instance, solutions, time.perf_counter() - start - setup_s, extra=extra)
+
+
+def warm_up(
+    instances: Sequence[Instance] = (),
+    checkpoint: str | Path | None = None,
+    device: str | None = None,
+    decoder: str = "auto",
+    **_options: str,
+) -> None:
+    """What a process's first call on each of `instances` would pay once, paid now: the checkpoint found,
+    loaded and hashed, the repair and polish code imported, one greedy decode (torch's first pass is slow).
+
+    The evaluation's workers call it before their first job (olistvrp/evaluation/warm.py); `checkpoint`,
+    `device` and `decoder` as for `earli_initializer` (other initializer options are ignored)."""
+    dev = resolve_device(device)
+    for instance in instances:
+        path, _, _ = _checkpoint_path(instance, checkpoint)
+        if path is None:
+            continue
+        policy, _ = _policy(str(path), path.stat().st_mtime_ns, str(dev))
+        checkpoint_identity(path)
+        sample_solutions(policy, instance, 1, 0, device=dev, decoder=decoder_for(dev, decoder))
+    _helpers()
 
 
 def _helpers() -> None:
