@@ -653,7 +653,8 @@ def run_grid(
                     "init_options": [list(o) for o in config.init_options],
                     "trace_answered": sorted(s for s in solvers if answers_budgets(s)),
                     "command": config.command,
-                    "machine": machine_facts(),
+                    # As the workers see it (their thread settings), where the backend can say.
+                    "machine": backend.machine_facts() if hasattr(backend, "machine_facts") else machine_facts(),
                 }
             ],
         }
