@@ -13,13 +13,15 @@ value of the wrong kind); inside `reading` each of them is damage or hostility o
 from __future__ import annotations
 
 import contextlib
+import csv
 import gzip
+import io
 import os
 import pickle
 import struct
 import zipfile
 import zlib
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 
@@ -105,3 +107,44 @@ def reading(path: str | os.PathLike | None, what: str | None = None) -> Iterator
         raise
     except READ_FAILURES as error:
         raise input_error(path, what, error) from None
+
+
+def read_csv_rows(
+    path: str | os.PathLike, what: str, required: Sequence[str] = ()
+) -> tuple[list[str], list[tuple[int, dict[str, str]]]]:
+    """A small CSV file read strictly: its header, and each data row with the line it starts on.
+
+    Every row has exactly the header's fields (a row with more or fewer is refused, naming its line, where
+    pandas would shift the columns or pad them); blank lines are skipped and counted; an empty file, a
+    missing `required` column or undecodable bytes are refused in one line naming the file."""
+    path = Path(path)
+    with reading(path, what):
+        text = path.read_text(encoding="utf-8")
+    reader = csv.reader(io.StringIO(text, newline=""))
+    header: list[str] | None = None
+    rows: list[tuple[int, dict[str, str]]] = []
+    previous = 0
+    try:
+        for record in reader:
+            line, previous = previous + 1, reader.line_num
+            if not record:
+                continue
+            if header is None:
+                header = [name.strip() for name in record]
+                continue
+            if len(record) != len(header):
+                raise InputError(
+                    f"{path}: line {line}: {len(record)} fields where the header has {len(header)} ({','.join(header)})"
+                )
+            rows.append((line, dict(zip(header, record, strict=True))))
+    except csv.Error as error:
+        raise InputError(f"{path}: line {reader.line_num}: not readable as CSV ({error})") from None
+    if header is None:
+        raise InputError(f"{path}: empty {what}; expected a header line ({','.join(required) or 'column names'})")
+    missing = [name for name in required if name not in header]
+    if missing:
+        raise InputError(
+            f"{path}: {what} needs columns {','.join(required)}; missing {', '.join(missing)} "
+            f"(it has {','.join(header)})"
+        )
+    return header, rows

@@ -30,6 +30,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from olistvrp.core import numbers
+from olistvrp.core.errors import read_csv_rows
 from olistvrp.core.instance import Instance
 
 UNIT = ["dataset", "instance"]  # what a CI resamples over
@@ -99,16 +101,11 @@ def read_best_known(path: str | Path, instances: Mapping[str, Instance] | None =
         return found
     if path.suffix.lower() == ".sol":
         return {path.stem: float(checked_solution_cost(path, (instances or {}).get(path.stem)))}
-    table = pd.read_csv(path)
-    for column in ("name", "cost"):
-        if column not in table.columns:
-            raise ValueError(f"{path}: best-known CSV needs columns name,cost; missing {column!r}")
-    cost = pd.to_numeric(table["cost"], errors="coerce")
-    bad = np.flatnonzero(cost.isna().to_numpy() | (cost <= 0).to_numpy())
-    if bad.size:
-        row = int(bad[0])
-        raise ValueError(f"{path}: row {row + 2}, column 'cost': {table['cost'].iloc[row]!r} is not a positive number")
-    return dict(zip(table["name"].astype(str), cost.astype(float), strict=False))
+    # Read strictly: a row with more fields than the header would shift pandas' columns silently.
+    _, rows = read_csv_rows(path, "best-known CSV", required=("name", "cost"))
+    return {
+        row["name"]: numbers.number(row["cost"], f"{path}: row {line}, column 'cost'", above=0) for line, row in rows
+    }
 
 
 def checked_solution_cost(path: Path, instance: Instance | None) -> int:
@@ -195,9 +192,7 @@ def mean_gaps(
         methods = group.groupby(by, sort=True)
         n_methods = methods.ngroups
         per = group.groupby(UNIT + by)[value].agg(lambda g: g.notna().all())
-        ok_units = per.groupby(level=list(range(len(UNIT)))).agg(
-            lambda s, n=n_methods: bool(s.all()) and len(s) == n
-        )
+        ok_units = per.groupby(level=list(range(len(UNIT)))).agg(lambda s, n=n_methods: bool(s.all()) and len(s) == n)
         common = set(ok_units.index[ok_units.to_numpy()])
         total = len(ok_units)
         for method_key, rows in methods:

@@ -23,6 +23,8 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from olistvrp.core import numbers
+from olistvrp.core.errors import read_csv_rows
 from olistvrp.core.instance import Instance, Solution, check_solution
 from olistvrp.core.io import safe_file_name, sweep_temporaries, write_bytes_atomic
 
@@ -68,24 +70,19 @@ def read_table(path: str | Path) -> dict[str, Entry]:
     path = Path(path)
     if not path.exists():
         return {}
-    rows = list(csv.DictReader(io.StringIO(path.read_text())))
-    missing = [f for f in FIELDS if rows and f not in rows[0]]
-    if missing:
-        raise ValueError(f"{path}: missing column(s) {missing}; expected {','.join(FIELDS)}")
+    _, rows = read_csv_rows(path, "best-known table", required=FIELDS)
     table = {}
-    for line, row in enumerate(rows, 2):
-        try:
-            entry = Entry(
-                row["name"],
-                _number(row["cost"]),
-                row["solver"],
-                float(row["budget_s"]),
-                int(row["seed"]),
-                row["source"],
-                row["sol"],
-            )
-        except ValueError as error:
-            raise ValueError(f"{path}: row {line}: {error}") from None
+    for line, row in rows:
+        where = f"{path}: row {line}, column"
+        entry = Entry(
+            row["name"],
+            _number(numbers.number(row["cost"], f"{where} 'cost'", low=0)),
+            row["solver"],
+            numbers.number(row["budget_s"], f"{where} 'budget_s'", low=0),
+            numbers.integer(row["seed"], f"{where} 'seed'"),
+            row["source"],
+            row["sol"],
+        )
         table[entry.name] = entry
     return table
 
@@ -234,7 +231,9 @@ def read_published(csv_path: str | Path, names: Sequence[str]) -> dict[str, floa
     path = Path(csv_path)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such best-known CSV")
-    table = pd.read_csv(path)
+    header, rows = read_csv_rows(path, "published best-known CSV")
+    lines = [line for line, _ in rows]
+    table = pd.DataFrame([row for _, row in rows], columns=header)
     columns = {c.lower().strip(): c for c in table.columns}
     cost_col = next((columns[c] for c in COST_COLUMNS if c in columns), None)
     if cost_col is None:
@@ -244,7 +243,7 @@ def read_published(csv_path: str | Path, names: Sequence[str]) -> dict[str, floa
     if bad.any():
         row = int(bad.to_numpy().nonzero()[0][0])
         raise ValueError(
-            f"{path}: row {row + 2}, column {cost_col!r}: {table[cost_col].iloc[row]!r} is not a positive number"
+            f"{path}: row {lines[row]}, column {cost_col!r}: {table[cost_col].iloc[row]!r} is not a positive number"
         )
     name_col = next((columns[c] for c in NAME_COLUMNS if c in columns), None)
     index_col = next((columns[c] for c in INDEX_COLUMNS if c in columns), None)
@@ -256,7 +255,14 @@ def read_published(csv_path: str | Path, names: Sequence[str]) -> dict[str, floa
                 f"{path}: column {name_col!r}: {len(unknown)} name(s) match no instance, e.g. {unknown[0]!r}"
             )
     else:
-        index = table[index_col].astype(int).tolist() if index_col is not None else list(range(len(table)))
+        index = (
+            [
+                numbers.integer(v, f"{path}: row {n}, column {index_col!r}")
+                for v, n in zip(table[index_col], lines, strict=True)
+            ]
+            if index_col is not None
+            else list(range(len(table)))
+        )
         out_of_range = [i for i in index if not 0 <= i < len(names)]
         if out_of_range:
             raise ValueError(f"{path}: index {out_of_range[0]} outside the {len(names)} instances given")
