@@ -58,6 +58,14 @@ def test_nav_pages_exist():
     assert [t for t in targets if not (DOCS / t).exists()] == []
 
 
+def test_every_page_is_in_the_nav():
+    """A page outside the nav builds but cannot be found; the result folders' reports are linked from
+    the results page instead."""
+    nav = (ROOT / "mkdocs.yml").read_text(encoding="utf-8").split("\nnav:\n", 1)[1]
+    pages = [p.relative_to(DOCS).as_posix() for p in [*DOCS.glob("*.md"), *DOCS.glob("notes/*.md")]]
+    assert [p for p in pages if p not in nav] == []
+
+
 def test_one_version_everywhere():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
     version = project["version"]
