@@ -49,6 +49,12 @@ def loaded(job: dict) -> list[str]:
     return sorted(sys.modules)
 
 
+def models_loaded(job: dict) -> int:
+    from olistvrp.models.earli import infer
+
+    return infer._policy.cache_info().currsize
+
+
 def task_key(job: dict) -> str:
     from distributed.worker import thread_state
 
@@ -97,6 +103,23 @@ def test_prepare_starts_the_workers_and_warms_them_before_the_first_job():
         backend.prepare([("importlib:import_module", {"name": "json.tool"})])
         modules = dict(backend.imap_unordered(f"{HERE}:loaded", [{}]))[0]
         assert "json.tool" in modules and "torch" not in modules
+    facts = backend.machine_facts()  # what the stored results record: the workers' thread settings
+    assert facts["omp_num_threads"] == "1" and facts["torch_threads"] in (1, None)
+
+
+@pytest.mark.slow
+def test_an_earli_grid_has_its_checkpoint_loaded_before_the_first_job():
+    pytest.importorskip("torch")
+    from olistvrp.evaluation import warm
+
+    instance = make_random_instance(size=20, seed=0)
+    calls = warm.plan(["pyvrp"], ["nn", "earli"], [instance, make_random_instance(size=20, seed=1)])
+    modules = [kwargs["module"] for _, kwargs in calls]
+    assert modules == ["olistvrp.solvers.pyvrp_adapter", "olistvrp.initializers.nearest", "olistvrp.models.earli.infer"]
+    assert [len(kwargs["kwargs"].get("instances", ())) for _, kwargs in calls] == [0, 0, 1]  # one per size and kind
+    with LocalBackend(workers=1) as backend:
+        backend.prepare(calls)
+        assert dict(backend.imap_unordered(f"{HERE}:models_loaded", [{}]))[0] == 1
 
 
 def test_batch_sizes_shrink_to_single_jobs():
