@@ -172,7 +172,7 @@ def run_init_job(job: InitJob) -> InitOutcome:
     verify, gate, time), once, here. The outcome records how many raw candidates there were and how
     many kept within the fleet before gating, the gated starts, the one fallback message, the
     measured and the reported seconds, and the model checkpoint (earli)."""
-    from olistvrp.core.registry import load_plugins
+    from olistvrp.core.registry import RegistryError, load_plugins
     from olistvrp.initializers.run import InitializerFailed, make_starts
 
     load_plugins(job.plugins)
@@ -193,6 +193,8 @@ def run_init_job(job: InitJob) -> InitOutcome:
         )
     except InitializerFailed as error:  # recorded on every row of this start; the solver is not run
         outcome = InitOutcome(error=str(error))
+    except RegistryError as error:  # unavailable in this worker (its import failed here)
+        outcome = InitOutcome(error=f"initializer {job.initializer!r} failed: {error}")
     return replace(
         outcome,
         call_s=time.perf_counter() - t0,

@@ -11,22 +11,9 @@ from olistvrp.evaluation import rows
 
 
 def _row(**changes):
-    base = dict(
-        dataset="d",
-        instance="i",
-        solver="pyvrp",
-        initializer="nn",
-        budget_s=1.0,
-        seed=1,
-        city="c",
-        split="test",
-        size=8,
-        capacity=50,
-        fleet=2,
-        fleet_lower_bound=2,
-        cost_unit="u",
-    )
-    return rows.ResultRow(**{**base, **changes})
+    """A row with its key; every other column keeps its default."""
+    key = {"dataset": "d", "instance": "i", "solver": "pyvrp", "initializer": "nn", "budget_s": 1.0, "seed": 1}
+    return rows.ResultRow(**{**key, **changes})
 
 
 def test_the_schema_is_the_rows_fields_in_order():
