@@ -37,6 +37,7 @@ from olistvrp.roads import ALGORITHMS, METRICS
 
 if TYPE_CHECKING:  # only for annotations: importing these costs pandas / pyarrow
     from olistvrp.etl.cities import City
+    from olistvrp.etl.pools.result import PoolsResult
     from olistvrp.evaluation.grid import GridReport
     from olistvrp.instances.card import DatasetIdentity
     from olistvrp.instances.sets import InstanceSetResult
@@ -162,16 +163,17 @@ class InstanceOptions:
 class BuildResult:
     """What `build` made: the dataset folder, its area, and each stage's result (None for a stage not run).
 
-    `pools` is a PoolsResult (orders), GeoPoolsResult (geolocation points) or
-    UserPoolsResult (your orders); `data` says where the raw tables came from;
-    `dataset` is the identity written to the card once the instances exist.
+    `pools` says what the pools stage wrote, whichever its source (Olist
+    orders, geolocation points or your orders: `PoolsResult.source`); `data`
+    says where the raw tables came from; `dataset` is the identity written to
+    the card once the instances exist.
     """
 
     out: Path
     city: City | None
     seed: int = 0
     data: str | None = None
-    pools: Any = None
+    pools: PoolsResult | None = None
     pools_figure: Path | None = None
     matrices: MatricesResult | None = None
     instances: tuple[InstanceSetResult, ...] | None = None

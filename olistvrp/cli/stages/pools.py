@@ -111,7 +111,9 @@ def options(args: argparse.Namespace) -> PoolOptions:
 def summary(result: BuildResult, options: PoolOptions) -> None:
     """What the pools stage made: the funnels, and the split and demand rules that applied."""
     made, city = result.pools, result.city
-    if options.orders is not None:
+    assert made is not None and city is not None, "summary of a pools stage that ran"
+    if made.source == "user":
+        assert options.orders is not None and options.depots is not None
         print(format_funnel(list(made.funnel), title=f"orders ({options.orders.name})"))
         print()
         print(format_funnel(list(made.depot_funnel), title=f"depots ({options.depots.name})"))
@@ -119,23 +121,23 @@ def summary(result: BuildResult, options: PoolOptions) -> None:
             f"\narea {city.name}: centre {city.lat:.5f},{city.lng:.5f}, box {city.box_km:.2f} km; "
             f"splits {made.split_rule}"
         )
-    elif options.locations == "geolocation":
+    elif made.source == "geolocation":
         from olistvrp.etl.pools.geolocation import LOCATIONS_NOTE
 
         print(format_funnel(list(made.funnel), title=f"geolocation points ({city.name})"))
         print()
         print(format_funnel(list(made.depot_funnel), title="depots"))
         print(
-            f"\n{LOCATIONS_NOTE} ({made.volumes:,} real orders with items in the area); "
-            f"splits: seeded permutation at {','.join(f'{f:g}' for f in options.split_fractions)}"
+            f"\n{LOCATIONS_NOTE} ({made.volumes or 0:,} real orders with items in the area); splits: {made.split_rule}"
         )
     else:
+        d, cuts = made.demand, made.cuts
+        assert d is not None and cuts is not None, "the orders source records its demands and date cuts"
         print(format_funnel(list(made.funnel), title=f"orders ({city.name})"))
         print()
         print(format_funnel(list(made.depot_funnel), title="depots"))
-        d = made.demand
         print(
-            f"\nsplits cut at {made.cuts[0]} (val) and {made.cuts[1]} (test); "
+            f"\nsplits cut at {cuts[0]} (val) and {cuts[1]} (test); "
             f"{d.orders_without_items:,} orders without items "
             + (
                 f"got the median demand {d.order_median_ml:,.0f} mL"
@@ -145,8 +147,8 @@ def summary(result: BuildResult, options: PoolOptions) -> None:
             + f"; {d.items_without_dimensions:,} items without dimensions got the median item volume "
             f"{d.item_median_ml:,.0f} mL; {d.clipped_high:,} orders clipped to 100 L"
         )
+    figure = result.pools_figure.name if result.pools_figure is not None else "no figure"
     print(
-        f"wrote {made.out_dir}/pool-{{train,val,test}}.parquet, depots.parquet, manifest.json, "
-        f"{result.pools_figure.name}",
+        f"wrote {made.out_dir}/pool-{{train,val,test}}.parquet, depots.parquet, manifest.json, {figure}",
         file=sys.stderr,
     )

@@ -17,8 +17,8 @@ sellers (as the order pools), [2] the demand draw, [3] the split permutation.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from collections.abc import Sequence
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +39,7 @@ from olistvrp.etl.pools.orders import (
     seeded_splits,
     write_pool_files,
 )
+from olistvrp.etl.pools.result import PoolsResult
 from olistvrp.etl.raw import SPECS, TableSource, read_raw, read_table
 from olistvrp.etl.splits import DEFAULT_FRACTIONS, SPLITS
 from olistvrp.instances.manifest import update_manifest
@@ -92,18 +93,6 @@ def city_volumes(
     return demands["demand"].to_numpy()[inside], stats
 
 
-@dataclass(frozen=True)
-class GeoPoolsResult:
-    out_dir: Path
-    pools: Mapping[str, Path]
-    depots: Path
-    funnel: tuple[tuple[str, int], ...]
-    depot_funnel: tuple[tuple[str, int], ...]
-    volumes: int  # real orders the demands are drawn from
-    demand: DemandStats
-    timings: tuple[tuple[str, float], ...] = field(default=())
-
-
 def build_geolocation_pools(
     raw_dir: str | Path,
     out_dir: str | Path,
@@ -114,7 +103,7 @@ def build_geolocation_pools(
     split_fractions: Sequence[float] = DEFAULT_FRACTIONS,
     clip_ml: int = CLIP_ML,
     progress: bool = True,
-) -> GeoPoolsResult:
+) -> PoolsResult:
     """Build the pools of `city` from geolocation points; nothing is written unless every input
     validates and every split is non-empty."""
     rng_orders, rng_depots, rng_demand, rng_split = (
@@ -188,12 +177,14 @@ def build_geolocation_pools(
         step("write")
     finally:
         step.bar.close()
-    return GeoPoolsResult(
+    return PoolsResult(
         out_dir=out_dir,
+        source="geolocation",
         pools={name: out_dir / f"pool-{name}.parquet" for name in SPLITS},
         depots=out_dir / "depots.parquet",
         funnel=tuple(funnel),
         depot_funnel=tuple(depot_funnel),
+        split_rule=f"seeded permutation at {','.join(f'{f:g}' for f in split_fractions)}",
         volumes=int(volumes.size),
         demand=stats,
         timings=tuple(step.timings),

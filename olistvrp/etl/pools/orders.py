@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +39,7 @@ from olistvrp.core.io import atomic_path, sha256_file
 from olistvrp.core.plotting import save_figure
 from olistvrp.core.version import __version__
 from olistvrp.etl.cities import City
+from olistvrp.etl.pools.result import DemandStats, PoolsResult
 from olistvrp.etl.raw import read_raw
 from olistvrp.etl.splits import DEFAULT_DAYS, DEFAULT_FRACTIONS, DEFAULT_START, SPLITS, WITHOUT_ITEMS_POLICIES
 from olistvrp.instances.manifest import update_manifest
@@ -70,16 +71,6 @@ DEPOT_SCHEMA = pa.schema(
 
 
 # ---------------------------------------------------------------- demands
-
-
-@dataclass(frozen=True)
-class DemandStats:
-    items_without_dimensions: int
-    item_median_ml: float
-    orders_without_items: int
-    order_median_ml: float
-    clipped_high: int  # orders above the clip, set to it
-    raised_to_one: int  # orders of zero volume, set to 1 mL
 
 
 def order_demands(
@@ -322,18 +313,6 @@ def not_at_a_depot(pool: pd.DataFrame, depots: pd.DataFrame) -> pd.DataFrame:
     return pool[~at_depot].reset_index(drop=True)
 
 
-@dataclass(frozen=True)
-class PoolsResult:
-    out_dir: Path
-    pools: Mapping[str, Path]  # split -> parquet
-    depots: Path
-    funnel: tuple[tuple[str, int], ...]
-    depot_funnel: tuple[tuple[str, int], ...]
-    cuts: tuple[str, str]  # d1, d2 (ISO dates)
-    demand: DemandStats
-    timings: tuple[tuple[str, float], ...] = field(default=())  # seconds per step; never stored
-
-
 def build_pools(
     raw_dir: str | Path,
     out_dir: str | Path,
@@ -412,10 +391,12 @@ def build_pools(
         step.bar.close()
     return PoolsResult(
         out_dir=out_dir,
+        source="orders",
         pools={name: out_dir / f"pool-{name}.parquet" for name in SPLITS},
         depots=out_dir / "depots.parquet",
         funnel=tuple(funnel),
         depot_funnel=tuple(depot_funnel),
+        split_rule=f"by date: val from {cuts[0]}, test from {cuts[1]}",
         cuts=cuts,
         demand=stats,
         timings=tuple(step.timings),

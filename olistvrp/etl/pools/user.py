@@ -15,8 +15,8 @@ a depot, is dropped and counted, so no location is twice in an instance.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from collections.abc import Sequence
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +37,7 @@ from olistvrp.etl.pools.orders import (
     split_cuts,
     write_pool_files,
 )
+from olistvrp.etl.pools.result import PoolsResult
 from olistvrp.etl.raw import (
     LineNumbers,
     RawTableError,
@@ -146,16 +147,6 @@ def bounding_city(name: str, lat: np.ndarray, lng: np.ndarray) -> City:
     return City(name, lat0, lng0, box_km=max(1.0, float(max(height, width)) * 1.01 / 1000))
 
 
-@dataclass(frozen=True)
-class UserPoolsResult:
-    out_dir: Path
-    city: City
-    pools: Mapping[str, Path]
-    funnel: tuple[tuple[str, int], ...]
-    depot_funnel: tuple[tuple[str, int], ...]
-    split_rule: str
-
-
 def build_user_pools(
     orders_path: str | Path,
     depots_path: str | Path,
@@ -165,7 +156,7 @@ def build_user_pools(
     city: City | None = None,
     name: str | None = None,
     split_fractions: Sequence[float] = DEFAULT_FRACTIONS,
-) -> UserPoolsResult:
+) -> PoolsResult:
     """Validate both files, place them in the area and write the pools; nothing is written on any error."""
     orders_path, depots_path = Path(orders_path), Path(depots_path)
     orders = read_user_table(orders_path, ORDERS_SPEC)
@@ -242,11 +233,13 @@ def build_user_pools(
             "outputs": outputs,
         },
     )
-    return UserPoolsResult(
-        out_dir,
-        city,
-        {s: out_dir / f"pool-{s}.parquet" for s in SPLITS},
-        tuple(funnel),
-        tuple(depot_funnel),
-        split_rule,
+    return PoolsResult(
+        out_dir=out_dir,
+        source="user",
+        pools={s: out_dir / f"pool-{s}.parquet" for s in SPLITS},
+        depots=out_dir / "depots.parquet",
+        funnel=tuple(funnel),
+        depot_funnel=tuple(depot_funnel),
+        split_rule=split_rule,
+        city=city,
     )
