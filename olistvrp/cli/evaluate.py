@@ -219,7 +219,8 @@ def _warn(message: str) -> None:
 def summary(report, out: Path) -> str:
     lines = [
         f"wrote {report.rows_written} rows to {out} ({report.rows_skipped} were already stored)",
-        f"  solver runs {report.jobs}, initializer runs {report.init_jobs}, failed runs {report.failed_jobs}, "
+        f"  solver runs {report.jobs}, initializer runs {report.init_jobs}, failed rows {report.failed_rows} "
+        f"(a solver or initializer raised, or a worker died or hung: {report.failed_jobs} worker failure(s)), "
         f"rows with an initializer fallback {report.fallbacks}",
         f"  wall {report.wall_s:.1f} s on {report.workers} worker(s); harness overhead outside solver and "
         f"initializer calls {100 * report.overhead:.1f}% of worker time",

@@ -89,3 +89,13 @@ def test_failed_rows_of_another_grid_do_not_fail_this_command(tmp_path):
     assert failing.returncode == 1, failing.stderr
     other = subprocess.run([*base, "--initializers", "random"], capture_output=True, text=True, env=env)
     assert other.returncode == 0, other.stderr
+
+
+def test_the_summary_counts_every_failed_row_not_only_dead_workers():
+    from pathlib import Path
+
+    from olistvrp.cli.evaluate import summary
+    from olistvrp.evaluation.grid import GridReport
+
+    text = summary(GridReport(rows_written=4, failed_rows=2, failed_jobs=0, wall_s=1.0), Path("r.parquet"))
+    assert "failed rows 2" in text and "0 worker failure(s)" in text
