@@ -1,4 +1,4 @@
-"""`olistvrp report`: figures, tables and index.md from a results file alone."""
+"""`olistvrp report`: figures, tables, index.md and index.html from a results file alone."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ EXAMPLES = (
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("report", help="regenerate figures, CSV tables and index.md from a results parquet")
+    p = sub.add_parser("report", help="regenerate figures, CSV tables, index.md and index.html from a results parquet")
     results = p.add_argument(
         "--results",
         type=Path,
@@ -47,7 +47,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--osrm-url",
         default=None,
         help="osrm-routed to draw Figure 8 along road geometry (cached in OUT/route-geometry.json); "
-        "without it or a cache, straight lines",
+        "without it, one is started over the local OSM extract that covers the instances, else straight lines",
     )
     p.add_argument(
         "--focus",
@@ -69,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
         focus=args.focus,
     )
     print(
-        f"wrote {made.index}: {len(made.figures)} figures (PNG, PDF, SVG), {len(made.skipped)} skipped for lack of data"
+        f"wrote {made.index} and {made.index.with_suffix('.html')}: {len(made.figures)} figures (PNG, PDF, SVG), "
+        f"{len(made.skipped)} skipped for lack of data"
     )
     return 0

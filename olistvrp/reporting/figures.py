@@ -2,7 +2,10 @@
 
 Each `figure_*` function takes the prepared results (rows with `method`
 and `gap`, see `prepare`) and returns `(Figure, caption)`, or `(None, why)`
-when the results hold no data for it. Figure numbers follow the EARLI paper.
+when the results hold nothing the figure could show. Figure numbers follow the
+EARLI paper. Every figure draws each start and solver in its one style
+(olistvrp.reporting.styles); titles stay short (suite, N, solver) and the
+provenance goes to the caption.
 """
 
 from __future__ import annotations
@@ -18,13 +21,26 @@ import pandas as pd
 
 from olistvrp.core.plotting import pyplot
 from olistvrp.evaluation import stats
+from olistvrp.reporting import maps
+from olistvrp.reporting.styles import (
+    LEARNED,
+    OWN_START,
+    Style,
+    route_style,
+    solver_order,
+    solver_style,
+    start_order,
+    start_style,
+)
 
 plt = pyplot()
 
 MAIN_TAGS = "{}"
-MAX_GROUPS = 3  # (dataset, size) rows drawn in Figure 3
-PIPELINE_STYLE = {"color": "black", "linestyle": "--"}
+MAX_GROUPS = 3  # (dataset, size) rows drawn in a figure
 FOCUS = ("earli", "nn", "tnt", "qbl")  # which initializer a single-method figure shows, in preference
+BAND_ALPHA = 0.15
+BUDGET_COLOURS = ("#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9")  # series that are budgets
+BUDGET_MARKERS = ("o", "s", "^", "D", "v")
 
 
 def prepare(df: pd.DataFrame, external_best: Mapping[str, float] | None = None) -> pd.DataFrame:
@@ -41,17 +57,16 @@ def main_rows(df: pd.DataFrame) -> pd.DataFrame:
     return untagged if not untagged.empty else df
 
 
-# Okabe & Ito's colourblind-safe palette, each colour paired with its own marker,
-# so lines stay apart in grey print too.
-PALETTE = ("#0072B2", "#E69F00", "#009E73", "#CC79A7", "#D55E00", "#56B4E9", "#F0E442", "#000000")
-MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+# -- shared pieces -------------------------------------------------------------------------------
 
 
-def _styles(names: list[str]) -> dict[str, dict[str, Any]]:
-    """name -> {color, marker}, distinct for up to eight names (then repeating)."""
-    return {
-        name: {"color": PALETTE[i % len(PALETTE)], "marker": MARKERS[i % len(MARKERS)]} for i, name in enumerate(names)
-    }
+def short_name(dataset: str) -> str:
+    """A dataset's name without its folder and content hash ('olist-geo-sao-paulo-osrm-v1')."""
+    return Path(str(dataset)).name.split("@", 1)[0]
+
+
+def _where(dataset: str, customers: int) -> str:
+    return f"{short_name(dataset)}, N={int(customers) + 1}"
 
 
 def _groups(df: pd.DataFrame) -> list[tuple[str, int]]:
@@ -60,46 +75,68 @@ def _groups(df: pd.DataFrame) -> list[tuple[str, int]]:
     return list(counts.index[:MAX_GROUPS])
 
 
-def _where(dataset: str, customers: int) -> str:
-    return f"{Path(str(dataset)).name} N-1={customers}"
-
-
 def _pct(values) -> np.ndarray:
     return 100 * np.asarray(values, dtype=float)
 
 
-def _panels(n: int, width: float = 4.6, height: float = 3.6, rows: int = 1):
-    cols = max(1, -(-n // rows))
-    fig, axes = plt.subplots(rows, cols, figsize=(width * cols, height * rows), squeeze=False)
+def _panels(cols: int, rows: int = 1, width: float = 4.4, height: float = 3.4):
+    """A grid of panels laid out by matplotlib's constrained layout (no overlapping or clipped text)."""
+    fig, axes = plt.subplots(
+        rows, max(1, cols), figsize=(width * max(1, cols), height * rows), squeeze=False, layout="constrained"
+    )
     return fig, axes
 
 
-def _band(ax, x, table: pd.DataFrame, value: str, label: str, **style) -> bool:
-    """A line with its CI band; False (nothing drawn) when every value is missing."""
+def _budget_style(k: int) -> Style:
+    return Style(BUDGET_COLOURS[k % len(BUDGET_COLOURS)], BUDGET_MARKERS[k % len(BUDGET_MARKERS)])
+
+
+def _label(start: str, solver: str) -> str:
+    return "solver's own start" if start == OWN_START else start
+
+
+def _line(ax, x, table: pd.DataFrame, value: str, label: str, style: Style, band: bool) -> bool:
+    """A line, with its CI band when `band`; False (nothing drawn) when every value is missing."""
     keep = table[value].notna().to_numpy()
     if not keep.any():
         return False
-    x = np.asarray(x)[keep]
+    x = np.asarray(x, dtype=float)[keep]
     table = table[keep]
-    style.setdefault("marker", "o")
-    line = ax.plot(x, _pct(table[value]), label=label, **style)[0]
-    ax.fill_between(x, _pct(table["ci_lo"]), _pct(table["ci_hi"]), color=line.get_color(), alpha=0.18, linewidth=0)
+    ax.plot(x, _pct(table[value]), label=label, markersize=5, linewidth=1.6, **style.line())
+    if band:
+        ax.fill_between(x, _pct(table["ci_lo"]), _pct(table["ci_hi"]), color=style.color, alpha=BAND_ALPHA, lw=0)
     return True
 
 
-def _finish(ax, drawn: bool, log_x: bool, why: str = "no instance where every method was feasible", ticks=()) -> None:
-    """Legend, grid, and on a log x axis exactly `ticks` (the data's x values:
-    collecting them from the drawn lines would take in reference lines too)."""
-    if drawn:
-        if log_x:
-            ax.set_xscale("log")
-            ticks = sorted({float(t) for t in ticks})
-            ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
-            ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
-        ax.legend(fontsize=8)
-    else:
-        ax.text(0.5, 0.5, why, transform=ax.transAxes, ha="center", va="center", fontsize=9, wrap=True)
-    ax.grid(alpha=0.3)
+def _log_ticks(ax, ticks) -> None:
+    """A log x axis labelled with exactly `ticks` (the budgets run, not reference lines' x)."""
+    ax.set_xscale("log")
+    ticks = sorted({float(t) for t in ticks})
+    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+    ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
+
+
+def _empty(ax, why: str) -> None:
+    ax.text(0.5, 0.5, why, transform=ax.transAxes, ha="center", va="center", fontsize=8, wrap=True)
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def _legend(fig, axes) -> None:
+    """One legend for the whole figure, below the panels: the series are the same in every panel."""
+    handles: dict[str, Any] = {}
+    for ax in np.ravel(axes):
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, handle)
+    if handles:
+        fig.legend(
+            list(handles.values()),
+            list(handles),
+            loc="outside lower center",
+            ncols=min(len(handles), 5),
+            fontsize=8,
+            frameon=False,
+        )
 
 
 def _counts(table: pd.DataFrame) -> str:
@@ -111,11 +148,21 @@ def _counts(table: pd.DataFrame) -> str:
     return f"{used} instances" + (f" (up to {excluded} excluded)" if excluded else "")
 
 
-def _solver_groups(df: pd.DataFrame) -> tuple[list[str], pd.DataFrame]:
-    """Solvers that take initial solutions, and the complete pipelines' rows."""
-    pipelines = df[df["initializer"] == "none"]
-    solvers = sorted(df.loc[df["initializer"] != "none", "solver"].unique())
-    return solvers, pipelines
+def _columns(df: pd.DataFrame) -> tuple[list[str], list[str]]:
+    """Solvers that took other starts (one panel each, own start as reference), and complete pipelines
+    (solvers run only from their own start: one shared panel)."""
+    with_starts = solver_order(df.loc[df["initializer"] != OWN_START, "solver"].unique())
+    pipelines = solver_order(set(df["solver"]) - set(with_starts))
+    return with_starts, pipelines
+
+
+def _panel_rows(here: pd.DataFrame, column: str, pipelines: list[str]) -> pd.DataFrame:
+    if column == PIPELINES:
+        return here[here["solver"].isin(pipelines)]
+    return here[here["solver"] == column]
+
+
+PIPELINES = "complete pipelines"
 
 
 def _budget_near(df: pd.DataFrame, target: float = 1.0) -> float:
@@ -123,68 +170,111 @@ def _budget_near(df: pd.DataFrame, target: float = 1.0) -> float:
     return float(budgets[np.argmin(np.abs(np.log(budgets / target)))])
 
 
-def _ordered(table: pd.DataFrame) -> pd.DataFrame:
-    """Rows in the legend order: random, nn, tnt, qbl, earli, savings, sweep, others, pipelines last."""
-    order = _initializer_order(table["initializer"].unique())
-    rank = table["initializer"].map(lambda n: len(order) if n == "none" else order.index(n))
-    return table.assign(_rank=rank).sort_values(["_rank", "solver"], kind="mergesort").drop(columns="_rank")
+def _series(table: pd.DataFrame, column: str):
+    """(solver, start, style, label) of each line of a panel, in the fixed legend order."""
+    if column == PIPELINES:
+        for solver in solver_order(table["solver"].unique()):
+            yield solver, OWN_START, solver_style(solver), solver
+        return
+    for start in start_order(table["initializer"].unique()):
+        yield column, start, start_style(start), _label(start, column)
 
 
-def _initializer_order(names) -> list[str]:
-    order = ["random", "nn", "tnt", "qbl", "earli", "savings", "sweep"]
-    return sorted(set(names), key=lambda n: (order.index(n) if n in order else len(order), n))
-
-
-# -- Figure 3: gap vs time budget --------------------------------------------------------------
+# -- Figure 3: gap vs time budget, and each start against the own start ----------------------------
 
 
 def figure_gap_vs_budget(df: pd.DataFrame):
     df = main_rows(df)
-    solvers, pipelines = _solver_groups(df)
-    if not solvers and pipelines.empty:
+    if df.empty:
         return None, "no results"
     if df["budget_s"].nunique() < 2:
         return None, "needs at least two budgets"
-    # One panel per solver (its initializers compared on a common set of instances);
-    # complete pipelines (deepaco) share one panel, as they have no initializer.
-    # One row of panels per (dataset, size): gaps of different problems are not pooled.
+    with_starts, pipelines = _columns(df)
+    columns = with_starts + ([PIPELINES] if pipelines else [])
     groups = _groups(df)
-    columns = solvers + (["complete pipelines"] if not pipelines.empty else [])
-    fig, axes = _panels(len(columns) * len(groups), rows=len(groups))
-    styles = _styles(_initializer_order(df["initializer"].unique()))
+    paired = {g: _paired_to_own(df[(df["dataset"] == g[0]) & (df["customers"] == g[1])]) for g in groups}
+    has_pairs = any(not p.empty for p in paired.values())
+    rows_per_group = 2 if has_pairs else 1
+    fig, axes = _panels(len(columns), rows=rows_per_group * len(groups))
+    counts = []
     for r, (dataset, customers) in enumerate(groups):
         here = df[(df["dataset"] == dataset) & (df["customers"] == customers)]
-        for c, title in enumerate(columns):
-            ax = axes[r, c]
-            if title == "complete pipelines":
-                rows = here[here["initializer"] == "none"]
-            else:
-                rows = here[(here["solver"] == title) & (here["initializer"] != "none")]
-            table = stats.mean_gaps(rows, scope=("budget_s",), by=("solver", "initializer"))
+        for c, column in enumerate(columns):
+            ax = axes[rows_per_group * r, c]
+            rows = _panel_rows(here, column, pipelines)
+            by = ("solver",) if column == PIPELINES else ("initializer",)
+            table = stats.mean_gaps(rows, scope=("budget_s",), by=by)
             drawn = False
-            for (name, init), part in _ordered(table).groupby(["solver", "initializer"], sort=False):
-                part = part.sort_values("budget_s")
-                style = dict(styles[init]) if init != "none" else {}
-                drawn |= _band(ax, part["budget_s"], part, "mean_gap", name if init == "none" else init, **style)
-            ax.set_xlabel("time budget (s, log scale)")
-            ax.set_ylabel("mean gap to best known (%)")
-            ax.set_title(f"{title}, {_where(dataset, customers)}\n{_counts(table)}", fontsize=10)
-            _finish(
-                ax,
-                drawn,
-                log_x=True,
-                why="no rows" if rows.empty else "no instance where every method was feasible",
-                ticks=table["budget_s"],
-            )
-    fig.suptitle("Gap vs time budget (paper Fig. 3);\nbands: 95% bootstrap CI over instances", fontsize=10)
-    fig.tight_layout()
+            learned_here = LEARNED in set(table.get("initializer", ()))
+            for solver, start, style, label in _series(table, column):
+                key = "solver" if column == PIPELINES else "initializer"
+                part = table[table[key] == (solver if column == PIPELINES else start)].sort_values("budget_s")
+                # Bands only where they stay readable: the learned start's and the own start's.
+                band = column == PIPELINES or start == LEARNED or (start == OWN_START and not learned_here)
+                drawn |= _line(ax, part["budget_s"], part, "mean_gap", label, style, band)
+            ax.set_title(f"{column}, {_where(dataset, customers)}", fontsize=9)
+            ax.set_ylabel("mean gap to best known (%)", fontsize=8)
+            ax.set_xlabel("time budget (s)", fontsize=8)
+            if drawn:
+                _log_ticks(ax, table["budget_s"])
+                counts.append(f"{column} on {dataset}: {_counts(table)}")
+            else:
+                _empty(ax, "no instance where every start was feasible")
+            ax.grid(alpha=0.3)
+            if has_pairs:
+                _paired_panel(axes[rows_per_group * r + 1, c], paired[(dataset, customers)], column)
+    _legend(fig, axes)
+    fig.suptitle("Gap vs time budget", fontsize=11)
     return fig, (
-        "Mean gap to the best-known cost vs time budget, one panel per solver, one line per initializer "
-        "(instances where every line of the panel was feasible; the title gives how many were excluded)."
+        "Top: mean gap to the best-known cost vs time budget, one panel per solver, one line per start; the solver's "
+        "own start is the black dashed line; bands (95% bootstrap CI over instances) for the learned start and the own "
+        "start only. Bottom: each start minus the solver's own start, paired per instance (percentage points; below 0 "
+        "= better than the own start), mean with a 95% bootstrap CI. Means over the instances where every line of the "
+        "panel was feasible: " + "; ".join(counts) + "."
     )
 
 
-# -- Figure 4: initializers vs problem size ----------------------------------------------------
+def _paired_to_own(rows: pd.DataFrame) -> pd.DataFrame:
+    """gap(start) - gap(own start) per instance and budget, its mean and CI, per (solver, start)."""
+    table = stats.paired_differences(rows, OWN_START, scope=("solver",))
+    table = table[table["budget_s"] == table["against_budget_s"]]
+    # paired_differences centres on the own start: flip the sign so that each start is measured against it.
+    return table.assign(mean_diff=-table["mean_diff"], ci_lo=-table["ci_hi"], ci_hi=-table["ci_lo"])
+
+
+def _paired_panel(ax, table: pd.DataFrame, column: str) -> None:
+    mine = table[table["solver"] == column] if column != PIPELINES else table.iloc[0:0]
+    if mine.empty:
+        ax.axis("off")
+        return
+    starts = start_order(mine["against"].unique())
+    budgets = sorted(mine["budget_s"].unique())
+    ax.axhline(0, **{**start_style(OWN_START).line(), "marker": None}, linewidth=1.2, label=_label(OWN_START, column))
+    for k, start in enumerate(starts):
+        part = mine[mine["against"] == start].sort_values("budget_s")
+        shift = np.exp(0.08 * (k - (len(starts) - 1) / 2))  # side by side on the log axis
+        mean, lo, hi = _pct(part["mean_diff"]), _pct(part["ci_lo"]), _pct(part["ci_hi"])
+        err = np.vstack([mean - np.where(np.isnan(lo), mean, lo), np.where(np.isnan(hi), mean, hi) - mean])
+        style = start_style(start)
+        ax.errorbar(
+            part["budget_s"] * shift,
+            mean,
+            yerr=err,
+            fmt=style.marker,
+            color=style.color,
+            markersize=4,
+            capsize=2,
+            linewidth=1,
+            label=start,
+        )
+    _log_ticks(ax, budgets)
+    ax.set_title(f"{column}: start minus own start", fontsize=9)
+    ax.set_ylabel("gap difference (points)", fontsize=8)
+    ax.set_xlabel("time budget (s)", fontsize=8)
+    ax.grid(alpha=0.3)
+
+
+# -- Figure 4: starts vs problem size ----------------------------------------------------------------
 
 
 def figure_gap_vs_size(df: pd.DataFrame, budget: float | None = None):
@@ -193,44 +283,40 @@ def figure_gap_vs_size(df: pd.DataFrame, budget: float | None = None):
         return None, "no results"
     budget = _budget_near(df) if budget is None else budget
     rows = df[df["budget_s"] == budget]
-    solvers, pipelines = _solver_groups(rows)
-    panels = solvers or sorted(pipelines["solver"].unique())
-    datasets = list(rows.groupby("dataset").size().sort_values(ascending=False, kind="mergesort").index[:MAX_GROUPS])
-    fig, axes = _panels(len(panels) * len(datasets), rows=len(datasets))
-    styles = _styles(_initializer_order(df["initializer"].unique()))
+    sizes_per = rows.groupby("dataset")["customers"].nunique()
+    datasets = [d for d in sizes_per.sort_values(ascending=False, kind="mergesort").index if sizes_per[d] > 1]
+    if not datasets:
+        sizes = ", ".join(str(int(c) + 1) for c in sorted(rows["customers"].unique()))
+        return None, f"needs two or more problem sizes of one dataset (these results hold N={sizes} only)"
+    datasets = datasets[:MAX_GROUPS]
+    with_starts, pipelines = _columns(rows)
+    columns = with_starts + ([PIPELINES] if pipelines else [])
+    fig, axes = _panels(len(columns), rows=len(datasets))
     for r, dataset in enumerate(datasets):
         here = rows[rows["dataset"] == dataset]
-        for ax, solver in zip(axes[r], panels, strict=False):
-            part_rows = pd.concat(
-                [
-                    here[(here["solver"] == solver) & (here["initializer"] != "none")],
-                    here[here["initializer"] == "none"],
-                ]
-            )
-            table = stats.mean_gaps(part_rows, scope=("customers",), by=("solver", "initializer"))
+        for ax, column in zip(axes[r], columns, strict=False):
+            part_rows = _panel_rows(here, column, pipelines)
+            by = ("solver",) if column == PIPELINES else ("initializer",)
+            table = stats.mean_gaps(part_rows, scope=("customers",), by=by)
             drawn = False
-            for (name, init), part in _ordered(table).groupby(["solver", "initializer"], sort=False):
-                part = part.sort_values("customers")
-                style = dict(PIPELINE_STYLE) if init == "none" else dict(styles[init])
-                drawn |= _band(ax, part["customers"], part, "mean_gap", name if init == "none" else init, **style)
-            ax.set_xlabel("customers per instance (N - 1)")
-            ax.set_ylabel("mean gap to best known (%)")
-            ax.set_title(f"{solver} at a {budget:g} s budget, {Path(str(dataset)).name}", fontsize=10)
-            _finish(ax, drawn, log_x=False)
-            sizes_here = sorted(int(c) for c in part_rows["customers"].unique())
+            for solver, start, style, label in _series(table, column):
+                key, value = ("solver", solver) if column == PIPELINES else ("initializer", start)
+                part = table[table[key] == value].sort_values("customers")
+                drawn |= _line(ax, part["customers"] + 1, part, "mean_gap", label, style, band=start == LEARNED)
+            sizes_here = sorted(int(c) + 1 for c in part_rows["customers"].unique())
             ax.set_xticks(sizes_here, [str(c) for c in sizes_here])
-            if len(sizes_here) == 1:
-                ax.set_xlim(sizes_here[0] - 1, sizes_here[0] + 1)
-        for ax in list(axes[r])[len(panels) :]:
-            ax.axis("off")
-    sizes = sorted(rows["customers"].unique())
-    fig.suptitle(f"Initializers vs problem size (paper Fig. 4);\nsizes {', '.join(map(str, sizes))}")
-    fig.tight_layout()
-    note = "" if len(sizes) > 1 else " Only one problem size in these results, so each line is a single point."
-    return fig, f"Mean gap per initializer vs number of customers at the {budget:g} s budget.{note}"
+            ax.set_title(f"{column}, {short_name(dataset)}, {budget:g} s", fontsize=9)
+            ax.set_xlabel("N (customers + depot)", fontsize=8)
+            ax.set_ylabel("mean gap to best known (%)", fontsize=8)
+            if not drawn:
+                _empty(ax, "no instance where every start was feasible")
+            ax.grid(alpha=0.3)
+    _legend(fig, axes)
+    fig.suptitle("Starts vs problem size", fontsize=11)
+    return fig, f"Mean gap per start vs problem size at the {budget:g} s budget; band: the learned start's 95% CI."
 
 
-# -- Figure 5a: win ratio vs budget -------------------------------------------------------------
+# -- Figure 5a: win ratio vs budget ----------------------------------------------------------------
 
 
 def figure_win_ratio(df: pd.DataFrame):
@@ -239,31 +325,36 @@ def figure_win_ratio(df: pd.DataFrame):
     table = table[table["wins"] + table["losses"] > 0]
     if table.empty:
         return None, "needs an initializer besides `random` with decisive comparisons against it"
-    solvers = sorted(table["solver"].unique())
+    solvers = solver_order(table["solver"].unique())
     groups = [g for g in _groups(df) if ((table["dataset"] == g[0]) & (table["customers"] == g[1])).any()]
-    fig, axes = _panels(len(solvers) * len(groups), rows=len(groups))
-    styles = _styles(_initializer_order(df["initializer"].unique()))
+    fig, axes = _panels(len(solvers), rows=len(groups))
     for r, (dataset, customers) in enumerate(groups):
         here = table[(table["dataset"] == dataset) & (table["customers"] == customers)]
         for ax, solver in zip(axes[r], solvers, strict=False):
+            mine = here[here["solver"] == solver]
             drawn = False
-            for init, part in _ordered(here[here["solver"] == solver]).groupby("initializer", sort=False):
-                part = part.sort_values("budget_s")
-                drawn |= _band(ax, part["budget_s"], part, "win_ratio", init, **styles[init])
+            for start in start_order(mine["initializer"].unique()):
+                part = mine[mine["initializer"] == start].sort_values("budget_s")
+                drawn |= _line(ax, part["budget_s"], part, "win_ratio", start, start_style(start), start == LEARNED)
             ax.axhline(50, color="grey", linestyle=":", linewidth=1)
             ax.set_ylim(0, 100)
-            ax.set_xlabel("time budget (s, log scale)")
-            ax.set_ylabel("wins vs random start (% of decisive)")
-            ax.set_title(f"{solver}, {_where(dataset, customers)}", fontsize=10)
-            _finish(
-                ax, drawn, log_x=here["budget_s"].nunique() > 1, ticks=here["budget_s"], why="no decisive comparison"
-            )
-    fig.suptitle("Win ratio vs the random start (paper Fig. 5a);\nties excluded", fontsize=10)
-    fig.tight_layout()
-    return fig, "Share of decisive instances where the initializer beats `random` (feasible first, then cost), 95% CI."
+            ax.set_xlabel("time budget (s)", fontsize=8)
+            ax.set_ylabel("wins vs random start (%)", fontsize=8)
+            ax.set_title(f"{solver}, {_where(dataset, customers)}", fontsize=9)
+            if drawn and mine["budget_s"].nunique() > 1:
+                _log_ticks(ax, mine["budget_s"])
+            elif not drawn:
+                _empty(ax, "no decisive comparison")
+            ax.grid(alpha=0.3)
+    _legend(fig, axes)
+    fig.suptitle("Win ratio vs the random start", fontsize=11)
+    return fig, (
+        "Share of decisive instances where the start beats `random` with the same solver, budget and seed "
+        "(feasible first, then cost; ties excluded); band: the learned start's 95% bootstrap CI."
+    )
 
 
-# -- Figure 5b: per-instance cost reduction -------------------------------------------------------
+# -- Figure 5b: per-instance cost reduction ------------------------------------------------------------
 
 
 def _focus(initializers) -> str | None:
@@ -280,17 +371,15 @@ def figure_cost_reduction(df: pd.DataFrame):
     if focus is None:
         return None, "needs feasible runs of `random` and of another initializer on the same instances"
     table = table[table["initializer"] == focus]
-    solvers = sorted(table["solver"].unique())
+    solvers = solver_order(table["solver"].unique())
     budgets = sorted(table["budget_s"].unique())
     if len(budgets) > 3:
         budgets = [budgets[0], budgets[len(budgets) // 2], budgets[-1]]
     fig, axes = _panels(len(solvers))
-    styles = _styles([f"{b:g}" for b in budgets])
     for ax, solver in zip(axes.flat, solvers, strict=False):
-        for budget in budgets:
-            values = np.sort(
-                table[(table["solver"] == solver) & (table["budget_s"] == budget)]["reduction"].to_numpy()
-            )[::-1]
+        for k, budget in enumerate(budgets):
+            values = table[(table["solver"] == solver) & (table["budget_s"] == budget)]["reduction"].to_numpy()
+            values = np.sort(values)[::-1]
             if values.size:
                 ax.plot(
                     np.arange(1, values.size + 1),
@@ -298,67 +387,61 @@ def figure_cost_reduction(df: pd.DataFrame):
                     markersize=3,
                     linewidth=1,
                     label=f"{budget:g} s",
-                    **styles[f"{budget:g}"],
+                    **_budget_style(k).line(),
                 )
         ax.axhline(0, color="grey", linewidth=1)
-        ax.set_xlabel("test instance (sorted by reduction)")
-        ax.set_ylabel(f"cost reduction of {focus} vs random (%)")
-        ax.set_title(solver)
+        ax.set_xlabel("test instance (sorted by reduction)", fontsize=8)
+        ax.set_ylabel(f"{focus} vs random: cost reduction (%)", fontsize=8)
+        ax.set_title(solver, fontsize=9)
         ax.grid(alpha=0.3)
-        ax.legend(title="budget", fontsize=8)
-    for ax in list(axes.flat)[len(solvers) :]:
-        ax.axis("off")
-    fig.suptitle(f"Per-instance cost reduction of {focus} (paper Fig. 5b);\nabove 0 = better than random", fontsize=10)
-    fig.tight_layout()
-    return fig, f"(cost with random - cost with {focus}) / cost with random, per instance where both were feasible."
+    _legend(fig, axes)
+    fig.suptitle(f"Per-instance cost reduction of {focus}", fontsize=11)
+    return fig, (
+        f"(cost with random - cost with {focus}) / cost with random, per instance where both were feasible; "
+        "above 0: better than random. One line per budget."
+    )
 
 
-# -- Figures 6 and 7: domain shift -----------------------------------------------------------------
+# -- Figures 6 and 7: domain shift ---------------------------------------------------------------------
 
 
 def _shift_figure(df: pd.DataFrame, column: str, label: str, title: str):
     budget = _budget_near(df)
     rows = df[df["budget_s"] == budget]
-    solvers, pipelines = _solver_groups(rows)
-    panels = solvers or sorted(pipelines["solver"].unique())
-    fig, axes = _panels(len(panels))
-    styles = _styles(_initializer_order(df["initializer"].unique()))
-    hatches = dict(zip(styles, ("", "//", "..", "xx", "\\\\", "oo", "++", "--"), strict=False))
+    with_starts, pipelines = _columns(rows)
+    columns = with_starts + ([PIPELINES] if pipelines else [])
     # The undistorted / reference level first, then the others in order.
     levels = sorted(rows[column].unique(), key=lambda v: (v != "none", str(type(v)), _natural(v)))
-    for ax, solver in zip(axes.flat, panels, strict=False):
-        part_rows = pd.concat([rows[(rows["solver"] == solver) & (rows["initializer"] != "none")], pipelines])
-        table = stats.mean_gaps(part_rows, scope=(column,), by=("solver", "initializer"))
-        methods = list(_ordered(table).groupby(["solver", "initializer"], sort=False).groups)
-        width = 0.8 / max(1, len(methods))
-        for k, (name, init) in enumerate(methods):
-            part = table[(table["solver"] == name) & (table["initializer"] == init)].set_index(column).reindex(levels)
-            x = np.arange(len(levels)) + (k - (len(methods) - 1) / 2) * width
+    fig, axes = _panels(len(columns))
+    for ax, panel in zip(axes.flat, columns, strict=False):
+        by = ("solver",) if panel == PIPELINES else ("initializer",)
+        table = stats.mean_gaps(_panel_rows(rows, panel, pipelines), scope=(column,), by=by)
+        series = list(_series(table, panel))
+        width = 0.8 / max(1, len(series))
+        for k, (solver, start, style, name) in enumerate(series):
+            key, value = ("solver", solver) if panel == PIPELINES else ("initializer", start)
+            part = table[table[key] == value].set_index(column).reindex(levels)
+            x = np.arange(len(levels)) + (k - (len(series) - 1) / 2) * width
             mean = _pct(part["mean_gap"])
             err = np.vstack([mean - _pct(part["ci_lo"]), _pct(part["ci_hi"]) - mean])
-            colour = "black" if init == "none" else styles[init]["color"]
             ax.bar(
                 x,
                 mean,
                 width=width,
-                yerr=err,
+                yerr=np.nan_to_num(err),
                 capsize=2,
-                color=colour,
-                alpha=0.85,
+                color=style.color,
+                alpha=0.9,
                 edgecolor="white",
-                hatch=hatches.get(init, ""),
-                label=name if init == "none" else init,
+                label=name,
             )
-        ax.set_xticks(np.arange(len(levels)), [str(v) for v in levels])
-        ax.set_xlabel(label)
-        ax.set_ylabel("mean gap to best known (%)")
-        ax.set_title(f"{solver} at a {budget:g} s budget")
+        ax.set_xticks(np.arange(len(levels)), [str(v) for v in levels], fontsize=8)
+        ax.set_xlabel(label, fontsize=8)
+        ax.set_ylabel("mean gap to best known (%)", fontsize=8)
+        ax.set_title(f"{panel}, {budget:g} s", fontsize=9)
         ax.grid(alpha=0.3, axis="y")
-        ax.legend(title="initializer", fontsize=8)
-    for ax in list(axes.flat)[len(panels) :]:
-        ax.axis("off")
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    _legend(fig, axes)
+    fig.suptitle(title, fontsize=11)
     return fig
 
 
@@ -377,8 +460,8 @@ def figure_distortion(df: pd.DataFrame):
     ]
     if df["distortion_level"].nunique() < 2:
         return None, "needs instances at two or more distortion strengths (olistvrp synth --distortion)"
-    fig = _shift_figure(df, "distortion_level", "distortion (kind, alpha)", "Distorted test instances (paper Fig. 6)")
-    return fig, "Mean gap per initializer at each distortion strength; error bars: 95% bootstrap CI."
+    fig = _shift_figure(df, "distortion_level", "distortion (kind, strength)", "Distorted test instances")
+    return fig, "Mean gap per start at each distortion strength; error bars: 95% bootstrap CI."
 
 
 def figure_cities(df: pd.DataFrame):
@@ -386,15 +469,15 @@ def figure_cities(df: pd.DataFrame):
     # Synthetic instances have no city: they are not a level of the domain shift.
     df = df[df["city"].notna() & (df["city"] != "synthetic")]
     if df["city"].nunique() < 2:
-        return (
-            None,
-            "needs results on two or more cities (e.g. evaluate a Rio dataset with a Sao Paulo agent into the same file)",
+        return None, (
+            "needs results on two or more cities "
+            "(e.g. evaluate a Rio dataset with a Sao Paulo agent into the same file)"
         )
-    fig = _shift_figure(df, "city", "test city", "Domain shift across cities (paper Fig. 7)")
-    return fig, "Mean gap per initializer per test city; error bars: 95% bootstrap CI."
+    fig = _shift_figure(df, "city", "test city", "Domain shift across cities")
+    return fig, "Mean gap per start per test city; error bars: 95% bootstrap CI."
 
 
-# -- Figure 8: sample solution maps ---------------------------------------------------------------
+# -- Figure 8: sample solution maps ------------------------------------------------------------------
 
 
 def most_different(rows: pd.DataFrame) -> tuple[tuple[str, str, str], pd.DataFrame] | None:
@@ -411,81 +494,131 @@ def most_different(rows: pd.DataFrame) -> tuple[tuple[str, str, str], pd.DataFra
     return best
 
 
-def figure_maps(df: pd.DataFrame, meta: Mapping[str, Any], road_geometry: Any = None):
-    """The instance where the methods differ most, cheapest and costliest method
-    side by side; routes along OSRM road geometry when `road_geometry` (a
-    report.maps.RoadGeometry) has it for every route, straight lines otherwise."""
+def _map_pair(rows: pd.DataFrame) -> tuple[tuple[str, str, str], list[pd.Series], str] | None:
+    """The learned start and the solver's own start on the instance where they differ most; else the
+    cheapest and costliest start on the instance where the starts differ most (said in the caption)."""
+    both = rows[rows["initializer"].isin([LEARNED, OWN_START])]
+    found = most_different(both)
+    if found is not None:
+        (solver, dataset, instance), group = found
+        pick = {i: g.sort_values("cost", kind="mergesort").iloc[0] for i, g in group.groupby("initializer")}
+        return (solver, dataset, instance), [pick[LEARNED], pick[OWN_START]], "learned start vs the solver's own start"
+    found = most_different(rows)
+    if found is None:
+        return None
+    key, group = found
+    per = group.sort_values(["cost", "initializer"], kind="mergesort").drop_duplicates("initializer")
+    why = "cheapest vs costliest start (no learned start stored beside the solver's own start)"
+    return key, [per.iloc[0], per.iloc[-1]], why
+
+
+def figure_maps(df: pd.DataFrame, meta: Mapping[str, Any], road_geometry: Any = None, pbf: Path | None = None):
+    """Two solutions of one instance side by side near a 1 s budget: the learned start against the
+    solver's own start where both are stored. Routes follow OSRM road geometry when `road_geometry`
+    (a reporting.maps.RoadGeometry) has every route, else straight lines (said so); the car roads of
+    `pbf` (default: the local extract covering the instance) are drawn underneath, in km."""
     df = main_rows(df)
     geometry = meta.get("instances", {})
     with_routes = df[df["routes"].notna() & df["feasible"].astype(bool)]
-    with_routes = with_routes[
-        [f"{d}::{i}" in geometry for d, i in zip(with_routes["dataset"], with_routes["instance"], strict=False)]
-    ]
+    keys = [f"{d}::{i}" in geometry for d, i in zip(with_routes["dataset"], with_routes["instance"], strict=True)]
+    with_routes = with_routes[keys]
     if with_routes.empty or with_routes["initializer"].nunique() < 2:
         return None, "needs stored routes of two initializers on the same instance, with coordinates"
     budget = _budget_near(with_routes)
-    found = most_different(with_routes[with_routes["budget_s"] == budget])
-    if found is None:
+    chosen = _map_pair(with_routes[with_routes["budget_s"] == budget])
+    if chosen is None:
         return None, "no instance has stored routes of two methods at the same budget"
-    (solver, dataset, instance), group = found
-    per = group.sort_values(["cost", "initializer"], kind="mergesort").drop_duplicates("initializer")
-    pair = [per.iloc[0], per.iloc[-1]]
+    (solver, dataset, instance), pair, compared = chosen
     geo = geometry[f"{dataset}::{instance}"]
     use_lat = "lat" in geo
-    xs = np.asarray(geo["lng"] if use_lat else geo["x"])
-    ys = np.asarray(geo["lat"] if use_lat else geo["y"])
-    paths = {}
+    lng = np.asarray(geo["lng"] if use_lat else geo["x"], dtype=float)
+    lat = np.asarray(geo["lat"] if use_lat else geo["y"], dtype=float)
+    paths: dict[tuple[str, int], Any] = {}
     if use_lat and road_geometry is not None:
         for row in pair:
             for k, route in enumerate(json.loads(row["routes"])):
-                nodes = [0, *route, 0]
-                paths[(row["initializer"], k)] = road_geometry.route([(float(xs[n]), float(ys[n])) for n in nodes])
+                stops = [(float(lng[n]), float(lat[n])) for n in [0, *route, 0]]
+                paths[(row["initializer"], k)] = road_geometry.route(stops)
     on_roads = bool(paths) and all(p is not None for p in paths.values())
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5), squeeze=False)
-    for ax, row in zip(axes.flat, pair, strict=False):
+    origin = (float(lng[0]), float(lat[0]))
+    project = (lambda x, y: maps.to_km(x, y, origin)) if use_lat else (lambda x, y: (np.asarray(x), np.asarray(y)))
+    xs, ys = project(lng, lat)
+    roads, pbf_name = [], None
+    if use_lat:
+        pad = 0.1 * max(np.ptp(lng), np.ptp(lat), 0.005)
+        bbox = (lng.min() - pad, lat.min() - pad, lng.max() + pad, lat.max() + pad)
+        pbf = pbf if pbf is not None else maps.local_extract(lng, lat)
+        if pbf is not None:
+            roads = [np.column_stack(project(line[:, 0], line[:, 1])) for line in maps.road_network(pbf, bbox)]
+            pbf_name = Path(pbf).name
+    span = max(np.ptp(xs), np.ptp(ys), 1e-9)
+    # The panels' height follows the instance's shape (equal axes), plus room for the labels.
+    shape = float(np.clip((np.ptp(ys) + 0.12 * span) / (np.ptp(xs) + 0.12 * span), 0.5, 1.6))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8 * shape + 1.0), squeeze=False, layout="constrained")
+    for ax, row in zip(axes.flat, pair, strict=True):
         init = row["initializer"]
         routes = json.loads(row["routes"])
+        if roads:
+            from matplotlib.collections import LineCollection
+
+            ax.add_collection(LineCollection(roads, colors="#c8c8c8", linewidths=0.5, zorder=0, rasterized=True))
         for k, route in enumerate(routes):
             nodes = [0, *route, 0]
-            colour = PALETTE[k % len(PALETTE)]
+            style = route_style(k)
             if on_roads:
                 line = np.asarray(paths[(init, k)])
-                ax.plot(line[:, 0], line[:, 1], "-", color=colour, linewidth=1.0)
-                ax.plot(
-                    xs[route], ys[route], linestyle="none", color=colour, marker=MARKERS[k % len(MARKERS)], markersize=4
-                )
+                px, py = project(line[:, 0], line[:, 1])
             else:
-                ax.plot(
-                    xs[nodes],
-                    ys[nodes],
-                    "-",
-                    color=colour,
-                    linewidth=1.2,
-                    marker=MARKERS[k % len(MARKERS)],
-                    markersize=4,
-                )
-        ax.plot(xs[0], ys[0], marker="s", color="black", markersize=9, linestyle="none", label="depot")
-        ax.set_title(
-            f"{solver} + {init}: cost {int(row['cost'])} {row['cost_unit']}, {len(routes)} routes", fontsize=10
-        )
-        ax.set_xlabel("longitude (deg)" if use_lat else "x (local units)")
-        ax.set_ylabel("latitude (deg)" if use_lat else "y (local units)")
-        ax.set_aspect("equal" if not use_lat else 1 / np.cos(np.deg2rad(float(np.mean(ys)))))
-        ax.legend(fontsize=8, loc="best")
+                px, py = xs[nodes], ys[nodes]
+            ax.plot(px, py, linewidth=1.1, **style)
+            ax.plot(xs[route], ys[route], linestyle="none", marker="o", markersize=2.5, color=style["color"])
+        ax.plot(xs[0], ys[0], marker="s", color="black", markersize=8, linestyle="none", label="depot", zorder=5)
+        name = f"{solver}, own start" if init == OWN_START else f"{solver} + {init}"
+        ax.set_title(f"{name}: {int(row['cost'])} {row['cost_unit']}, {len(routes)} routes", fontsize=9)
+        ax.set_xlabel("km east of the depot" if use_lat else "x", fontsize=8)
+        ax.set_ylabel("km north of the depot" if use_lat else "y", fontsize=8)
+        margin = 0.06 * span
+        ax.set_xlim(xs.min() - margin, xs.max() + margin)
+        ax.set_ylim(ys.min() - margin, ys.max() + margin)
+        ax.set_aspect("equal")
+        if use_lat:
+            _scale_bar(ax, span)
     spread = 100 * (pair[1]["cost"] - pair[0]["cost"]) / pair[0]["cost"]
     drawing = (
         "routes along OSRM road geometry" if on_roads else "straight lines between stops (no road geometry available)"
     )
-    fig.suptitle(f"{instance} at a {budget:g} s budget (paper Fig. 8)\n{drawing}; costs are the matrix's", fontsize=10)
-    fig.tight_layout()
+    under = f"car roads of {pbf_name} underneath" if pbf_name else "no road network underneath (no local OSM extract)"
+    fig.suptitle(f"{short_name(dataset)}: {instance}, {budget:g} s", fontsize=11)
     return fig, (
-        f"The instance where the methods differ most: {solver} with {pair[0]['initializer']} (cheapest) and with "
-        f"{pair[-1]['initializer']} (costliest, +{spread:.1f} %) on {instance} of {Path(str(dataset)).name} "
-        f"({budget:g} s). Drawn as {drawing}."
+        f"{compared.capitalize()}: {solver} with {_words(pair[0]['initializer'])} and with "
+        f"{_words(pair[1]['initializer'])} ({spread:+.1f} %) on {instance} of {dataset} ({budget:g} s), the "
+        f"instance where they differ most. Drawn as {drawing}; {under}; costs are the matrix's."
     )
 
 
-# -- Figure 11: time to target ----------------------------------------------------------------------
+def _words(start: str) -> str:
+    return "its own start" if start == OWN_START else start
+
+
+def _scale_bar(ax, span_km: float) -> None:
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    length = next((v for v in (0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50) if v >= span_km / 6), 100)
+    ax.add_artist(
+        AnchoredSizeBar(
+            ax.transData,
+            length,
+            f"{length:g} km",
+            "lower right",
+            pad=0.4,
+            frameon=True,
+            size_vertical=span_km / 300,
+            fontproperties={"size": 7},
+        )
+    )
+
+
+# -- Figure 11: time to target -------------------------------------------------------------------------
 
 TARGET_GAP = 0.01
 
@@ -501,51 +634,59 @@ def figure_time_to_target(df: pd.DataFrame, target_gap: float = TARGET_GAP):
         return None, "needs stored anytime traces"
     rows = rows.assign(ttt=stats.time_to_target(rows, target_gap))
     groups = [g for g in _groups(df) if ((rows["dataset"] == g[0]) & (rows["customers"] == g[1])).any()]
-    solvers = sorted(rows["solver"].unique())
-    fig, axes = _panels(len(solvers) * len(groups), rows=len(groups))
-    styles = _styles(_initializer_order(df["initializer"].unique()))
-    for r, (dataset, customers) in enumerate(groups):
+    panels = []  # (dataset, customers, solver) where a run reached the target: an all-zero panel shows nothing
+    for dataset, customers in groups:
         here = rows[(rows["dataset"] == dataset) & (rows["customers"] == customers)]
-        for ax, solver in zip(axes[r], solvers, strict=False):
-            drawn = False
-            part_rows = here[here["solver"] == solver]
-            for init, part in _ordered(part_rows).groupby("initializer", sort=False):
-                horizon = float(part["budget_s"].max())
-                times = np.sort(part["ttt"].to_numpy())
-                reached = times[np.isfinite(times)]
-                left = 0.01 * horizon  # log axis: t = 0 is drawn at 1 % of the budget
-                x = np.concatenate([[left], np.maximum(reached, left), [horizon]])
-                y = np.concatenate([[0.0], np.arange(1, reached.size + 1), [reached.size]]) / times.size
-                style = dict(PIPELINE_STYLE) if init == "none" else dict(styles[init])
-                label = solver if init == "none" else init
-                ax.step(
-                    x,
-                    100 * y,
-                    where="post",
-                    label=f"{label} ({reached.size}/{times.size})",
-                    **style,
-                    markevery=list(range(1, reached.size + 1)) if reached.size else [],
-                    markersize=4,
-                )
-                drawn = True
-            ax.set_xscale("log")
-            ax.set_ylim(-2, 102)
-            ax.set_xlabel("time since the budget started (s, log scale)")
-            ax.set_ylabel(f"runs within {100 * target_gap:g} % of best known (%)")
-            ax.set_title(f"{solver}, {_where(dataset, customers)}", fontsize=10)
-            _finish(ax, drawn, log_x=False, why="no traces")
-        for ax in list(axes[r])[len(solvers) :]:
-            ax.axis("off")
-    fig.suptitle(f"Time to target: within {100 * target_gap:g} % of the best-known cost", fontsize=10)
-    fig.tight_layout()
+        panels += [
+            (dataset, customers, s)
+            for s in solver_order(here["solver"].unique())
+            if np.isfinite(here.loc[here["solver"] == s, "ttt"]).any()
+        ]
+    if not panels:
+        return None, f"no run came within {100 * target_gap:g} % of the best-known cost"
+    fig, axes = _panels(len(panels))
+    for ax, (dataset, customers, solver) in zip(axes.flat, panels, strict=True):
+        mine = rows[(rows["dataset"] == dataset) & (rows["customers"] == customers) & (rows["solver"] == solver)]
+        for start in start_order(mine["initializer"].unique()):
+            part = mine[mine["initializer"] == start]
+            horizon = float(part["budget_s"].max())
+            times = np.sort(part["ttt"].to_numpy())
+            reached = times[np.isfinite(times)]
+            left = 0.01 * horizon  # log axis: t = 0 is drawn at 1 % of the budget
+            x = np.concatenate([[left], np.maximum(reached, left), [horizon]])
+            y = np.concatenate([[0.0], np.arange(1, reached.size + 1), [reached.size]]) / times.size
+            style = start_style(start)
+            ax.step(
+                x,
+                100 * y,
+                where="post",
+                label=_label(start, solver),
+                markersize=3,
+                **style.line(),
+                markevery=list(range(1, reached.size + 1)) if reached.size else [],
+            )
+        ax.set_xscale("log")
+        ax.set_ylim(-2, 102)
+        ax.set_xlabel("time since the budget started (s)", fontsize=8)
+        ax.set_ylabel(f"runs within {100 * target_gap:g} % (%)", fontsize=8)
+        ax.set_title(f"{solver}, {_where(dataset, customers)}", fontsize=9)
+        ax.grid(alpha=0.3)
+    _legend(fig, axes)
+    fig.suptitle(f"Time to target ({100 * target_gap:g} % of the best known)", fontsize=11)
+    dropped = [
+        f"{s} on {short_name(d)}"
+        for d, c in groups
+        for s in solver_order(rows["solver"].unique())
+        if (d, c, s) not in panels and ((rows["dataset"] == d) & (rows["solver"] == s)).any()
+    ]
     return fig, (
         f"Share of runs (at each method's largest budget, every instance and seed) whose incumbent came within "
-        f"{100 * target_gap:g} % of the best-known cost by time t, from the stored anytime traces; the legend "
-        "gives how many runs reached it."
+        f"{100 * target_gap:g} % of the best-known cost by time t, from the stored anytime traces."
+        + (f" Not drawn (no run reached it): {', '.join(dropped)}." if dropped else "")
     )
 
 
-# -- Figures 9 and 10: sensitivity runs (tagged) ---------------------------------------------------
+# -- Figures 9 and 10: sensitivity runs (tagged) ---------------------------------------------------------
 
 
 def figure_train_size(df: pd.DataFrame):
@@ -555,85 +696,103 @@ def figure_train_size(df: pd.DataFrame):
     if rows["train_size"].nunique() < 2:
         return None, "needs runs tagged with two or more train_size values (olistvrp evaluate --tag train_size=N)"
     rows = rows.assign(train_size=rows["train_size"].astype(float))
-    solvers = sorted(rows["solver"].unique())
+    solvers = solver_order(rows["solver"].unique())
     fig, axes = _panels(len(solvers))
-    budgets = sorted(rows["budget_s"].unique())
-    styles = _styles([f"{b:g}" for b in budgets])
     for ax, solver in zip(axes.flat, solvers, strict=False):
-        part_rows = rows[rows["solver"] == solver]
-        table = stats.mean_gaps(part_rows, scope=("budget_s",), by=("train_size",))
-        drawn = False
-        for budget, part in table.groupby("budget_s"):
+        table = stats.mean_gaps(rows[rows["solver"] == solver], scope=("budget_s",), by=("train_size",))
+        for k, (budget, part) in enumerate(table.groupby("budget_s")):
             part = part.sort_values("train_size")
-            drawn |= _band(ax, part["train_size"], part, "mean_gap", f"{budget:g} s", **styles[f"{budget:g}"])
-        ax.set_xlabel("training instances (log scale)")
-        ax.set_ylabel("mean gap to best known (%)")
-        ax.set_title(solver)
-        _finish(ax, drawn, log_x=True, ticks=table["train_size"])
-    fig.suptitle("Sensitivity to the training-set size (paper Fig. 9)")
-    fig.tight_layout()
+            _line(ax, part["train_size"], part, "mean_gap", f"{budget:g} s", _budget_style(k), band=True)
+        _log_ticks(ax, table["train_size"])
+        ax.set_xlabel("training instances", fontsize=8)
+        ax.set_ylabel("mean gap to best known (%)", fontsize=8)
+        ax.set_title(solver, fontsize=9)
+        ax.grid(alpha=0.3)
+    _legend(fig, axes)
+    fig.suptitle("Training-set size", fontsize=11)
     return fig, "Mean gap of runs tagged train_size=N vs N, one line per budget; bands: 95% bootstrap CI."
+
+
+def _mean_ci(values) -> tuple[float, float, float]:
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    if not values.size:
+        return (np.nan, np.nan, np.nan)
+    lo, hi = stats.bootstrap_ci(values)
+    return float(values.mean()), lo, hi
+
+
+def _errors(mean: float, lo: float, hi: float) -> list[list[float]]:
+    return [[0.0 if np.isnan(lo) else 100 * (mean - lo)], [0.0 if np.isnan(hi) else 100 * (hi - mean)]]
 
 
 def figure_capacity_regularisation(df: pd.DataFrame):
     """Left: fleet compliance of the raw candidates (before gating: gated starts keep within the
     fleet by construction, so their route counts say nothing) against the best start's gap.
-    Right: the same settings against the solver's final gap at each run's largest budget."""
+    Right: the same settings against the solver's final gap at each run's largest budget.
+    Each setting is a point with 95% bootstrap CIs over instances (no line: the settings have no order)."""
     df = df.copy()
     df["reg"] = stats.tag_values(df, "reg")
     df["lambda"] = stats.tag_values(df, "lambda")
     rows = df[df["reg"].notna() & df["lambda"].notna() & (df["init_n_candidates"].fillna(0) > 0)]
     if len(rows.groupby(["reg", "lambda"])) < 2:
-        return (
-            None,
-            "needs runs tagged reg=capacity|vehicle and lambda=X for two or more settings (--tag reg=capacity --tag lambda=8)",
+        return None, (
+            "needs runs tagged reg=capacity|vehicle and lambda=X for two or more settings "
+            "(--tag reg=capacity --tag lambda=8)"
         )
-    final = rows[rows["budget_s"] == rows["run_budget_s"]]
+    # Each run's largest stored budget (trace-answered shorter budgets are rows of the same run).
+    run = ["tags", "dataset", "instance", "seed", "solver", "initializer"]
+    final = rows[rows["budget_s"] == rows.groupby(run)["budget_s"].transform("max")]
     # One start per (instance, seed, setting): the initializer's output, not the solver's.
     starts = rows.drop_duplicates(["tags", "dataset", "instance", "seed", "initializer"])
     starts = starts.assign(
         over_fleet=1 - starts["init_meets_fleet"].astype(float) / starts["init_n_candidates"].astype(float),
         start_gap=(starts["init_best_cost"].astype(float) - starts["best_cost"]) / starts["best_cost"],
     )
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
-    styles = _styles(sorted(rows["reg"].unique()))
-    for reg, part in starts.groupby("reg", sort=True):
-        points = part.groupby("lambda").agg(x=("over_fleet", "mean"), start=("start_gap", "mean")).reset_index()
-        ends = final[final["reg"] == reg].groupby("lambda")["gap"].mean()
-        points["end"] = points["lambda"].map(ends)
-        points = points.sort_values("x")
-        for ax, column in ((left, "start"), (right, "end")):
-            ax.plot(_pct(points["x"]), _pct(points[column]), label=f"{reg} regularisation", **styles[reg])
-            for _, p in points.iterrows():
-                ax.annotate(
-                    f"λ={p['lambda']}",
-                    (100 * p["x"], 100 * p[column]),
-                    fontsize=7,
-                    xytext=(3, 3),
-                    textcoords="offset points",
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.6), layout="constrained")
+    for k, (reg, part) in enumerate(starts.groupby("reg", sort=True)):
+        style = _budget_style(k)
+        for j, (lam, points) in enumerate(part.groupby("lambda", sort=True)):
+            x, x_lo, x_hi = _mean_ci(points.groupby(stats.UNIT)["over_fleet"].mean())
+            ends = final[(final["reg"] == reg) & (final["lambda"] == lam)].groupby(stats.UNIT)["gap"].mean()
+            for ax, values in ((left, points.groupby(stats.UNIT)["start_gap"].mean()), (right, ends)):
+                y, y_lo, y_hi = _mean_ci(values)
+                if np.isnan(y):
+                    continue
+                ax.errorbar(
+                    [100 * x],
+                    [100 * y],
+                    xerr=_errors(x, x_lo, x_hi),
+                    yerr=_errors(y, y_lo, y_hi),
+                    fmt=style.marker,
+                    color=style.color,
+                    markersize=5,
+                    capsize=2,
+                    linewidth=1,
+                    label=f"{reg} regularisation" if j == 0 else None,
                 )
+                ax.annotate(f"λ={lam}", (100 * x, 100 * y), fontsize=7, xytext=(4, 4), textcoords="offset points")
     budgets = sorted(final["budget_s"].unique())
     for ax, ylabel in (
-        (left, "mean gap of the best fleet-feasible start (%)"),
-        (right, f"mean gap after the solver, {', '.join(f'{b:g}' for b in budgets)} s (%)"),
+        (left, "best fleet-feasible start: mean gap (%)"),
+        (right, f"after the solver ({', '.join(f'{b:g}' for b in budgets)} s): mean gap (%)"),
     ):
-        ax.set_xlabel("candidates over the fleet budget (%)")
-        ax.set_ylabel(ylabel)
+        ax.set_xlabel("candidates over the fleet budget (%)", fontsize=8)
+        ax.set_ylabel(ylabel, fontsize=8)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.suptitle("Vehicles vs cost of the learned starts (paper Fig. 10)")
-    fig.tight_layout()
+    _legend(fig, [left, right])
+    fig.suptitle("Vehicles vs cost of the learned starts", fontsize=11)
     return fig, (
-        "Each point: one regularisation setting (tag lambda), averaged over its instances. x: share of the "
-        "decoded candidates that need more vehicles than the fleet budget (dropped by the harness); "
-        "left y: the best kept start (a nearest-neighbour fallback where none was kept); right y: the "
-        "solver's result at its largest budget."
+        "Each point: one regularisation setting (tag lambda), mean over its instances with 95% bootstrap CIs in "
+        "both directions. x: share of the decoded candidates that need more vehicles than the fleet budget (dropped "
+        "by the harness); left y: the best kept start (a nearest-neighbour fallback where none was kept); right y: "
+        "the solver's result at its largest budget."
     )
 
 
 FIGURES = (
     ("fig3_gap_vs_budget", "Figure 3: gap vs time budget", figure_gap_vs_budget),
-    ("fig4_gap_vs_size", "Figure 4: initializers vs problem size", figure_gap_vs_size),
+    ("fig4_gap_vs_size", "Figure 4: starts vs problem size", figure_gap_vs_size),
     ("fig5a_win_ratio", "Figure 5a: win ratio vs budget", figure_win_ratio),
     ("fig5b_cost_reduction", "Figure 5b: per-instance cost reduction", figure_cost_reduction),
     ("fig6_distortion", "Figure 6: distortion strengths", figure_distortion),

@@ -1,4 +1,10 @@
-"""`reports/index.md` and the CSV tables, from a results file alone."""
+"""The report folder from a results file alone: `index.md`, `index.html`, the CSV tables and the figures.
+
+The page is built once as a list of blocks (headings, text, tables, figures)
+and rendered twice: as Markdown and as a self-contained HTML page
+(olistvrp.reporting.webpage). Every name that comes from the results (datasets,
+instances, starts, messages) is escaped by the renderer, never trusted as markup.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +14,9 @@ import re
 import shutil
 import sys
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -17,10 +25,12 @@ from olistvrp.core.machine import describe
 from olistvrp.core.plotting import save_figure_formats
 from olistvrp.evaluation import stats
 from olistvrp.evaluation.store import read_results
-from olistvrp.reporting import figures
+from olistvrp.reporting import figures, maps, webpage
+from olistvrp.reporting.leaderboard import leaderboard
 from olistvrp.reporting.maps import RoadGeometry
 
 TABLES = (
+    "leaderboard",
     "mean_gap",
     "paired_difference",
     "primal_integral",
@@ -34,8 +44,110 @@ FOCUS = "earli"
 GEOMETRY_CACHE = "route-geometry.json"  # kept from report to report in the same folder
 MISSING = "-"
 # What a report writes; anything else in the folder (a results file, the geometry cache) is kept.
-_REPORT_FILE = re.compile(r"^(index\.md|fig\d+[a-z]?_[\w-]+\.(png|pdf|svg)|(" + "|".join(TABLES) + r")\.csv)$")
+_REPORT_FILE = re.compile(r"^(index\.(md|html)|fig\d+[a-z]?_[\w-]+\.(png|pdf|svg)|(" + "|".join(TABLES) + r")\.csv)$")
 SCOPE = ["dataset", "customers"]
+
+
+# -- the page as blocks --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Heading:
+    level: int
+    text: str  # plain text: escaped when rendered
+
+
+@dataclass(frozen=True)
+class Text:
+    """A paragraph: `template` is authored Markdown (code spans in backticks); `names` are
+    user-given values put into its `{}` fields, escaped for each output."""
+
+    template: str
+    names: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Table:
+    frame: pd.DataFrame
+    label: str = ""  # a bold line above the table (plain text)
+
+
+@dataclass(frozen=True)
+class FigureBlock:
+    figure: webpage.Figure
+
+
+_MD_SPECIAL = re.compile(r"([\\`*_{}\[\]()<>#|!~])")
+
+
+def md_escape(value) -> str:
+    """Text that Markdown shows as written: every markup character backslash-escaped, one line."""
+    return _MD_SPECIAL.sub(r"\\\1", " ".join(str(value).split()))
+
+
+def _cell_md(value) -> str:
+    text = _cell(value)
+    # Numbers and intervals ("1.23 [0.98, 1.50]") are ours and safe; anything else is escaped.
+    return text if re.fullmatch(r"[-\d.,\s\[\]()=a-z;/%+]*", text) and "](" not in text else md_escape(text)
+
+
+def render_markdown(blocks: Sequence[Any]) -> str:
+    lines: list[str] = []
+    for block in blocks:
+        if isinstance(block, Heading):
+            lines += ["#" * block.level + " " + md_escape(block.text), ""]
+        elif isinstance(block, Text):
+            lines += [block.template.format(**{k: md_escape(v) for k, v in block.names.items()}), ""]
+        elif isinstance(block, Table):
+            if block.label:
+                lines += [f"**{md_escape(block.label)}**", ""]
+            lines += [_markdown(block.frame)]
+        else:
+            fig = block.figure
+            lines += [f"### {md_escape(fig.title)}", ""]
+            if fig.path is None:
+                lines += [f"_Skipped: {md_escape(fig.why)}._", ""]
+            else:
+                name = fig.path.stem
+                lines += [
+                    md_escape(fig.caption),
+                    "",
+                    f"![{md_escape(fig.title)}]({fig.path.name})",
+                    "",
+                    f"Vector: [{name}.pdf]({name}.pdf), [{name}.svg]({name}.svg).",
+                    "",
+                ]
+    return "\n".join(lines)
+
+
+def render_html(blocks: Sequence[Any], title: str) -> str:
+    """The same blocks as one self-contained page: level-2 headings start the sections."""
+    sections: list[list[Any]] = []
+    intro: list[str] = []
+    for block in blocks:
+        if isinstance(block, Heading) and block.level == 2:
+            sections.append([block.text, []])
+            continue
+        if isinstance(block, Heading) and block.level == 1:
+            continue  # the page's title
+        html = _block_html(block, table_id=f"t{sum(len(s[1]) for s in sections)}")
+        (sections[-1][1] if sections else intro).append(html)
+    anchors = [(re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-"), text, "".join(body)) for text, body in sections]
+    return webpage.page(title, "".join(intro), anchors)
+
+
+def _block_html(block: Any, table_id: str) -> str:
+    if isinstance(block, Heading):
+        return f"<h{block.level}>{webpage.esc(block.text)}</h{block.level}>"
+    if isinstance(block, Text):
+        text = webpage.esc(block.template)
+        text = re.sub(r"`([^`]+)`", r"<code>\1</code>", text)
+        text = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", text)
+        return "<p>" + text.format(**{k: webpage.esc(v) for k, v in block.names.items()}) + "</p>"
+    if isinstance(block, Table):
+        label = f"<p><b>{webpage.esc(block.label)}</b></p>" if block.label else ""
+        return label + webpage.table(block.frame, table_id)
+    return webpage.figure(block.figure)
 
 
 def _fmt_ci(mean: float, lo: float, hi: float, n: int, scale: float = 100.0, digits: int = 2) -> str:
@@ -62,10 +174,10 @@ def _cell(value) -> str:
 def _markdown(table: pd.DataFrame) -> str:
     if table.empty:
         return "_(no rows)_\n"
-    header = "| " + " | ".join(map(str, table.columns)) + " |"
+    header = "| " + " | ".join(_cell_md(c) for c in table.columns) + " |"
     rule = "|" + "|".join("---" for _ in table.columns) + "|"
-    lines = [header, rule] + ["| " + " | ".join(_cell(v) for v in row) + " |" for row in table.itertuples(index=False)]
-    return "\n".join(lines) + "\n"
+    body = ["| " + " | ".join(_cell_md(v) for v in row) + " |" for row in table.itertuples(index=False)]
+    return "\n".join([header, rule, *body]) + "\n"
 
 
 def _write_csv(table: pd.DataFrame, path: Path) -> None:
@@ -79,6 +191,7 @@ def tables(df: pd.DataFrame, focus: str = FOCUS) -> dict[str, pd.DataFrame]:
     # paper's Extended Data tables do); a complete pipeline forms its own set.
     scope = (*SCOPE, "solver", "budget_s")
     return {
+        "leaderboard": leaderboard(main),
         "mean_gap": stats.mean_gaps(main, scope=scope, by=("method",)),
         "paired_difference": stats.paired_differences(main, focus, scope=(*SCOPE, "solver")),
         "primal_integral": stats.mean_gaps(main, scope=scope, by=("method",), value="primal_integral").rename(
@@ -98,21 +211,34 @@ def _budget_pivot(table: pd.DataFrame, index: list[str], cells: list[str]) -> pd
     return pivot.reset_index().fillna(MISSING)
 
 
-def _per_scope(table: pd.DataFrame, render: Callable[[pd.DataFrame], pd.DataFrame]) -> list[str]:
-    """One sub-table per (dataset, size), each under its own heading."""
+def _scope_label(dataset, customers) -> str:
+    return f"{dataset}, N-1 = {customers} customers"
+
+
+def _per_scope(table: pd.DataFrame, render: Callable[[pd.DataFrame], pd.DataFrame]) -> list[Any]:
+    """One sub-table per (dataset, size), each under its own label."""
     if table.empty:
-        return ["_(no rows)_", ""]
-    lines = []
-    for (dataset, customers), part in table.groupby(SCOPE, sort=True):
-        lines += [f"**{dataset}**, N-1 = {customers} customers", "", _markdown(render(part.drop(columns=SCOPE)))]
-    return lines
+        return [Text("_(no rows)_")]
+    return [
+        Table(render(part.drop(columns=SCOPE)), _scope_label(dataset, customers))
+        for (dataset, customers), part in table.groupby(SCOPE, sort=True)
+    ]
 
 
 def _mean_cells(table: pd.DataFrame, column: str, scale: float, digits: int) -> list[str]:
     return [
         _fmt_ci(m, lo, hi, n, scale=scale, digits=digits)
-        for m, lo, hi, n in zip(table[column], table["ci_lo"], table["ci_hi"], table["n_instances"], strict=False)
+        for m, lo, hi, n in zip(table[column], table["ci_lo"], table["ci_hi"], table["n_instances"], strict=True)
     ]
+
+
+def failed_rows(df: pd.DataFrame) -> pd.Series:
+    """Whether each row is a run that did not finish (a solver or an initializer raised, died or hung)."""
+    if "failed" in df.columns:
+        return df["failed"].fillna(False).astype(bool)
+    from olistvrp.evaluation.store import is_failed  # stores written before rows carried `failed`
+
+    return pd.Series([is_failed(e) for e in df["errors"]], index=df.index, dtype=bool)
 
 
 def _clear_dead_leftovers(out: Path) -> None:
@@ -188,13 +314,30 @@ def write_report(
     focus: str = FOCUS,
     say: Callable[[str], None] = lambda m: print(m, file=sys.stderr, flush=True),
 ) -> dict[str, Path | str]:
-    """Write every figure that has data (PNG, PDF, SVG), the CSV tables and index.md
-    into a staging folder, then move it into place as `out`; returns figure name -> PNG path or skip note.
+    """Write every figure that has data (PNG, PDF, SVG), the CSV tables, index.md and index.html
+    into a staging folder, then move it into place as `out`.
 
-    `instances` (datasets) check the routes of best-known .sol files; without
-    them the datasets named in the results are tried. `osrm_url` fetches road
-    geometry for Figure 8 (cached in `out/route-geometry.json`). `focus` is the initializer
-    the paired comparison sets against every other start (default earli).
+    Parameters
+    ----------
+    results
+        A results parquet written by `olistvrp evaluate` (or its .parts journal).
+    out
+        The report folder; replaced as a whole, files that are no report's (a results file) are kept.
+    best_known_file, instances
+        External best-known costs, and the datasets whose instances check their .sol routes
+        (default: the datasets named in the results).
+    osrm_url
+        An osrm-routed for Figure 8's road geometry (cached in `out/route-geometry.json`); without it
+        one is started over the local OSM extract that covers the instances, when there is one.
+    focus
+        The initializer the paired comparison sets against every other start (default earli).
+    say
+        Where progress and skip reasons go (stderr by default).
+
+    Returns
+    -------
+    dict
+        Figure name -> its PNG path, or the reason it was skipped.
     """
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -214,57 +357,71 @@ def write_report(
         parts = tables(df, focus)
         for name, table in parts.items():
             _write_csv(table, stage / f"{name}.csv")
-        text = _index_text(results, df, meta, parts, made, captions, external is not None, focus)
-        write_bytes_atomic(stage / "index.md", text.encode())
+        blocks = _blocks(results, df, meta, parts, made, captions, external is not None, focus)
+        write_bytes_atomic(stage / "index.md", render_markdown(blocks).encode())
+        write_bytes_atomic(stage / "index.html", render_html(blocks, TITLE).encode())
         _move_into_place(stage, out)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
     made = {k: (out / v.name if isinstance(v, Path) else v) for k, v in made.items()}
-    say(f"report: {out / 'index.md'}" + (f" (Figure 8: {drawing})" if drawing else ""))
+    say(f"report: {out / 'index.md'}, {out / 'index.html'}" + (f" (Figure 8: {drawing})" if drawing else ""))
     return made
+
+
+TITLE = "olistvrp evaluation report"
+
+
+def _points(df: pd.DataFrame, meta: Mapping[str, Any]) -> tuple[list[float], list[float]]:
+    """Every (lng, lat) of the instances in the results (none for planar instances)."""
+    lng: list[float] = []
+    lat: list[float] = []
+    wanted = {f"{d}::{i}" for d, i in zip(df["dataset"], df["instance"], strict=True)}
+    for key, geo in meta.get("instances", {}).items():
+        if key in wanted and "lat" in geo:
+            lng += [float(v) for v in geo["lng"]]
+            lat += [float(v) for v in geo["lat"]]
+    return lng, lat
 
 
 def _write_figures(df, meta, stage: Path, out: Path, osrm_url: str | None, say):
     made: dict[str, Path | str] = {}
     captions: dict[str, str] = {}
-    road = None
+    lng, lat = _points(df, meta)
+    pbf = maps.local_extract(lng, lat) if lng else None
+    server = None
+    if osrm_url is None and pbf is not None and df["routes"].notna().any():
+        server = maps.osrm_for(pbf, say)
+        osrm_url = server.url if server is not None else None
     cached = out / GEOMETRY_CACHE
-    if osrm_url or cached.exists():
-        road = RoadGeometry(cached, osrm_url)
+    road = RoadGeometry(cached, osrm_url) if osrm_url or cached.exists() else None
     drawing = ""
-    for name, title, draw in figures.FIGURES:
-        fig, caption = draw(df, meta, road) if draw is figures.figure_maps else draw(df)
-        if fig is None:
-            made[name] = caption
-            say(f"report: {title}: skipped ({caption})")
-            continue
-        if draw is figures.figure_maps:
-            drawing = "OSRM road geometry" if "along OSRM road geometry" in caption else "straight lines"
-        paths = save_figure_formats(fig, stage / name)
-        made[name], captions[name] = paths[0], caption
-        say(f"report: {title}: {out / paths[0].name} (+ .pdf, .svg)")
-    if road is not None:
-        road.save(stage / GEOMETRY_CACHE)  # when nothing was fetched, the old cache carries over
+    try:
+        for name, title, draw in figures.FIGURES:
+            fig, caption = draw(df, meta, road, pbf) if draw is figures.figure_maps else draw(df)
+            if fig is None:
+                made[name] = caption
+                say(f"report: {title}: skipped ({caption})")
+                continue
+            if draw is figures.figure_maps:
+                drawing = "OSRM road geometry" if "along OSRM road geometry" in caption else "straight lines"
+            paths = save_figure_formats(fig, stage / name)
+            made[name], captions[name] = paths[0], caption
+            say(f"report: {title}: {out / paths[0].name} (+ .pdf, .svg)")
+        if road is not None:
+            road.save(stage / GEOMETRY_CACHE)  # when nothing was fetched, the old cache carries over
+    finally:
+        if server is not None:
+            server.stop()
     return made, captions, drawing
 
 
-def _index_text(results, df, meta, parts, made, captions, has_external, focus: str = FOCUS) -> str:
-    lines = ["# olistvrp evaluation report", ""]
-    lines.append(
-        f"Regenerated from `{results}` alone by `olistvrp report`. Gap = (cost - best) / best, where best is "
-        "the lowest feasible cost over all stored results"
-        + (" and the external best-known file" if has_external else "")
-        + ". Every table is per dataset and problem size (N-1 customers); nothing is pooled across them. Means are "
-        "over instances where every compared method had a value; intervals are 95% percentile bootstrap CIs over "
-        "instances (9999 resamples, seed 0), given only from two or more values: `(n=1)` marks a single value, "
-        "`(all n equal)` values without spread. `-` marks a cell with no data (e.g. a budget not run)."
-    )
-    lines.append("")
-    lines.append("## Run summary")
-    lines.append("")
+def _summary(df: pd.DataFrame, meta: Mapping[str, Any], made: Mapping[str, Any]) -> pd.DataFrame:
     runs = meta.get("runs", [])
-    summary = [
+    failed = failed_rows(df)
+    init_failed = failed & df["errors"].fillna("").str.contains("initializer", regex=False)
+    drawn = sum(isinstance(v, Path) for v in made.values())
+    items = [
         ("result rows", len(df)),
         ("datasets", ", ".join(sorted(df["dataset"].unique()))),
         ("instances", df.groupby(stats.UNIT).ngroups),
@@ -272,143 +429,203 @@ def _index_text(results, df, meta, parts, made, captions, has_external, focus: s
         ("budgets (s)", ", ".join(f"{b:g}" for b in sorted(df["budget_s"].unique()))),
         ("seeds", ", ".join(str(s) for s in sorted(df["seed"].unique()))),
         ("feasible rows", f"{int(df['feasible'].sum())} of {len(df)}"),
-        ("rows answered from an anytime trace", int(df["trace_derived"].sum())),
+        (
+            "failed rows (a run raised, died or hung)",
+            f"{int(failed.sum())} ({int(init_failed.sum())} of an initializer)",
+        ),
+        ("rows answered from an anytime trace", int(df["trace_derived"].fillna(False).astype(bool).sum())),
         ("rows with an initializer fallback", int(df["fallback"].notna().sum())),
-        ("rows with errors", int((df["errors"] != "[]").sum())),
-        (
-            "solvers skipped (unavailable)",
-            "; ".join(f"{k}: {v}" for k, v in meta.get("skipped_solvers", {}).items()) or "none",
-        ),
-        (
-            "initializers skipped (unavailable)",
-            "; ".join(f"{k}: {v}" for k, v in meta.get("skipped_initializers", {}).items()) or "none",
-        ),
+        ("rows over their budget", int(df["over_budget"].fillna(False).astype(bool).sum())),
+        ("rows with errors", int((df["errors"].fillna("[]") != "[]").sum())),
+        ("figures", f"{drawn} drawn, {len(made) - drawn} skipped for lack of data"),
+        ("solvers skipped (unavailable)", _pairs(meta.get("skipped_solvers", {}))),
+        ("initializers skipped (unavailable)", _pairs(meta.get("skipped_initializers", {}))),
         ("tag groups", ", ".join(sorted(df["tags"].unique()))),
         ("evaluate invocations", len(runs)),
     ]
-    lines += ["| item | value |", "|---|---|"] + [f"| {k} | {v} |" for k, v in summary] + [""]
-    lines += _machine_lines(runs)
+    return pd.DataFrame(items, columns=["item", "value"]).astype(str)
+
+
+def _pairs(mapping: Mapping[str, Any]) -> str:
+    return "; ".join(f"{k}: {v}" for k, v in mapping.items()) or "none"
+
+
+def _leaderboard_blocks(table: pd.DataFrame) -> list[Any]:
+    blocks: list[Any] = [
+        Heading(2, "Leaderboard"),
+        Text(
+            "Untagged runs. The starts of each solver ranked by mean primal integral at the longest budget every "
+            "start ran (lower is better; ties by the mean gap there), with the mean gap (%) at every budget, the win "
+            "ratio (%) against the solver's own start at that budget (wins / losses), and the rows that fell back "
+            "to another start or overran their budget. 95% bootstrap CIs over instances."
+        ),
+    ]
+    if table.empty:
+        return [*blocks, Text("_(no rows)_")]
+    gap_columns = sorted((c for c in table.columns if c.startswith("gap@")), key=lambda c: float(c[4:]))
+    for (dataset, customers, solver), part in table.groupby(["dataset", "customers", "solver"], sort=True):
+        longest = float(part["budget_s"].iloc[0])
+        rows = pd.DataFrame(
+            {
+                "rank": part["rank"],
+                "start": part["start"].replace({"none": "own start"}),
+                f"primal integral ({longest:g} s)": [
+                    _fmt_ci(m, lo, hi, n, scale=1.0)
+                    for m, lo, hi, n in zip(part["pi"], part["pi_lo"], part["pi_hi"], part["n_instances"], strict=True)
+                ],
+            }
+        )
+        for column in gap_columns:
+            b = column[4:]
+            rows[f"gap {b} s"] = [
+                _fmt_ci(m, lo, hi, 2)
+                for m, lo, hi in zip(part[column], part[f"gap_lo@{b}"], part[f"gap_hi@{b}"], strict=True)
+            ]
+        rows["win vs own start"] = [
+            MISSING if s == "none" else f"{_fmt_ci(w, lo, hi, a + b, digits=1)} ({a} / {b})"
+            for s, w, lo, hi, a, b in zip(
+                part["start"],
+                part["win_ratio"],
+                part["win_lo"],
+                part["win_hi"],
+                part["wins"],
+                part["losses"],
+                strict=True,
+            )
+        ]
+        rows["fallbacks"] = part["fallbacks"].to_numpy()
+        rows["overruns"] = part["overruns"].to_numpy()
+        blocks.append(Table(rows.reset_index(drop=True), f"{_scope_label(dataset, customers)}, {solver}"))
+    return blocks
+
+
+def _blocks(results, df, meta, parts, made, captions, has_external, focus: str = FOCUS) -> list[Any]:
+    blocks: list[Any] = [Heading(1, TITLE)]
+    blocks.append(
+        Text(
+            "Regenerated from {results} alone by `olistvrp report`. Gap = (cost - best) / best, where best is "
+            "the lowest feasible cost over all stored results"
+            + (" and the external best-known file" if has_external else "")
+            + ". Every table is per dataset and problem size (N-1 customers); nothing is pooled across them. Means are "
+            "over instances where every compared method had a value; intervals are 95% percentile bootstrap CIs over "
+            "instances (9999 resamples, seed 0), given only from two or more values: `(n=1)` marks a single value, "
+            "`(all n equal)` values without spread. `-` marks a cell with no data (e.g. a budget not run).",
+            {"results": str(results)},
+        )
+    )
+    blocks += [Heading(2, "Run summary"), Table(_summary(df, meta, made))]
+    blocks += _machine_blocks(meta.get("runs", []))
+    blocks += _leaderboard_blocks(parts["leaderboard"])
 
     def gap_cells(part):
         return _budget_pivot(part, ["solver", "method"], _mean_cells(part, "mean_gap", 100.0, 2))
 
-    lines += [
-        "## Mean gap to best known (%), with 95% CI",
-        "",
-        "Untagged (main) runs. Each solver's methods are averaged over the instances where all of them were feasible; "
-        "the counts below give the instances used and excluded.",
-        "",
+    blocks += [
+        Heading(2, "Mean gap to best known (%), with 95% CI"),
+        Text(
+            "Untagged (main) runs. Each solver's methods are averaged over the instances where all of them were "
+            "feasible; the counts below give the instances used and excluded."
+        ),
+        *_per_scope(parts["mean_gap"], gap_cells),
     ]
-    lines += _per_scope(parts["mean_gap"], gap_cells)
     excl = parts["mean_gap"].groupby([*SCOPE, "solver", "budget_s"])[["n_instances", "excluded"]].max().reset_index()
-    lines += ["Instances used / excluded per budget:", "", _markdown(excl)]
-
-    lines += _paired_lines(parts["paired_difference"], focus)
+    blocks += [Table(excl, "Instances used / excluded per budget")]
+    blocks += _paired_blocks(parts["paired_difference"], focus)
 
     def integral_cells(part):
         return _budget_pivot(part, ["solver", "method"], _mean_cells(part, "mean_primal_integral", 1.0, 2))
 
-    lines += [
-        "## Primal integral (DIMACS), with 95% CI",
-        "",
-        "Per run, from its stored anytime trace: PI = 100 * [sum_i v(i-1) (t_i - t(i-1)) + v(n) (T - t_n)] / (T * BKS) - 100, "
-        "the incumbent cost v integrated over the budget T relative to the best-known cost BKS, with v = 1.1 x BKS "
-        "before the first solution (so 0 = the best known at once, 10 = nothing found). Times count from the start "
-        "of the budget, initializer time included. Lower is better.",
-        "",
+    blocks += [
+        Heading(2, "Primal integral (DIMACS), with 95% CI"),
+        Text(
+            "Per run, from its stored anytime trace: PI = 100 x (sum over i of v(i-1) (t(i) - t(i-1)) + v(n) "
+            "(T - t(n))) / (T x BKS) - 100, the incumbent cost v integrated over the budget T relative to the "
+            "best-known cost BKS, with v = 1.1 x BKS before the first solution (so 0 = the best known at once, 10 = "
+            "nothing found). Times count from the start of the budget, initializer time included. Lower is better."
+        ),
     ]
     missing_traces = int(df["primal_integral"].isna().sum())
     if missing_traces:
-        lines += [f"{missing_traces} rows hold a solution but no trace and have no primal integral.", ""]
-    lines += _per_scope(parts["primal_integral"], integral_cells)
+        blocks.append(Text(f"{missing_traces} rows hold a solution but no trace and have no primal integral."))
+    blocks += _per_scope(parts["primal_integral"], integral_cells)
 
-    lines += [
-        "## Win ratio against the random start",
-        "",
-        "Hierarchical: feasible beats infeasible, then lower cost; ties (equal cost or both infeasible) excluded.",
-        "",
-    ]
     one_tag = df["tags"].nunique() == 1
 
     def win_cells(part):
-        part = part.assign(
-            win_ratio_pct=[
-                _fmt_ci(m, lo, hi, w + l, digits=1)
-                for m, lo, hi, w, l in zip(
-                    part["win_ratio"], part["ci_lo"], part["ci_hi"], part["wins"], part["losses"], strict=False
-                )
-            ]
-        )
-        return part[
-            ([] if one_tag else ["tags"])
-            + ["solver", "budget_s", "initializer", "wins", "losses", "ties", "win_ratio_pct"]
+        cells = [
+            _fmt_ci(m, lo, hi, w + l_, digits=1)
+            for m, lo, hi, w, l_ in zip(
+                part["win_ratio"], part["ci_lo"], part["ci_hi"], part["wins"], part["losses"], strict=True
+            )
         ]
+        columns = ([] if one_tag else ["tags"]) + ["solver", "budget_s", "initializer", "wins", "losses", "ties"]
+        return part.assign(win_ratio_pct=cells)[[*columns, "win_ratio_pct"]]
 
-    lines += _per_scope(parts["win_ratio"], win_cells)
+    blocks += [
+        Heading(2, "Win ratio against the random start"),
+        Text(
+            "Hierarchical: feasible beats infeasible, then lower cost; ties (equal cost or both infeasible) excluded."
+        ),
+        *_per_scope(parts["win_ratio"], win_cells),
+    ]
 
     def feasible_cells(part):
         cells = [
             _fmt_ci(m, lo, hi, n, digits=1)
-            for m, lo, hi, n in zip(part["feasible_rate"], part["ci_lo"], part["ci_hi"], part["n_runs"], strict=False)
+            for m, lo, hi, n in zip(part["feasible_rate"], part["ci_lo"], part["ci_hi"], part["n_runs"], strict=True)
         ]
         table = _budget_pivot(part, ["tags", "method"], cells)
         return table.drop(columns="tags") if one_tag else table
 
-    lines += ["## Feasibility rate per budget (%)", ""]
-    lines += _per_scope(parts["feasibility"], feasible_cells)
+    blocks += [Heading(2, "Feasibility rate per budget (%)"), *_per_scope(parts["feasibility"], feasible_cells)]
+    blocks += _message_blocks(df)
+    blocks += [Heading(2, "Figures"), Text("Each figure is also written as vector PDF and SVG beside the PNG.")]
+    for name, title, _ in figures.FIGURES:
+        got = made[name]
+        if isinstance(got, Path):
+            blocks.append(FigureBlock(webpage.Figure(name, title, captions[name], path=got)))
+        else:
+            blocks.append(FigureBlock(webpage.Figure(name, title, why=got)))
+    blocks += [Heading(2, "Tables (CSV)"), Text(" ".join(f"[{name}.csv]({name}.csv)" for name in parts))]
+    return blocks
 
-    lines += [
-        "## Errors, fallbacks and notes",
-        "",
-        "Every distinct message stored in the results (measured numbers shown as #), with the number of rows that carry it.",
-        "",
+
+def _message_blocks(df: pd.DataFrame) -> list[Any]:
+    blocks: list[Any] = [
+        Heading(2, "Errors, fallbacks and notes"),
+        Text(
+            "Every distinct message stored in the results (measured numbers shown as #), with the number of rows "
+            "that carry it."
+        ),
     ]
     messages = []
     for column in ("errors", "notes"):
         for text in df[column].dropna():
             messages.extend((column, m) for m in json.loads(text))
     messages.extend(("fallback", m) for m in df["fallback"].dropna())
-    if messages:
-        # Measured numbers (0.064 s, ...) would split one message into many.
-        messages = [(kind, re.sub(r"\d+\.\d{2,}", "#", m)) for kind, m in messages]
-        counted = pd.DataFrame(messages, columns=["kind", "message"]).value_counts().reset_index(name="rows")
-        counted["message"] = counted["message"].str.slice(0, 200).str.replace("|", "/")
-        lines.append(_markdown(counted.head(25)))
-    else:
-        lines.append("_(none)_\n")
-    lines += ["## Figures", "", "Each figure is also written as vector PDF and SVG beside the PNG.", ""]
-    for name, title, _ in figures.FIGURES:
-        got = made[name]
-        if isinstance(got, Path):
-            lines += [
-                f"### {title}",
-                "",
-                captions[name],
-                "",
-                f"![{title}]({got.name})",
-                "",
-                f"Vector: [{name}.pdf]({name}.pdf), [{name}.svg]({name}.svg).",
-                "",
-            ]
-        else:
-            lines += [f"### {title}", "", f"_Skipped: {got}._", ""]
-    lines += ["## Tables (CSV)", ""]
-    lines += [f"- [{name}.csv]({name}.csv)" for name in parts] + [""]
-    return "\n".join(lines)
+    if not messages:
+        return [*blocks, Text("_(none)_")]
+    # Measured numbers (0.064 s, ...) would split one message into many.
+    messages = [(kind, re.sub(r"\d+\.\d{2,}", "#", str(m))) for kind, m in messages]
+    counted = pd.DataFrame(messages, columns=["kind", "message"]).value_counts().reset_index(name="rows")
+    counted["message"] = counted["message"].str.slice(0, 200)
+    return [*blocks, Table(counted.head(25))]
 
 
-def _paired_lines(table: pd.DataFrame, focus: str) -> list[str]:
+def _paired_blocks(table: pd.DataFrame, focus: str) -> list[Any]:
     """The focus start against each other start, paired per instance (two tables per dataset)."""
-    lines = [f"## {focus} against each start, paired per instance", ""]
+    blocks: list[Any] = [Heading(2, f"{focus} against each start, paired per instance")]
     if table.empty:
-        return lines + [f"_No {focus} rows._", ""]
-    lines += [
-        f"Untagged runs. Per instance, gap with {focus} minus gap with the other start, in points (negative: "
-        f"{focus} better), mean with a 95% bootstrap CI over the instances where both runs kept within their "
-        f"budget, then the number of instances {focus} won and lost. An interval that holds 0 does not tell the "
-        "two starts apart.",
-        "",
-    ]
+        return [*blocks, Text("_No {focus} rows._", {"focus": focus})]
+    blocks.append(
+        Text(
+            "Untagged runs. Per instance, gap with {focus} minus gap with the other start, in points (negative: "
+            "{focus} better), mean with a 95% bootstrap CI over the instances where both runs kept within their "
+            "budget, then the number of instances {focus} won and lost. An interval that holds 0 does not tell the "
+            "two starts apart.",
+            {"focus": focus},
+        )
+    )
 
     def cells(part):
         return [
@@ -420,20 +637,15 @@ def _paired_lines(table: pd.DataFrame, focus: str) -> list[str]:
                 part["n_instances"],
                 part["better"],
                 part["worse"],
-                strict=False,
+                strict=True,
             )
         ]
 
     same = table[table["budget_s"] == table["against_budget_s"]]
     longer = table[table["against"] == "none"]  # paired_differences never pairs with a shorter budget
     for (dataset, customers), part in same.groupby(SCOPE, sort=True):
-        lines += [
-            f"**{dataset}**, N-1 = {customers} customers: at the same budget",
-            "",
-            _markdown(
-                _budget_pivot(part, ["solver", "against"], cells(part)).replace({"against": {"none": "own start"}})
-            ),
-        ]
+        pivot = _budget_pivot(part, ["solver", "against"], cells(part)).replace({"against": {"none": "own start"}})
+        blocks.append(Table(pivot, f"{_scope_label(dataset, customers)}: at the same budget"))
         mine = longer[(longer["dataset"] == dataset) & (longer["customers"] == customers)]
         if (mine["budget_s"] < mine["against_budget_s"]).any():
             pivot = mine.assign(cell=cells(mine)).pivot_table(
@@ -441,30 +653,33 @@ def _paired_lines(table: pd.DataFrame, focus: str) -> list[str]:
             )
             pivot.columns = [f"own start {b:g} s" for b in pivot.columns]
             pivot = pivot.reset_index().rename(columns={"budget_s": f"{focus} budget (s)"}).fillna(MISSING)
-            lines += [
-                f"{focus} at one budget against the solver's own start at the same or a longer one:",
-                "",
-                _markdown(pivot),
-            ]
-    return lines
+            blocks.append(
+                Table(pivot, f"{focus} at one budget against the solver's own start at the same or a longer one")
+            )
+    return blocks
 
 
-def _machine_lines(runs: list) -> list[str]:
+def _machine_blocks(runs: list) -> list[Any]:
     """The machine of every evaluate invocation, as stored with its results."""
-    lines = ["## Machine", ""]
+    blocks: list[Any] = [Heading(2, "Machine")]
     rows = [
         (k + 1, run.get("dataset", MISSING), describe(run["machine"]))
         for k, run in enumerate(runs)
         if run.get("machine")
     ]
     if not rows:
-        return lines + ["_Not recorded: these results were written by a version that did not store the machine._", ""]
-    lines += [
-        "Measured when each `olistvrp evaluate` invocation started; timings in the results ran under these conditions.",
-        "",
+        return [
+            *blocks,
+            Text("_Not recorded: these results were written by a version that did not store the machine._"),
+        ]
+    blocks += [
+        Text(
+            "Measured when each `olistvrp evaluate` invocation started; timings in the results ran under these "
+            "conditions."
+        ),
+        Table(pd.DataFrame(rows, columns=["invocation", "dataset", "machine"])),
     ]
-    lines += ["| invocation | dataset | machine |", "|---|---|---|"] + [f"| {k} | {d} | {m} |" for k, d, m in rows]
     unrecorded = len(runs) - len(rows)
     if unrecorded:
-        lines += ["", f"{unrecorded} earlier invocation(s) did not record the machine."]
-    return lines + [""]
+        blocks.append(Text(f"{unrecorded} earlier invocation(s) did not record the machine."))
+    return blocks

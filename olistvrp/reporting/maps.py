@@ -1,8 +1,9 @@
-"""Road geometry for the solution maps: OSRM Route polylines, cached in a JSON file.
+"""What the solution maps draw besides the routes: road geometry and the road network.
 
-A route (depot, stops, depot, as (lng, lat)) is looked up in the cache first,
+A route (depot, stops, depot, as (lng, lat)) is looked up in a JSON cache first,
 then asked of an OSRM server when one is given; without either it has no
-geometry and the map draws straight lines (and says so).
+geometry and the map draws straight lines (and says so). The road network
+under the routes comes from the local OSM extract that covers the instance.
 """
 
 from __future__ import annotations
@@ -10,6 +11,9 @@ from __future__ import annotations
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from olistvrp.core.io import write_json_atomic
 
@@ -75,3 +79,100 @@ class RoadGeometry:
         if self._client is not None:
             self._client.close()
             self._client = None
+
+
+# -- the road network under the solution maps ---------------------------------------------------
+
+# Car roads (OSM `highway` values) drawn under the routes; paths, steps and the like are left out.
+CAR_ROADS = frozenset(
+    {
+        "motorway",
+        "trunk",
+        "primary",
+        "secondary",
+        "tertiary",
+        "unclassified",
+        "residential",
+        "living_street",
+        "service",
+        "motorway_link",
+        "trunk_link",
+        "primary_link",
+        "secondary_link",
+        "tertiary_link",
+    }
+)
+EARTH_RADIUS_M = 6_371_000.0
+
+
+def local_extract(lng: Sequence[float], lat: Sequence[float]) -> Path | None:
+    """The smallest named OSM extract (olistvrp/roads/extracts.json) on this machine whose box holds
+    every point, or None. Only local copies count: a report never downloads."""
+    from olistvrp.core.paths import SAMPLE_DIR, data_root
+    from olistvrp.roads.extracts import load_table
+
+    lo_x, hi_x, lo_y, hi_y = min(lng), max(lng), min(lat), max(lat)
+    found = []
+    for extract in load_table().values():
+        x0, y0, x1, y1 = extract.bbox
+        if not extract.local or not (x0 <= lo_x and hi_x <= x1 and y0 <= lo_y and hi_y <= y1):
+            continue
+        for folder in (data_root(), SAMPLE_DIR):
+            if folder is not None and (folder / extract.local).is_file():
+                found.append(((x1 - x0) * (y1 - y0), extract.name, folder / extract.local))
+                break
+    return min(found)[2] if found else None
+
+
+def road_network(pbf: str | Path, bbox: tuple[float, float, float, float]) -> list[np.ndarray]:
+    """The car roads of `pbf` that touch `bbox` (min_lng, min_lat, max_lng, max_lat), as (lng, lat) polylines.
+
+    Read with pyosmium (the `osm` extra); ways with nodes missing from the extract are cut at the gap.
+    """
+    import osmium
+
+    x0, y0, x1, y1 = bbox
+    lines: list[np.ndarray] = []
+    reader = osmium.FileProcessor(str(pbf)).with_locations().with_filter(osmium.filter.KeyFilter("highway"))
+    for way in reader:
+        if not way.is_way() or way.tags.get("highway") not in CAR_ROADS:
+            continue
+        piece: list[tuple[float, float]] = []
+        for node in way.nodes:
+            if node.location.valid():
+                piece.append((node.location.lon, node.location.lat))
+            elif len(piece) > 1:
+                lines.append(np.asarray(piece))
+                piece = []
+            else:
+                piece = []
+        if len(piece) > 1:
+            lines.append(np.asarray(piece))
+    return [line for line in lines if _touches(line, x0, y0, x1, y1)]
+
+
+def _touches(line: np.ndarray, x0: float, y0: float, x1: float, y1: float) -> bool:
+    return bool(((line[:, 0] >= x0) & (line[:, 0] <= x1) & (line[:, 1] >= y0) & (line[:, 1] <= y1)).any())
+
+
+def to_km(lng, lat, origin: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """(lng, lat) in degrees to km east and north of `origin` (equirectangular: exact enough for a city)."""
+    lng, lat = np.asarray(lng, dtype=float), np.asarray(lat, dtype=float)
+    scale = np.pi / 180 * EARTH_RADIUS_M / 1000
+    return (lng - origin[0]) * scale * np.cos(np.deg2rad(origin[1])), (lat - origin[1]) * scale
+
+
+def osrm_for(pbf: Path, say) -> Any:
+    """A started osrm-routed over `pbf` (an OsrmServer, to be stopped by the caller), or None with the reason said.
+
+    Preparing the graph is cached by content, so only the first report of an extract pays for it.
+    """
+    from olistvrp.roads import RoadsError, osrm
+
+    try:
+        server = osrm.OsrmServer(osrm.prepare(pbf, progress=False))
+        server.start()
+    except (RoadsError, OSError) as error:
+        say(f"report: Figure 8: no OSRM server from {pbf.name} ({str(error).splitlines()[0]}); straight lines")
+        return None
+    return server

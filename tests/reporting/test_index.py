@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from olistvrp.evaluation import stats
 from olistvrp.evaluation.store import COLUMNS, ResultStore, read_results
 from olistvrp.reporting import figures
 from olistvrp.reporting.index import write_report
@@ -68,13 +69,13 @@ def make_rows(rng: np.random.Generator) -> tuple[list[dict], dict]:
             row["init_meets_fleet"] = extra["meets"]
         rows.append(row)
 
-    for dataset, city, prov in (("sp", "sao-paulo", "{}"), ("rio", "rio", "{}")):
+    for dataset, city, _prov in (("sp", "sao-paulo", "{}"), ("rio", "rio", "{}")):
         for size in (21, 51):
             for k in range(6):
                 base = 1000 * size * (1 + 0.1 * k)
                 for budget in (0.5, 1.0, 2.0):
                     shrink = 1 - 0.02 * np.log2(budget / 0.5)
-                    for init, factor in (("random", 1.05), ("nn", 1.03), ("earli", 1.0)):
+                    for init, factor in (("random", 1.05), ("nn", 1.03), ("earli", 1.0), ("none", 1.04)):
                         feasible = not (init == "random" and k == 0 and budget == 0.5)
                         add(
                             dataset,
@@ -224,12 +225,23 @@ def test_report_skips_what_has_no_data_and_is_deterministic(tmp_path):
     store.compact()
     made_a = write_report(tmp_path / "small.parquet", tmp_path / "a", say=lambda m: None)
     write_report(tmp_path / "small.parquet", tmp_path / "b", say=lambda m: None)
-    for name in ("fig6_distortion", "fig7_cities", "fig9_train_size", "fig10_capacity_regularisation"):
+    # One problem size: Figure 4 would be a column of dots, so it is skipped too, with the reason.
+    for name in (
+        "fig4_gap_vs_size",
+        "fig6_distortion",
+        "fig7_cities",
+        "fig9_train_size",
+        "fig10_capacity_regularisation",
+    ):
         assert isinstance(made_a[name], str) and not (tmp_path / "a" / f"{name}.png").exists()
+    assert "N=21 only" in made_a["fig4_gap_vs_size"]
     index = (tmp_path / "a" / "index.md").read_text()
-    assert index.count("_Skipped:") == 4 and "fig3_gap_vs_budget.png" in index
+    assert index.count("_Skipped:") == 5 and "fig3_gap_vs_budget.png" in index
+    assert "5 skipped for lack of data" in index
     for name in (
         "index.md",
+        "index.html",
+        "leaderboard.csv",
         "mean_gap.csv",
         "fig3_gap_vs_budget.png",
         "fig3_gap_vs_budget.pdf",
@@ -306,10 +318,78 @@ def test_figure_5a_log_axis_ticks_are_the_budgets(results):
     figures.plt.close(fig)
 
 
-def test_styles_are_colourblind_safe_and_distinct():
-    styles = figures._styles(["random", "nn", "tnt", "qbl", "earli"])
-    assert len({s["color"] for s in styles.values()}) == 5 and len({s["marker"] for s in styles.values()}) == 5
-    assert all(s["color"] in figures.PALETTE for s in styles.values())
+def test_one_style_per_start_and_solver_whatever_the_data_order(results):
+    from olistvrp.reporting import styles
+
+    assert styles.start_style("earli").color == styles.VERMILION
+    assert styles.start_style("none") == styles.OWN_START_STYLE and styles.OWN_START_STYLE.linestyle == "--"
+    starts = [styles.start_style(n) for n in ("random", "nn", "tnt", "qbl", "earli", "savings", "sweep", "none")]
+    assert len({s.color for s in starts}) == len(starts) and len({s.marker for s in starts[:-1]}) == len(starts) - 1
+    solvers = [styles.solver_style(n) for n in ("pyvrp", "hgs", "ortools", "cuopt", "deepaco")]
+    assert len({s.marker for s in solvers}) == len(solvers)
+    assert styles.start_style("my-plugin") == styles.start_style("my-plugin")  # unregistered: fixed by its name
+
+    def colours(df):
+        fig, _ = figures.figure_gap_vs_budget(df)
+        found = {line.get_label(): line.get_color() for ax in fig.axes for line in ax.get_lines()}
+        figures.plt.close(fig)
+        return found
+
+    df = figures.prepare(read_results(results)[0])
+    some = df[df["initializer"].isin(["earli", "none"])]  # earli first in the file, or with others before it
+    full, reordered = colours(df), colours(some.iloc[::-1])
+    assert full["earli"] == reordered["earli"] == styles.VERMILION
+    assert full["solver's own start"] == reordered["solver's own start"] == "#000000"
+
+
+def test_figure_3_pairs_each_start_with_the_own_start_in_the_same_panel(results):
+    df = figures.prepare(read_results(results)[0])
+    fig, caption = figures.figure_gap_vs_budget(df)
+    top = [ax for ax in fig.axes if ax.get_title().startswith("pyvrp, ")]
+    assert top and all("solver's own start" in [line.get_label() for line in ax.get_lines()] for ax in top)
+    # Bands only for the learned start: one filled area per top panel, not one per line.
+    assert all(len(ax.collections) == 1 for ax in top)
+    paired = [ax for ax in fig.axes if ax.get_title() == "pyvrp: start minus own start"]
+    assert len(paired) == len(top)
+    earli = next(c for c in paired[0].containers if c.get_label() == "earli")
+    ys = earli.lines[0].get_ydata()
+    assert len(ys) == 3 and (np.asarray(ys) < 0).all()  # earli (factor 1.0) beats the own start (1.04)
+    assert "start minus the solver's own start" in caption
+    assert all("@" not in ax.get_title() and len(ax.get_title()) < 60 for ax in fig.axes)
+    figures.plt.close(fig)
+
+
+def test_no_figure_has_clipped_or_overlapping_text(results):
+    from tests.reporting._layout import text_problems
+
+    df, meta = read_results(results)
+    df = stats.add_primal_integrals(figures.prepare(df))
+    for name, _, draw in figures.FIGURES:
+        fig, _ = draw(df, meta) if draw is figures.figure_maps else draw(df)
+        assert fig is not None, name
+        assert text_problems(fig) == [], name
+        figures.plt.close(fig)
+
+
+def test_figure_10_draws_points_with_intervals_not_a_line(results):
+    df = figures.prepare(read_results(results)[0])
+    fig, _ = figures.figure_capacity_regularisation(df)
+    for ax in fig.axes:
+        assert all(line.get_linestyle() in ("None", "none", "") for line in ax.get_lines() if line.get_marker())
+        assert len(ax.containers) == 4  # two regularisations x two lambda settings, each with error bars
+    figures.plt.close(fig)
+
+
+def test_figure_11_leaves_out_a_panel_where_no_run_reached_the_target(results):
+    df = figures.prepare(read_results(results)[0])
+    never = json.dumps([[0.01, 10**9]])
+    slow = df.assign(trace=[never if s == "deepaco" else t for s, t in zip(df["solver"], df["trace"], strict=True)])
+    fig, caption = figures.figure_time_to_target(slow)
+    assert not any(ax.get_title().startswith("deepaco") for ax in fig.axes)
+    assert "Not drawn (no run reached it): deepaco" in caption
+    figures.plt.close(fig)
+    fig, why = figures.figure_time_to_target(df.assign(trace=never))
+    assert fig is None and "no run came within" in why
 
 
 def test_figure_7_does_not_count_synthetic_as_a_city(results):
@@ -358,10 +438,23 @@ def _map_rows(spreads: dict[str, float]) -> tuple[pd.DataFrame, dict]:
 def test_figure_8_shows_the_instance_where_methods_differ_most(tmp_path):
     df, meta = _map_rows({"a": 0.0, "b": 0.30, "c": 0.05})
     fig, caption = figures.figure_maps(df, meta)
-    assert "on b of d" in caption and "nn (cheapest)" in caption and "random (costliest, +30.0 %)" in caption
+    # No own start stored: the cheapest and the costliest start, said so.
+    assert "on b of d" in caption and "with nn and with random (+30.0 %)" in caption
+    assert "no learned start stored beside the solver's own start" in caption
     assert "straight lines between stops (no road geometry available)" in caption
     titles = [ax.get_title() for ax in fig.axes]
-    assert titles[0].startswith("pyvrp + nn: cost 1000") and titles[1].startswith("pyvrp + random: cost 1300")
+    assert titles[0].startswith("pyvrp + nn: 1000 s") and titles[1].startswith("pyvrp + random: 1300 s")
+    figures.plt.close(fig)
+
+
+def test_figure_8_sets_the_learned_start_against_the_own_start(tmp_path):
+    df, meta = _map_rows({"a": 0.0, "b": 0.30, "c": 0.05})
+    own = df[df["initializer"] == "random"].assign(initializer="none", cost=lambda d: d["cost"] + 10)
+    fig, caption = figures.figure_maps(pd.concat([df, own], ignore_index=True), meta)
+    titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    assert titles[0].startswith("pyvrp + earli") and titles[1].startswith("pyvrp, own start")
+    assert caption.startswith("Learned start vs the solver's own start") and "on b of d" in caption
+    assert all(ax.get_xlabel() == "km east of the depot" for ax in fig.axes[:2])
     figures.plt.close(fig)
 
 
@@ -376,7 +469,7 @@ def test_figure_8_follows_cached_road_geometry(tmp_path):
         stops = points(route)
         # a road polyline with a bend between every pair of stops
         line = [list(stops[0])]
-        for (x0, y0), (x1, y1) in zip(stops, stops[1:], strict=False):
+        for (_x0, y0), (x1, y1) in zip(stops, stops[1:], strict=False):
             line += [[x1, y0], [x1, y1]]
         cache[";".join(f"{x:.6f},{y:.6f}" for x, y in stops)] = line
     (tmp_path / "route-geometry.json").write_text(json.dumps(cache))
