@@ -6,12 +6,14 @@ the parsed args. Parsing only here: the work lives in the pipeline modules.
 from __future__ import annotations
 
 import argparse
+import ast
 import importlib
 import pkgutil
 import signal
 import sys
 import threading
 from collections.abc import Callable
+from pathlib import Path
 
 from olistvrp.cli import _compat, _help
 from olistvrp.core.errors import INPUT_FAILURES, describe
@@ -28,9 +30,12 @@ def _command_modules() -> list[str]:
     return sorted(names)
 
 
-def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+def build_parser(only: str | None = None, *, listing: bool = False) -> argparse.ArgumentParser:
     """The parser of every command, or of the one named `only` (a command's module
-    is named like the command), so that a command imports just what it needs."""
+    is named like the command), so that a command imports just what it needs.
+
+    With `listing` and no known `only` (`olistvrp --help`), each command is only
+    listed, its help read from its module's source: no command module is imported."""
     parser = argparse.ArgumentParser(
         prog="olistvrp",
         description="Benchmark datasets and evaluation for repeated VRP on real delivery data.",
@@ -41,6 +46,11 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     names = _command_modules()
     for name in [only] if only in names else names:
+        summary = _summary(name) if listing and only not in names else None
+        if summary is not None:  # the list of commands only: each module is imported when its command runs
+            help_text, aliases = summary
+            sub.add_parser(name, help=help_text, aliases=aliases, add_help=False).set_defaults(_unloaded=name)
+            continue
         try:
             module = importlib.import_module(f"{__name__}.{name}")
             module.add_parser(sub)
@@ -49,6 +59,30 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
             # One broken command must not take the others down; it says why when called.
             _add_broken(sub, name, error)
     return parser
+
+
+def _summary(name: str) -> tuple[str | None, list[str]] | None:
+    """(help, aliases) of command `name` as its module's `add_parser` call gives them, read from the source
+    without importing it; None where they are not literal (the module is imported then)."""
+    try:
+        tree = ast.parse(Path(__file__).with_name(f"{name}.py").read_text(encoding="utf-8"))
+    except (OSError, SyntaxError, UnicodeDecodeError):
+        return None
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Attribute)
+            and node.func.attr == "add_parser"
+            and node.args
+            and isinstance(node.args[0], ast.Constant)
+            and node.args[0].value == name
+        ):
+            try:
+                given = {k.arg: ast.literal_eval(k.value) for k in node.keywords if k.arg in ("help", "aliases")}
+            except ValueError:
+                return None
+            return given.get("help"), list(given.get("aliases", ()))
+    return None
 
 
 def _add_broken(sub: argparse._SubParsersAction, name: str, error: ImportError) -> None:
@@ -82,9 +116,13 @@ def _os_error(error: OSError) -> str:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     command = next((a for a in argv if not a.startswith("-")), None)
-    command = _compat.COMMANDS.get(command, command)  # an old command name loads its new module
-    parser = build_parser(only=command)
+    if command in _compat.COMMANDS:  # an old command name loads its new module
+        command = _compat.COMMANDS[command]
+    parser = build_parser(only=command, listing=True)
     args, extra = parser.parse_known_args(argv)
+    if getattr(args, "_unloaded", None):  # a command the first word did not name (e.g. after an option's value)
+        parser = build_parser(only=args._unloaded)
+        args, extra = parser.parse_known_args(argv)
     if extra and not getattr(args, "_broken", False):
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     if args.command in _compat.COMMANDS:

@@ -63,6 +63,9 @@ def test_help_imports_no_heavy_library(tmp_path, command):
     for modules in _modules(tmp_path, "-m", "olistvrp", *command).values():
         assert not _heavy(modules), _heavy(modules)
         assert "tqdm" not in modules and not any(m.startswith("olistvrp.perf.") for m in modules)
+        if command == ["--help"]:  # the list of commands, read from their sources: no command module runs
+            assert "numpy" not in modules
+            assert not [m for m in modules if m.startswith("olistvrp.cli.") and not m.split(".")[2].startswith("_")]
 
 
 @pytest.mark.slow
