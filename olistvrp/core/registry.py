@@ -172,7 +172,7 @@ class Registry(MutableMapping[str, str]):
         # The same target again (a plugin imported twice, or an entry point whose module registers
         # itself when imported) keeps the entry's facts; the target is compared by its import path.
         same = old is not None and old.label == entry.label
-        if same and facts is None:
+        if old is not None and same and facts is None:
             entry = Entry(name, target, old.facts, old.source)
         if old is not None and not replace and not (same and old.facts == entry.facts):
             raise RegistryError(
@@ -185,7 +185,7 @@ class Registry(MutableMapping[str, str]):
 
     def _read_entry_points(self) -> None:
         """Entries declared by installed packages; a name already taken is not replaced (and it is said)."""
-        if self._entry_points_read:
+        if self._entry_points_read or self.group is None:
             return
         self._entry_points_read = True
         for point in importlib.metadata.entry_points(group=self.group):
@@ -283,7 +283,7 @@ class Registry(MutableMapping[str, str]):
             names = names_or_all(text, self.kind)
         except ValueError as error:
             raise RegistryError(f"{error}; choose from {', '.join(self)}") from None
-        if names == ALL:
+        if isinstance(names, str):  # "all"
             raise RegistryError(f"name the {self.kind}s one by one; choose from {', '.join(self)}")
         for name in names:
             self.load(name)

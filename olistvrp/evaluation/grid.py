@@ -299,12 +299,14 @@ def run_solve_job(job: SolveJob) -> SolveOutcome:
 def _answer(row: ResultRow, instance: Instance, result: SolveResult, starts: Sequence[Solution]) -> ResultRow:
     """The row of one budget, answered by the run itself, by the best start (the initializer used the
     budget up), or by the run's trace (a shorter budget)."""
-    solved = {"solver_version": str(result.solver_version), "versions": versions(str(result.solver_version))}
+    version = str(result.solver_version)
+    stamp = versions(version)
     if row.budget_s == result.budget_s:
         routes = [list(r) for r in result.solution.routes] if result.solution is not None else None
         return replace(
             row,
-            **solved,
+            solver_version=version,
+            versions=stamp,
             cost=None if result.cost is None else int(result.cost),  # None: routes outside the matrix
             feasible=bool(result.feasible),
             n_routes=int(result.n_routes) if routes else None,
@@ -321,7 +323,8 @@ def _answer(row: ResultRow, instance: Instance, result: SolveResult, starts: Seq
         found = answer.solution
         return replace(
             row,
-            **solved,
+            solver_version=version,
+            versions=stamp,
             cost=answer.cost,
             feasible=found is not None,
             n_routes=found.n_routes if found is not None else None,
@@ -336,7 +339,8 @@ def _answer(row: ResultRow, instance: Instance, result: SolveResult, starts: Seq
     trusted = bool(result.verified)
     return replace(
         row,
-        **solved,
+        solver_version=version,
+        versions=stamp,
         cost=int(best) if best is not None and trusted else None,
         feasible=best is not None and trusted and bool(result.feasible),
         verified=trusted,

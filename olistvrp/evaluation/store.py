@@ -165,7 +165,8 @@ class ResultStore:
 
         Of rows sharing a key the first finished one wins (final file before
         journal parts), a failed row only when no finished row exists."""
-        tables, meta = [], {}
+        tables: list[pa.Table] = []
+        meta: dict[str, Any] = {}
         if self.path.exists():
             table, meta = read_results_table(self.path)
             tables.append(table.select(list(COLUMNS)).cast(SCHEMA).replace_schema_metadata(None))

@@ -169,7 +169,7 @@ def improve(
         result = solve(instance, solver, budget_s, seed=seed)
         # A reference needs a correct solution, not a punctual one: a run past its nominal budget
         # (a loaded machine) is flagged `over_budget` but still verifies, and counts here.
-        if result.solution is None or not result.feasible or not result.verified:
+        if result.solution is None or result.cost is None or not result.feasible or not result.verified:
             say(f"bks: {instance.name}: no verified feasible solution ({'; '.join(result.errors) or 'none found'})")
             continue
         cost = int(result.cost)
