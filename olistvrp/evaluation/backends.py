@@ -77,16 +77,18 @@ def run_calls(calls: Sequence[WarmCall]) -> list[str]:
     return failed
 
 
-def run_batch(path: str, jobs: Sequence[Any]) -> list[Any]:
-    """Run `jobs` one after the other with the job function at `path` (one Dask task per batch)."""
+def run_batch(path: str, jobs: Sequence[Any]) -> tuple[list[Any], float]:
+    """Run `jobs` one after the other with the job function at `path` (one Dask task per batch);
+    returns their results and the seconds they took together (what sizes the next batches)."""
     fn = resolve(path)
+    started = time.perf_counter()
     results = []
     for job in jobs:
         try:
             results.append(fn(job))
         except Exception as error:
             results.append(_failure(error))
-    return results
+    return results, time.perf_counter() - started
 
 
 # -- the local pool ------------------------------------------------------------------
@@ -354,20 +356,29 @@ class LocalBackend:
 # -- Dask ----------------------------------------------------------------------------
 
 
-def batch_size(remaining: int, slots: int, share: int = 2) -> int:
+MIN_TASK_S = 0.25  # a Dask task's scheduling round trip is some milliseconds: tasks of jobs this long or longer
+
+
+def batch_size(remaining: int, slots: int, job_s: float | None = None, share: int = 2) -> int:
     """Jobs in the next Dask task: a `share`-th of each slot's part of what is left (guided
-    self-scheduling), so early tasks are long (scheduling is a small share of short runs)
-    and the last ones single jobs (the slots finish together)."""
-    return max(1, math.ceil(remaining / (share * max(1, slots))))
+    self-scheduling: early tasks long, the last ones single jobs, so the slots finish together),
+    and, once the mean job time `job_s` is known, enough jobs for `MIN_TASK_S` of work (short
+    jobs, e.g. nearest-neighbour starts, would otherwise pay a round trip each)."""
+    size = math.ceil(remaining / (share * max(1, slots)))
+    if job_s is not None and job_s > 0:
+        size = max(size, math.ceil(MIN_TASK_S / job_s))
+    return max(1, min(size, remaining))
 
 
 @dataclass
 class DaskBackend:
     """An existing dask.distributed cluster at `scheduler` (e.g. tcp://127.0.0.1:8786).
 
-    Jobs go in batches, one task each (`batch_size`), with two tasks per
-    worker thread in flight, so a worker starts its next task without
-    waiting for the scheduler. Give workers one thread each (`--nthreads 1`)
+    Jobs go in batches, one task each (`batch_size`: shrinking as the grid
+    ends, and at least `MIN_TASK_S` of work once job times are known), with
+    two tasks per worker thread in flight, so a worker starts its next task
+    without waiting for the scheduler. `prepare` runs the warm-up calls in
+    every worker of the cluster. Give workers one thread each (`--nthreads 1`)
     for fair timing. Deadlines are not enforced here: Dask cannot kill one
     task; a task that fails (its worker died) fails each job of its batch.
     """
@@ -410,9 +421,11 @@ class DaskBackend:
         slots = max(1, self.workers)
         batches: dict[Any, list[int]] = {}
         done = as_completed()
+        timed = [0, 0.0]  # jobs finished, their seconds
 
         def submit() -> None:
-            indices = [remaining.popleft() for _ in range(min(len(remaining), batch_size(len(remaining), slots)))]
+            job_s = timed[1] / timed[0] if timed[0] else None
+            indices = [remaining.popleft() for _ in range(batch_size(len(remaining), slots, job_s))]
             future = self._client.submit(run_batch, path, [jobs[i] for i in indices], pure=False)
             batches[future] = indices
             done.add(future)
@@ -423,7 +436,9 @@ class DaskBackend:
         for future in done:
             indices = batches.pop(future)
             try:
-                results = future.result()
+                results, seconds = future.result()
+                timed[0] += len(indices)
+                timed[1] += seconds
             except Exception as error:
                 results = [_failure(error)] * len(indices)
             future.release()

@@ -128,6 +128,8 @@ def test_batch_sizes_shrink_to_single_jobs():
         sizes.append(batch_size(left, 2))
         left -= sizes[-1]
     assert sizes[0] == 12 and sizes[-1] == 1 and sizes == sorted(sizes, reverse=True) and len(sizes) < 48 // 2
+    assert batch_size(20, 2, job_s=1.0) == 5  # long jobs: as above
+    assert batch_size(20, 2, job_s=0.001) == 20  # millisecond jobs: one task for all, not a round trip each
 
 
 def test_backend_arguments_are_checked():
