@@ -152,6 +152,7 @@ def _split_osrm(
     progress: bool,
     on_tile: Callable[[int, int], None] | None,
     split: str,
+    workers: int = 1,
 ):
     points = nodes[["lng", "lat"]].to_numpy(np.float64)
     is_depot = (nodes["kind"] == "depot").to_numpy()
@@ -171,6 +172,7 @@ def _split_osrm(
         progress=progress,
         desc=f"{split} tiles",
         on_tile=on_tile,
+        workers=workers,
     )
     drops = unroutable_drops(matrix.durations)
     routable = np.setdiff1d(np.arange(len(kept)), drops)
@@ -203,11 +205,13 @@ def build_matrices(
     cache: Path | None = None,
     progress: bool = True,
     on_tile: Callable[[int, int], None] | None = None,
+    workers: int = 2,
 ) -> MatricesResult:
     """Compute and store every split's matrix; returns the manifest section and per-split stats.
 
     `server`: a running `OsrmServer` to use (else one is prepared from `pbf`
-    and started here, and stopped when done or on any error).
+    and started here, and stopped when done or on any error). `workers`: Table
+    requests at once (the server runs 2 threads); the files do not depend on it.
     """
     out = Path(out_dir)
     if metric not in METRICS:
@@ -248,7 +252,16 @@ def build_matrices(
                 nodes = nodes_table(pools[split], depots)
                 try:
                     kept, dropped, cost, metres, funnel, computed, reused = _split_osrm(
-                        nodes, client, max_snap_m, tile_size, out / TILES / split, key_extra, progress, on_tile, split
+                        nodes,
+                        client,
+                        max_snap_m,
+                        tile_size,
+                        out / TILES / split,
+                        key_extra,
+                        progress,
+                        on_tile,
+                        split,
+                        workers,
                     )
                 except OsrmUnavailable as error:
                     process = getattr(server, "process", None)

@@ -16,6 +16,7 @@ import hashlib
 import sys
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,22 +61,55 @@ class Matrix:
     tiles_reused: int
 
 
+OUTPUTS = ("flatbuffers", "json")
+_FB_EXACT = 2**23  # float32 holds every 0.1 step below this many steps (838 km, 233 h)
+
+
+def _tenths(values: np.ndarray) -> np.ndarray:
+    """float32 answers back to OSRM's 0.1 steps as float64: exactly the numbers JSON prints."""
+    return np.rint(values.astype(np.float64) * 10.0) / 10.0
+
+
 class TableClient:
     """`requests` session against one OSRM server, with timeouts and retries.
 
     Connection failures, timeouts and 5xx answers are retried `retries` times
     with exponential backoff (backoff_s, 2*backoff_s, ...); then OsrmUnavailable.
+
+    `output="flatbuffers"` (the default) asks for the Table service's FlatBuffers
+    answer: no JSON to print on the server or to parse here, which is most of a
+    big table's time. Its values are made exactly what JSON gives: durations
+    and distances are float32 there, rounded back to OSRM's 0.1 steps; a 0
+    off the diagonal may be an unroutable pair (JSON: null), so a block with
+    one is asked again as JSON (counted in `json_fallbacks`); snap distances
+    come from a JSON request with the same coordinates and one destination
+    (OSRM snaps every coordinate of a request the same way whatever the
+    sources and destinations).
     """
 
     def __init__(
-        self, url: str, timeout_s: float = 120.0, retries: int = 3, backoff_s: float = 0.25, profile: str = "driving"
+        self,
+        url: str,
+        timeout_s: float = 120.0,
+        retries: int = 3,
+        backoff_s: float = 0.25,
+        profile: str = "driving",
+        output: str = "flatbuffers",
     ) -> None:
+        if output not in OUTPUTS:
+            raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
         self.url = url.rstrip("/")
         self.timeout_s = timeout_s
         self.retries = retries
         self.backoff_s = backoff_s
         self.profile = profile
+        self.output = output
+        self.json_fallbacks = 0
         self.session = requests.Session()
+
+    def copy(self) -> TableClient:
+        """A client with the same settings and its own session (one per thread)."""
+        return TableClient(self.url, self.timeout_s, self.retries, self.backoff_s, self.profile, self.output)
 
     def close(self) -> None:
         self.session.close()
@@ -86,7 +120,7 @@ class TableClient:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def _get(self, path: str, params: dict[str, str], accept: tuple[str, ...] = ("Ok",)) -> dict:
+    def _send(self, path: str, params: dict[str, str]) -> requests.Response:
         last: str = ""
         for attempt in range(self.retries + 1):
             if attempt:
@@ -99,24 +133,55 @@ class TableClient:
             if response.status_code >= 500:
                 last = f"HTTP {response.status_code}: {response.text[:200]}"
                 continue
-            try:
-                payload = response.json()
-            except ValueError:
-                raise OsrmRequestError(
-                    f"{self.url} answered HTTP {response.status_code} with non-JSON: {response.text[:200]!r}"
-                ) from None
-            if payload.get("code") not in accept:
-                hint = (
-                    " (a tile larger than the server's --max-table-size? lower --tile-size)"
-                    if payload.get("code") == "TooBig"
-                    else ""
-                )
-                raise OsrmRequestError(f"{self.url} answered {payload.get('code')}: {payload.get('message', '')}{hint}")
-            return payload
+            return response
         raise OsrmUnavailable(f"OSRM server at {self.url} did not answer after {self.retries + 1} tries ({last})")
 
-    def table(self, sources: np.ndarray, destinations: np.ndarray | None = None) -> Block:
-        """Durations and distances from each of `sources` to each of `destinations` ((k, 2) lng, lat)."""
+    def _refuse(self, code: str | None, message: str) -> None:
+        hint = " (a tile larger than the server's --max-table-size? lower --tile-size)" if code == "TooBig" else ""
+        raise OsrmRequestError(f"{self.url} answered {code}: {message}{hint}")
+
+    def _get(self, path: str, params: dict[str, str], accept: tuple[str, ...] = ("Ok",)) -> dict:
+        response = self._send(path, params)
+        try:
+            payload = response.json()
+        except ValueError:
+            raise OsrmRequestError(
+                f"{self.url} answered HTTP {response.status_code} with non-JSON: {response.text[:200]!r}"
+            ) from None
+        if payload.get("code") not in accept:
+            self._refuse(payload.get("code"), payload.get("message", ""))
+        return payload
+
+    def _get_flatbuffers(self, path: str, params: dict[str, str]):
+        from olistvrp.roads.fbresult import FlatBuffersError, parse_table
+
+        response = self._send(path + ".flatbuffers", params)
+        if "json" in response.headers.get("content-type", ""):  # an error said in JSON
+            payload = response.json()
+            self._refuse(payload.get("code"), payload.get("message", ""))
+        try:
+            answer = parse_table(response.content)
+        except FlatBuffersError as error:
+            raise OsrmRequestError(f"{self.url} answered HTTP {response.status_code}: {error}") from None
+        if answer.error_code is not None:
+            self._refuse(answer.error_code, answer.error_message)
+        return answer
+
+    def table(self, sources: np.ndarray, destinations: np.ndarray | None = None, output: str | None = None) -> Block:
+        """Durations and distances from each of `sources` to each of `destinations` ((k, 2) lng, lat).
+
+        Parameters
+        ----------
+        sources, destinations
+            (k, 2) and (l, 2) lng, lat; destinations None: sources to themselves.
+        output
+            "flatbuffers" or "json" for this request (default: the client's); the numbers are the same.
+
+        Returns
+        -------
+        Block
+            float64 durations (s) and distances (m), NaN where unroutable, and the snap distances.
+        """
         src = np.asarray(sources, dtype=np.float64).reshape(-1, 2)
         # OSRM wants two coordinates at least: a lone point goes in as source and destination.
         same = destinations is None and len(src) > 1
@@ -128,6 +193,11 @@ class TableClient:
             params["destinations"] = ";".join(map(str, range(len(src), len(coords))))
         # 6 decimals ~ 0.1 m: enough for snapping, and the same text for the same point.
         path = f"/table/v1/{self.profile}/" + ";".join(f"{lng:.6f},{lat:.6f}" for lng, lat in coords)
+        if (output or self.output) == "flatbuffers":
+            block = self._table_flatbuffers(path, params, len(src), len(dst), same, len(coords))
+            if block is not None:
+                return block
+            self.json_fallbacks += 1
         payload = self._get(path, params)
         durations = np.array(payload["durations"], dtype=np.float64)  # null -> nan
         distances = np.array(payload["distances"], dtype=np.float64)
@@ -136,6 +206,29 @@ class TableClient:
             distances=distances.reshape(len(src), len(dst)),
             source_snap_m=np.array([w["distance"] for w in payload["sources"]], dtype=np.float64),
             destination_snap_m=np.array([w["distance"] for w in payload["destinations"]], dtype=np.float64),
+        )
+
+    def _table_flatbuffers(
+        self, path: str, params: dict[str, str], k: int, m: int, same: bool, n_coords: int
+    ) -> Block | None:
+        """The block from the FlatBuffers answer, or None where JSON must say it (a 0 that may be null)."""
+        answer = self._get_flatbuffers(path, {**params, "skip_waypoints": "true"})
+        if answer.durations.shape != (k, m):
+            raise OsrmRequestError(f"{self.url} answered a {answer.durations.shape} table for {k} x {m} points")
+        zero = (answer.durations == 0) & (answer.distances == 0)
+        if same:
+            np.fill_diagonal(zero, False)
+        big = max(float(np.abs(answer.durations).max(initial=0)), float(np.abs(answer.distances).max(initial=0)))
+        if zero.any() or big * 10 >= _FB_EXACT:
+            return None
+        # The snaps, from JSON: every coordinate as a source, one destination (a (k + l) x 1 table).
+        payload = self._get(path, {**params, "sources": ";".join(map(str, range(n_coords))), "destinations": "0"})
+        snaps = np.array([w["distance"] for w in payload["sources"]], dtype=np.float64)
+        return Block(
+            durations=_tenths(answer.durations),
+            distances=_tenths(answer.distances),
+            source_snap_m=snaps[:k],
+            destination_snap_m=snaps[:k] if same else snaps[k:],
         )
 
     def route_duration(self, a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
@@ -158,7 +251,7 @@ class TableClient:
         out = np.empty(len(points))
         for start in range(0, len(points), chunk):
             part = points[start : start + chunk]
-            out[start : start + len(part)] = self.table(part, points[:1]).source_snap_m
+            out[start : start + len(part)] = self.table(part, points[:1], output="json").source_snap_m
         return out
 
 
@@ -193,6 +286,27 @@ def _stored_tile(
     return block, snaps
 
 
+def _looks_stored(tile_path: Path | None, snap_path: Path | None, shape: tuple[int, int]) -> bool:
+    """Whether a tile file of the right shape is there (read fully, with its row's snaps, in order later).
+
+    A damaged one is said and removed (its row's snaps are checked when that row is read)."""
+    if tile_path is None or snap_path is None or not tile_path.exists():
+        return False
+    try:
+        found = np.load(tile_path, mmap_mode="r", allow_pickle=False).shape
+        if found != (2, *shape):
+            raise ValueError(f"shape {found}, expected {(2, *shape)}")
+    except Exception as error:  # truncated or overwritten files: ValueError, EOFError, OSError
+        print(
+            f"matrices: {tile_path} or {snap_path.name} is damaged ({type(error).__name__}: {error}); "
+            "recomputing that tile",
+            file=sys.stderr,
+        )
+        tile_path.unlink(missing_ok=True)
+        return False
+    return True
+
+
 def full_matrix(
     client: TableClient,
     points: np.ndarray,
@@ -202,17 +316,23 @@ def full_matrix(
     progress: bool = True,
     desc: str = "table tiles",
     on_tile: Callable[[int, int], None] | None = None,
+    workers: int = 1,
 ) -> Matrix:
     """The (n, n) matrix over `points` ((n, 2) lng, lat) in tile x tile blocks.
 
     `tile_dir` keeps finished blocks (`<key>/tile-<i>-<j>.npy`, shape (2, bi, bj)
     plus `snap-<i>.npy`) so that a rerun after a failure resumes. `on_tile(done,
-    total)` is called after every block (the progress bar's hook).
+    total)` is called after every block (the progress bar's hook). `workers` > 1
+    asks for that many blocks at once (threads, one session each: osrm-routed
+    answers each request on one of its threads); blocks are stored and put in
+    place in order, so the result and the files do not depend on it.
     """
     points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     n = len(points)
     if tile < 1:
         raise ValueError(f"tile size must be >= 1, got {tile}")
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
     starts = list(range(0, n, tile))
     folder = None
     if tile_dir is not None:
@@ -221,33 +341,57 @@ def full_matrix(
     durations = np.full((n, n), np.nan)
     distances = np.full((n, n), np.nan)
     snap = np.full(n, np.nan)
-    total = len(starts) ** 2
+    tiles = []
+    for bi, i0 in enumerate(starts):
+        for bj, j0 in enumerate(starts):
+            rows, cols = slice(i0, min(i0 + tile, n)), slice(j0, min(j0 + tile, n))
+            tile_path = folder / f"tile-{bi}-{bj}.npy" if folder else None
+            snap_path = folder / f"snap-{bi}.npy" if folder else None
+            shape = (rows.stop - rows.start, cols.stop - cols.start)
+            looks_stored = _looks_stored(tile_path, snap_path, shape)
+            tiles.append((rows, cols, i0 == j0, tile_path, snap_path, shape, looks_stored))
+    total = len(tiles)
     computed = reused = 0
     bar = tqdm(total=total, desc=desc, unit="tile", file=sys.stderr, disable=not progress or total <= 1)
+
+    def ask(c: TableClient, rows: slice, cols: slice, diagonal: bool) -> tuple[Block, int]:
+        before = c.json_fallbacks
+        block = c.table(points[rows], None if diagonal else points[cols])
+        return block, c.json_fallbacks - before
+
+    pool = ThreadPoolExecutor(workers) if workers > 1 and sum(not t[6] for t in tiles) > 1 else None
+
+    def remote(rows: slice, cols: slice, diagonal: bool) -> tuple[Block, int]:
+        with client.copy() as own:
+            return ask(own, rows, cols, diagonal)
+
     try:
-        for bi, i0 in enumerate(starts):
-            rows = slice(i0, min(i0 + tile, n))
-            for bj, j0 in enumerate(starts):
-                cols = slice(j0, min(j0 + tile, n))
-                tile_path = folder / f"tile-{bi}-{bj}.npy" if folder else None
-                snap_path = folder / f"snap-{bi}.npy" if folder else None
-                stored = _stored_tile(tile_path, snap_path, (rows.stop - rows.start, cols.stop - cols.start))
-                if stored is not None:
-                    durations[rows, cols], distances[rows, cols] = stored[0][0], stored[0][1]
-                    snap[rows] = stored[1]
-                    reused += 1
+        pending = {k: pool.submit(remote, *t[:3]) for k, t in enumerate(tiles) if not t[6] and pool is not None}
+        for k, (rows, cols, diagonal, tile_path, snap_path, shape, looks_stored) in enumerate(tiles):
+            # Read in order: a row's snap file damaged is rewritten by the row's first tile computed.
+            stored = _stored_tile(tile_path, snap_path, shape) if looks_stored else None
+            if stored is not None:
+                durations[rows, cols], distances[rows, cols] = stored[0][0], stored[0][1]
+                snap[rows] = stored[1]
+                reused += 1
+            else:
+                if k in pending:
+                    block, fallbacks = pending.pop(k).result()
+                    client.json_fallbacks += fallbacks
                 else:
-                    block = client.table(points[rows], None if i0 == j0 else points[cols])
-                    durations[rows, cols], distances[rows, cols] = block.durations, block.distances
-                    snap[rows] = block.source_snap_m
-                    if folder is not None:
-                        if not snap_path.exists():  # a row's source snaps are the same in every tile
-                            write_npy_atomic(snap_path, block.source_snap_m)
-                        write_npy_atomic(tile_path, np.stack([block.durations, block.distances]))
-                    computed += 1
-                bar.update(1)
-                if on_tile is not None:
-                    on_tile(computed + reused, total)
+                    block, _ = ask(client, rows, cols, diagonal)
+                durations[rows, cols], distances[rows, cols] = block.durations, block.distances
+                snap[rows] = block.source_snap_m
+                if folder is not None:
+                    if not snap_path.exists():  # a row's source snaps are the same in every tile
+                        write_npy_atomic(snap_path, block.source_snap_m)
+                    write_npy_atomic(tile_path, np.stack([block.durations, block.distances]))
+                computed += 1
+            bar.update(1)
+            if on_tile is not None:
+                on_tile(computed + reused, total)
     finally:
         bar.close()
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
     return Matrix(durations, distances, snap, total, computed, reused)

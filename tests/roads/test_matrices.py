@@ -111,7 +111,10 @@ def test_a_killed_server_is_reported_and_the_rerun_resumes(
                 victim.process.kill()  # a real crash mid-build: SIGKILL, no goodbye
 
         with pytest.raises(OsrmUnavailable) as info:
-            build_matrices(folder, "osrm", server=victim, tile_size=5, progress=False, on_tile=kill_after_five)
+            # One request at a time, so that exactly the 5 tiles finished before the kill are kept.
+            build_matrices(
+                folder, "osrm", server=victim, tile_size=5, progress=False, on_tile=kill_after_five, workers=1
+            )
     finally:
         victim.stop()
     message = str(info.value)

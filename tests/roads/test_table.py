@@ -126,3 +126,67 @@ def test_snap_distances_do_not_depend_on_the_chunk(client: TableClient, geo_poin
     whole = client.snap_distances(pts, chunk=len(pts))
     for chunk in (1, 3, 7):
         np.testing.assert_array_equal(client.snap_distances(pts, chunk=chunk), whole)
+
+
+# FlatBuffers answers (the client's default) against JSON ones, on the same server and points.
+
+
+@pytest.fixture(scope="module")
+def json_client(server: osrm.OsrmServer):
+    with TableClient(server.url, output="json") as c:
+        yield c
+
+
+def _same_blocks(a, b) -> None:
+    for field in ("durations", "distances", "source_snap_m", "destination_snap_m"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+
+
+def test_flatbuffers_blocks_are_the_json_blocks_bit_for_bit(client, json_client, geo_points) -> None:
+    # Inside points and far ones (snapped kilometres away), square and rectangular blocks. A block
+    # is asked again as JSON exactly when JSON has a 0 s, 0 m pair off the diagonal or a null.
+    pts = np.concatenate([geo_points["inside"][:40], geo_points["outside"][:15]])
+    blocks = ((pts, None), (pts[:20], pts[20:]), (pts[30:], pts[:7]), (pts[:1], None), (pts[:40], None))
+    for sources, destinations in blocks:
+        before = client.json_fallbacks
+        fb = client.table(sources, destinations)
+        js = json_client.table(sources, destinations)
+        _same_blocks(fb, js)
+        unsure = np.isnan(js.durations) | ((js.durations == 0) & (js.distances == 0))
+        if destinations is None and len(sources) > 1:
+            np.fill_diagonal(unsure, False)
+        assert client.json_fallbacks - before == int(unsure.any())
+    assert client.output == "flatbuffers" and json_client.json_fallbacks == 0
+
+
+def test_a_zero_that_may_be_unroutable_is_asked_again_as_json(client, json_client, geo_points) -> None:
+    # The same point twice: 0 s and 0 m between them, which FlatBuffers also sends for "no route".
+    pts = np.concatenate([geo_points["inside"][:5], geo_points["inside"][:1]])
+    before = client.json_fallbacks
+    fb = client.table(pts)
+    assert client.json_fallbacks == before + 1
+    _same_blocks(fb, json_client.table(pts))
+    assert fb.durations[0, 5] == 0 and not np.isnan(fb.durations).any()
+
+
+def test_concurrent_tiles_give_the_same_matrix_and_files(client, points, single, tmp_path: Path) -> None:
+    one = full_matrix(client, points[:45], tile=10, tile_dir=tmp_path / "one", progress=False)
+    many = full_matrix(client, points[:45], tile=10, tile_dir=tmp_path / "many", progress=False, workers=3)
+    for field in ("durations", "distances", "snap_m"):
+        np.testing.assert_array_equal(getattr(many, field), getattr(one, field))
+    np.testing.assert_array_equal(one.durations, single.durations[:45, :45])
+    files = sorted(p.relative_to(tmp_path / "one") for p in (tmp_path / "one").rglob("*.npy"))
+    assert len(files) == 25 + 5
+    for name in files:
+        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "many" / name).read_bytes(), name
+    with pytest.raises(ValueError, match="workers must be >= 1"):
+        full_matrix(client, points[:5], workers=0)
+
+
+def test_a_foreign_flatbuffers_answer_is_refused() -> None:
+    from olistvrp.roads.fbresult import FlatBuffersError, parse_table
+
+    with pytest.raises(FlatBuffersError):
+        parse_table(b"\x00\x01not a flatbuffer")
+    with pytest.raises(ValueError, match="output must be one of"):
+        TableClient("http://127.0.0.1:1", output="xml")
