@@ -24,7 +24,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     pack.add_argument("--dataset", type=Path, required=True, help="a dataset folder built by `olistvrp build`")
     pack.add_argument("--size", type=int, required=True, help="instance size N (nodes including the depot)")
     _naming(pack)
-    pack.add_argument("--n", type=int, default=64, help="the first N test instances (default 64)")
+    pack.add_argument("--count", type=int, default=64, help="the first COUNT test instances (default 64)")
     pack.add_argument(
         "--built-with",
         action="append",
@@ -38,7 +38,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     recipe.add_argument("--size", type=int, required=True, help="instance size N (nodes including the depot)")
     recipe.add_argument("--seed", type=int, required=True, help="seed of the set")
     _naming(recipe)
-    recipe.add_argument("--n", type=int, default=64, help="instances (default 64)")
+    recipe.add_argument("--count", type=int, default=64, help="instances (default 64)")
     recipe.set_defaults(func=run_recipe)
 
     seal = actions.add_parser(
@@ -89,9 +89,11 @@ def run_pack(args: argparse.Namespace) -> int:
     from olistvrp.instances.suites import pack_pool_suite
 
     folder = Path(args.dataset)
-    instances = load(folder / f"instances-test-n{args.size}.npz")[: args.n]
-    if len(instances) < args.n:
-        raise ValueError(f"{folder}: only {len(instances)} test instances of size {args.size}, --n asks {args.n}")
+    instances = load(folder / f"instances-test-n{args.size}.npz")[: args.count]
+    if len(instances) < args.count:
+        raise ValueError(
+            f"{folder}: only {len(instances)} test instances of size {args.size}, --count asks {args.count}"
+        )
     manifest = read_manifest(folder)
     nodes = pd.read_parquet(folder / "nodes-test.parquet")
     licences = ["olist", "osm"] if manifest.get("matrices", {}).get("metric") == "osrm" else ["olist"]
@@ -100,11 +102,12 @@ def run_pack(args: argparse.Namespace) -> int:
             "olistvrp",
             "suites",
             "pack",
+            "--dataset",
             str(folder),
             "--size",
             str(args.size),
-            "--n",
-            str(args.n),
+            "--count",
+            str(args.count),
             "--name",
             args.name,
             "--version",
@@ -143,13 +146,15 @@ def run_recipe(args: argparse.Namespace) -> int:
         args,
         licences=["synthetic"],
         build=[
-            f"olistvrp suites recipe --size {args.size} --seed {args.seed} --n {args.n} --name {args.name} "
+            f"olistvrp suites recipe --size {args.size} --seed {args.seed} --count {args.count} --name {args.name} "
             f"--version {args.version} --out {args.out} --title ...",
             f"olistvrp bks --dataset {args.out} --budget SECONDS --solver hgs",
             f"olistvrp suites seal --suite {args.out}",
         ],
     )
-    suite = write_recipe_suite(args.out, meta, {"sizes": [args.size], "n": args.n, "seed": args.seed, "split": "test"})
+    suite = write_recipe_suite(
+        args.out, meta, {"sizes": [args.size], "n": args.count, "seed": args.seed, "split": "test"}
+    )
     print(f"{suite.folder}: recipe {suite.meta['recipe']['command']} ({suite.key})")
     return 0
 

@@ -34,11 +34,9 @@ STATUSES = ("current", "superseded", "planned")
 STUDY_COPY = "study.toml"
 RUN_RECORD = "study-run.json"
 RESULTS = "results.parquet"
-# CPU-seconds a study spends outside solver and initializer calls: the driver's and each worker's
-# start-up (imports, suite load), measured on the smoke study (docs/studies.md).
-STARTUP_CPU_S = 4.0
-PER_WORKER_CPU_S = 2.5
-PER_RUN_CPU_S = 0.02
+# Seconds a run spends beyond its budget in the worker (solver set-up, verification, storing the row),
+# measured on the smoke study (docs/studies.md); worker start-up is not counted.
+PER_RUN_CPU_S = 0.08
 
 
 class StudyError(ValueError):
@@ -229,9 +227,8 @@ class StudyPlan:
 
     @property
     def cpu_s(self) -> float:
-        """Estimated CPU-seconds of what is left: the runs, plus start-up when anything is left."""
-        work = sum(r.cpu_s for r in self.runs)
-        return work + (STARTUP_CPU_S + PER_WORKER_CPU_S * self.workers if self.runs else 0.0)
+        """Estimated CPU-seconds of what is left: each run's budget plus its overhead in the worker."""
+        return sum(r.cpu_s for r in self.runs)
 
     @property
     def budget_s(self) -> float:
@@ -423,6 +420,14 @@ def run_study(
         )
         stages[f"grid {k}"] = {"cpu_s": round(_cpu_s() - cpu, 2)}
     work_cpu = _cpu_s() - cpu0
+    # The report shows checked results only: every row re-verified on the suite's own files first.
+    from olistvrp.evaluation.submissions import check_submission
+
+    verdict = check_submission(out / RESULTS, study.path)
+    for line in verdict.lines():
+        say(line)
+    if not verdict.ok:
+        raise StudyError(f"{out / RESULTS}: {len(verdict.problems)} check failure(s), e.g. {verdict.problems[0]}")
     if report:
         from olistvrp.api import report as write_report
 
@@ -436,6 +441,13 @@ def run_study(
         "study_sha256": study.sha256,
         "suite": suite.key,
         "command": command,
+        "check": {
+            "rows": verdict.rows,
+            "routes_checked": verdict.routes_checked,
+            "trace_rows": verdict.trace_rows,
+            "unsolved": verdict.unsolved,
+            "over_budget": verdict.over_budget,
+        },
         "estimate": {
             "cpu_s": round(estimate.cpu_s, 1),
             "budget_s": round(estimate.budget_s, 1),

@@ -472,7 +472,7 @@ def write_recipe_suite(out: str | Path, meta: Mapping[str, Any], synth_args: Map
     out.mkdir(parents=True, exist_ok=True)
     size = int(synth_args["sizes"][0])
     command = (
-        f"olistvrp synth --size {size} --n {int(synth_args['n'])} --seed {int(synth_args['seed'])} "
+        f"olistvrp synth --sizes {size} --count {int(synth_args['n'])} --seed {int(synth_args['seed'])} "
         f"--split {synth_args.get('split', 'test')} --out DIR"
     )
     file_name = native_stem(synth_args.get("split", "test"), size) + ".npz"
@@ -510,13 +510,18 @@ def best_known_facts(suite: Suite) -> dict[str, Any]:
     if not path.is_file():
         return {}
     runs = list(csv.DictReader(io.StringIO(path.read_text())))
-    budgets = sorted({float(r["budget_s"]) for r in runs})
+    groups: dict[tuple[str, float, int], set[str]] = {}
+    for r in runs:
+        groups.setdefault((r["solver"], float(r["budget_s"]), int(r["seed"])), set()).add(r["name"])
     return {
         "solvers": sorted({r["solver"] for r in runs}),
-        "budget_s": budgets,
+        "budget_s": sorted({float(r["budget_s"]) for r in runs}),
         "seeds": sorted({int(r["seed"]) for r in runs}),
         "runs": len(runs),
         "seconds_in_all": round(sum(float(r["budget_s"]) for r in runs), 1),
+        "groups": [
+            {"solver": k[0], "budget_s": k[1], "seed": k[2], "instances": len(v)} for k, v in sorted(groups.items())
+        ],
     }
 
 
@@ -669,16 +674,27 @@ def card_text(suite: Suite, instances: Sequence[Instance]) -> str:
     lines += ["", "## How it was built", "", "```", *meta.get("build", []), "```", ""]
     bkf = meta.get("best_known") or {}
     if bkf:
-        budgets = ", ".join(f"{b:g} s" for b in bkf.get("budget_s", []))
+        groups = "; ".join(
+            f"{g['solver']} at {g['budget_s']:g} s (seed {g['seed']}) on {g['instances']} instances"
+            for g in bkf.get("groups", [])
+        )
+        found = {g["instances"] for g in bkf.get("groups", [])}
+        gap = suite.n - max(found) if found else 0
         lines += [
             "## Best-known solutions",
             "",
-            f"`best-known/best-known.csv` and one `.sol` per instance (VRPLIB solution format, routes checked by "
-            f"`check_solution`, cost re-computed from the matrix). Runs: {', '.join(bkf.get('solvers', []))} at "
-            f"{budgets} per instance, seeds {', '.join(map(str, bkf.get('seeds', [])))}; {bkf.get('runs')} runs, "
-            f"{bkf.get('seconds_in_all')} s in all (niced, one process at a time on a shared 2-core machine); mean "
-            f"best-known cost {bkf.get('mean_cost')}. These are short runs: expect better solutions from longer "
-            "ones (`olistvrp bks` keeps the lower cost on reruns; `best-known/runs.csv` lists every run).",
+            "`best-known/best-known.csv` and one `.sol` per instance (VRPLIB solution format, routes checked by "
+            "`check_solution`, cost re-computed from the matrix; the lowest over every run is kept). "
+            f"Runs: {groups}; {bkf.get('runs')} runs, {bkf.get('seconds_in_all')} s in all (niced, one process at a "
+            f"time on a shared 2-core machine); mean best-known cost {bkf.get('mean_cost')}."
+            + (
+                f" Where a run found no solution within the fleet budget it is not recorded: {gap} instance(s) got "
+                "theirs from the other runs."
+                if gap
+                else ""
+            )
+            + " These are short runs: expect better solutions from longer ones (`olistvrp bks` keeps the lower "
+            "cost on reruns; `best-known/runs.csv` lists every run).",
             "",
         ]
     lines += ["## Licences", ""]

@@ -104,7 +104,7 @@ def test_recipe_suite_is_checked_byte_for_byte(tmp_path, monkeypatch):
     )
     instances = olistvrp.load("synth-10")
     assert len(instances) == 3 and instances[0].provenance["suite"] == "synth-10"
-    assert "olistvrp synth --size 10 --n 3 --seed 7" in suite.meta["recipe"]["command"]
+    assert "olistvrp synth --sizes 10 --count 3 --seed 7" in suite.meta["recipe"]["command"]
     meta = json.loads((folder / "suite.json").read_text())
     (name,) = meta["recipe"]["outputs"]
     meta["recipe"]["outputs"][name] = "0" * 64
