@@ -10,8 +10,9 @@ instead, so the grid records it and goes on.
 `calls` (("module:function", kwargs) pairs, e.g. imports and model loads)
 once in each, so a job's clock never pays a worker's start-up.
 
-Processes and signals (local pool): workers ignore SIGINT (Ctrl-C reaches the
-whole process group; the driver stops them) and exit at once, even mid-job,
+Processes and signals (local pool): workers ignore SIGINT and SIGTERM (Ctrl-C
+and `timeout` signal the whole process group; the driver stops them, so a run
+in flight is dropped, not stored as failed) and exit at once, even mid-job,
 when their pipe to the driver closes: when the driver closes the pool, and
 when it dies (on Linux the kernel also kills them when it does).
 """
@@ -124,7 +125,9 @@ def _worker_main(conn: Connection, calls: tuple[WarmCall, ...], parent: int) -> 
     """
     import queue
 
+    # Ctrl-C and `timeout` signal the whole process group: the driver handles both and closes the pool.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     if _MASKS:
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked by the driver around the start
     _die_with_parent(parent)

@@ -102,10 +102,14 @@ def _stopped(proc: subprocess.Popen) -> tuple[int, str]:
     return proc.returncode, err
 
 
-def test_sigterm_stops_the_workers_keeps_what_is_stored_and_exits_143(tmp_path):
+@pytest.mark.parametrize("to", ["driver", "group"])
+def test_sigterm_stops_the_workers_keeps_what_is_stored_and_exits_143(tmp_path, to):
     proc, out, command = _start(tmp_path)
     worker = _wait_mid_job(proc, tmp_path, out)
-    proc.terminate()  # SIGTERM to the driver alone, as Popen.terminate() and systemd's first signal
+    if to == "driver":
+        proc.terminate()  # the driver alone, as Popen.terminate() and systemd's first signal do
+    else:
+        os.killpg(proc.pid, signal.SIGTERM)  # every process of the group, as `timeout` does
     code, err = _stopped(proc)
     assert code == 143, err
     assert "terminated" in err and "Traceback" not in err, err
