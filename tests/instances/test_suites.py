@@ -56,7 +56,7 @@ def test_card_states_overlap_licences_and_best_known_runs(suite_root):
     assert 0 < meta["mean_overlap"] <= 1
     assert f"{100 * meta['mean_overlap']:.1f} %" in card
     assert "CC BY-NC-SA 4.0" in card and "ODbL" in card
-    assert "pyvrp at 0.05 s per instance" in card
+    assert "pyvrp at 0.05 s (seed 0) on 6 instances" in card
 
 
 def test_mean_overlap_counts_shared_customers():
@@ -80,7 +80,7 @@ def test_verify_checks_files_and_every_best_known_solution(suite_root):
     (folder / "stray.txt").write_text("x")
     problems = S.verify_suite(folder).problems
     assert any(p.startswith(f"best-known/{sol.name}: sha256 differs") for p in problems)
-    assert any(p.startswith(f"best-known/{sol.name}: stated cost {cost - 1}") for p in problems)
+    assert any(p.startswith(f"best-known/{sol.name}: stat") and f"cost {cost - 1}" in p for p in problems)
     assert "stray.txt: not in SHA256SUMS" in problems
 
 
