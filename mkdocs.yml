@@ -52,11 +52,16 @@ nav:
       - EARLI: earli.md
       - DeepACO: deepaco.md
       - Evaluation: evaluation.md
+  - Benchmark:
+      - Suites: suites.md
+      - Studies: studies.md
+      - Submissions: submissions.md
+      - Results: results.md
   - Plugins: plugins.md
-  - Results: results.md
   - Shipped models: models.md
-  - Reliability: reliability.md
-  - Contracts: contracts.md
+  - Guarantees:
+      - Reliability: reliability.md
+      - Contracts: contracts.md
   - API reference:
       - api/index.md
       - olistvrp.build: api/build.md
