@@ -30,6 +30,7 @@ from olistvrp.formats.native import write_native
 from olistvrp.instances.manifest import MANIFEST, update_manifest
 from olistvrp.instances.verify import verify_dataset
 from tests.conftest import make_random_instance
+from tests.reliability.test_input_contract import CVRPLIB
 
 HOSTILE_SETTINGS = settings(
     max_examples=int(os.environ.get("OLISTVRP_FUZZ_EXAMPLES", "60")),
@@ -227,35 +228,13 @@ def test_pickle_values_load_or_fail_in_one_line(tmp_path_factory, payload, key, 
 # -- VRPLIB / CVRPLIB and .sol -------------------------------------------------------------------------------
 
 
-VRP = """NAME : h-n4-k2
-TYPE : CVRP
-DIMENSION : {dimension}
-CAPACITY : {capacity}
-EDGE_WEIGHT_TYPE : EUC_2D
-NODE_COORD_SECTION
-1 0 0
-2 {x} 0
-3 0 10
-4 10 10
-DEMAND_SECTION
-1 0
-2 {demand}
-3 2
-4 3
-DEPOT_SECTION
-1
--1
-EOF
-"""
-
-
 @HOSTILE_SETTINGS
 @given(field=st.sampled_from(["dimension", "capacity", "demand", "x"]), text=NUMBER_TEXT)
 def test_vrplib_values_load_or_fail_in_one_line(tmp_path_factory, field, text):
     values = {"dimension": "4", "capacity": "10", "demand": "1", "x": "10"}
     values[field] = text.replace("\n", " ")
     path = tmp_path_factory.mktemp("v") / "h.vrp"
-    path.write_text(VRP.format(**values))
+    path.write_text(CVRPLIB.format(**values))
     loaded = _load(path)
     if loaded:
         (inst,) = loaded

@@ -57,6 +57,22 @@ def _cli(*args: str, preexec=None) -> tuple[int, str]:
     return done.returncode, done.stderr.strip()
 
 
+def _evaluate(dataset: Path, *options: str) -> tuple[int, str]:
+    """`olistvrp evaluate` of one solver and initializer at a 0.1 s budget on `dataset`, plus `options`."""
+    return _cli(
+        "evaluate",
+        "--dataset",
+        str(dataset),
+        "--solvers",
+        "pyvrp",
+        "--initializers",
+        "random",
+        "--budgets",
+        "0.1",
+        *options,
+    )
+
+
 def _one_error_line(err: str, command: str) -> str:
     lines = [line for line in err.splitlines() if line.startswith(f"olistvrp {command}: error: ")]
     assert len(lines) == 1, err
@@ -143,7 +159,7 @@ CAPACITY : {capacity}
 EDGE_WEIGHT_TYPE : EUC_2D
 NODE_COORD_SECTION
 1 0 0
-2 10 0
+2 {x} 0
 3 0 10
 4 10 10
 DEMAND_SECTION
@@ -169,7 +185,7 @@ EOF
 )
 def test_vrplib_fractions_and_a_dimension_that_disagrees_are_refused(tmp_path, dimension, capacity, demand, says):
     path = tmp_path / "t.vrp"
-    path.write_text(CVRPLIB.format(dimension=dimension, capacity=capacity, demand=demand))
+    path.write_text(CVRPLIB.format(dimension=dimension, capacity=capacity, demand=demand, x=10))
     with pytest.raises(InputError, match="t.vrp: ") as caught:
         load_any(path)
     assert says in str(caught.value) and "\n" not in str(caught.value)
@@ -394,20 +410,7 @@ def test_verify_on_a_hostile_manifest_is_one_line(dataset, manifest, says):
 @pytest.mark.parametrize("raw,says", [(b"[1, 2]", "a JSON list"), (b"{not json", "damaged results metadata")])
 def test_store_metadata_that_is_a_list_or_damaged_is_one_line(tmp_path, dataset, raw, says):
     results = tmp_path / "r.parquet"
-    code, _ = _cli(
-        "evaluate",
-        "--dataset",
-        str(dataset),
-        "--solvers",
-        "pyvrp",
-        "--initializers",
-        "random",
-        "--budgets",
-        "0.1",
-        "--results",
-        str(results),
-        "--no-progress",
-    )
+    code, _ = _evaluate(dataset, "--results", str(results), "--no-progress")
     assert code == 0
     table = pq.read_table(results)
     pq.write_table(table.replace_schema_metadata({META_KEY: raw}), results)
@@ -518,20 +521,7 @@ def test_export_refuses_to_write_over_the_dataset_it_reads(tmp_path, dataset):
 def test_evaluate_refuses_a_results_file_that_it_reads(tmp_path, dataset):
     index = next(dataset.glob("*.parquet"))
     before = index.read_bytes()
-    code, err = _cli(
-        "evaluate",
-        "--dataset",
-        str(dataset),
-        "--solvers",
-        "pyvrp",
-        "--initializers",
-        "random",
-        "--budgets",
-        "0.1",
-        "--results",
-        str(index),
-        "--no-progress",
-    )
+    code, err = _evaluate(dataset, "--results", str(index), "--no-progress")
     line = _one_error_line(err, "evaluate")
     assert code == 2 and "would be written over a file this grid reads" in line
     assert index.read_bytes() == before and not list(dataset.glob("*.parts"))
@@ -542,22 +532,7 @@ def test_evaluate_refuses_a_results_file_that_it_reads(tmp_path, dataset):
 
 def test_a_negative_n_init_is_refused_before_the_grid_starts(tmp_path, dataset):
     results = tmp_path / "r.parquet"
-    code, err = _cli(
-        "evaluate",
-        "--dataset",
-        str(dataset),
-        "--solvers",
-        "pyvrp",
-        "--initializers",
-        "random",
-        "--budgets",
-        "0.1",
-        "--n-init",
-        "-5",
-        "--results",
-        str(results),
-        "--no-progress",
-    )
+    code, err = _evaluate(dataset, "--n-init", "-5", "--results", str(results), "--no-progress")
     assert code == 2 and "argument --n-init: expected a whole number in [0, 10000], got '-5'" in err
     assert not list(tmp_path.glob("r.parquet*"))
 
