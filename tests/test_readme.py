@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import importlib
 import re
+import shlex
 from pathlib import Path
 
 import pytest
@@ -55,6 +56,25 @@ def test_headline_table_matches_the_committed_results():
         method = f"{solver}+{names[start]}" if names[start] else solver
         for name, value in zip(sets, values, strict=True):
             assert float(value) == pytest.approx(gaps[(name, method)], abs=0.006), (name, method)
+
+
+def test_readme_commands_use_current_options(capsys):
+    """Every `olistvrp ...` line of the README parses with the command's current options, none of them a
+    deprecated spelling (the parser is the command's own; nothing runs)."""
+    from olistvrp.cli import build_parser
+
+    lines = [
+        line.split("#", 1)[0].strip()
+        for block in _blocks(README.read_text(encoding="utf-8"), "sh")
+        for line in block.splitlines()
+        if line.startswith("olistvrp ")
+    ]
+    assert len(lines) >= 3
+    for line in lines:
+        argv = shlex.split(line)[1:]
+        args = build_parser(only=argv[0]).parse_args(argv)
+        assert getattr(args, "func", None), line
+        assert "deprecated" not in capsys.readouterr().err, line
 
 
 @pytest.mark.slow
