@@ -34,3 +34,33 @@ def ratio(value: float | None, reference: float | None, spec: str = "6.2f") -> s
     if value is None or not reference:
         return f"{'-':>{width + 1}}"
     return f"{format(value / reference, spec)}x"
+
+
+def yardstick_s(repeat: int = 5) -> float:
+    """Median seconds of a fixed one-thread workload (a numpy sort of 2^18 floats and a 100,000-step Python
+    loop): a reference measured in the same run, so that a figure can also be given as a multiple of it
+    (`in_yardsticks`), which moves far less with the machine and its load than seconds do."""
+    import statistics
+    import time
+
+    import numpy as np
+
+    values = np.random.default_rng(0).random(2**18)
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        np.sort(values)
+        total = 0
+        for k in range(100_000):
+            total += k & 7
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def in_yardsticks(seconds: float | None, yardstick: float) -> str:
+    """'12.3 yd': `seconds` as a multiple of this run's `yardstick_s()` (a dash where missing)."""
+    return "-" if seconds is None or not yardstick else f"{seconds / yardstick:,.1f} yd"
+
+
+def yardstick_note(yardstick: float) -> str:
+    return f"yardstick {yardstick * 1e3:.1f} ms (yd: a fixed numpy sort + Python loop timed in this run)"

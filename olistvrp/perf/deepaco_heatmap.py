@@ -15,6 +15,7 @@ from tqdm import tqdm
 
 from olistvrp.core.io import atomic_path, write_json_atomic
 from olistvrp.core.plotting import save_figure
+from olistvrp.perf._format import load_average, load_note, yardstick_note, yardstick_s
 
 METHODS = ("learned", "uniform")
 PUBLISHED = "published"  # optional: the published DeepACO weights (fidelity check)
@@ -291,6 +292,7 @@ def run(args: argparse.Namespace) -> int:
         )
         _append(results_path, rows)
     summary = summarise(rows, args.seed)
+    load, yardstick = load_average(), yardstick_s()
     report = {
         "benchmark": "deepaco",
         "settings": settings,
@@ -307,6 +309,8 @@ def run(args: argparse.Namespace) -> int:
             "platform": platform.platform(),
             "cpus": os.cpu_count(),
             "note": "shared CPU: both methods run side by side, instance by instance, under the same load",
+            "load_average": load,
+            "yardstick_s": yardstick,
         },
     }
     write_json_atomic(out / "bench-deepaco.json", report)
@@ -335,5 +339,9 @@ def run(args: argparse.Namespace) -> int:
             else ""
         )
         print(f"budget {b} s: {line}{extra}")
+    print(
+        f"gaps are to the best run of this benchmark ({report['gap_reference']}); {load_note(load)}; "
+        f"{yardstick_note(yardstick)}"
+    )
     print(f"wrote {out / 'bench-deepaco.json'} and {out / 'bench-deepaco.png'}")
     return 0

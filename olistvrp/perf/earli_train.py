@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+from olistvrp.perf._format import load_average, load_note, ratio, yardstick_note, yardstick_s
+
 
 def _ints(text: str, name: str) -> list[int]:
     try:
@@ -57,7 +59,9 @@ def run(args: argparse.Namespace) -> int:
     if args.iters < 1:
         raise ValueError("--iters must be at least 1")
     before = torch.get_num_threads()
+    load_before, yardstick = load_average(), yardstick_s()
     rows = []
+    first: dict[tuple[int, int], float] = {}  # (threads, N) -> the first model's rate: the reference
     print(f"{'model':>8} {'params':>8} {'threads':>7} " + " ".join(f"{'N=' + str(n):>8}" for n in sizes))
     try:
         for width, layers in models:
@@ -81,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
                         ppo_update(policy, opt, draw(), PPOConfig(), gen)
                     rate = args.iters * batch_n / (time.perf_counter() - start)
                     rates.append(rate)
+                    first.setdefault((nt, size), rate)
                     rows.append(
                         {
                             "width": width,
@@ -96,15 +101,24 @@ def run(args: argparse.Namespace) -> int:
                 print(
                     f"{f'{width}x{layers}':>8} {count_parameters(policy):>8} {nt:>7} "
                     + " ".join(f"{r:>8.1f}" for r in rates)
+                    + "   vs first model: "
+                    + " ".join(ratio(r, first[(nt, n)], "5.2f") for r, n in zip(rates, sizes, strict=True))
                 )
     finally:
         torch.set_num_threads(before)
+    load_after = load_average()
+    print(
+        f"instances/s per PPO iteration; 'vs first model': over the first model's rate at the same N and threads, "
+        f"this run; {load_note(load_before, load_after)}; {yardstick_note(yardstick)}"
+    )
     write_json_atomic(
         args.out / "bench-earli-train.json",
         {
             "benchmark": "earli_train",
             "iters": args.iters,
             "rows": rows,
+            "load_average": {"before": load_before, "after": load_after},
+            "yardstick_s": yardstick,
             "note": "PPO iterations (rollout + 2 epochs x 2 minibatches), untrained models; shared CPU, noisy",
         },
     )

@@ -16,6 +16,7 @@ from olistvrp.etl.cities import resolve_city
 from olistvrp.etl.pools.orders import build_pools
 from olistvrp.etl.raw import TABLE_FILES
 from olistvrp.instances.manifest import format_funnel
+from olistvrp.perf._format import load_average, load_note, yardstick_note, yardstick_s
 
 FULL_GEO_ROWS = 1_000_163  # rows of the complete Kaggle geolocation table
 TIME_FORMAT = "%Y-%m-%d %H:%M:%S"
@@ -132,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
             raise FileNotFoundError("bench etl: set OLISTVRP_DATA or pass --source (the olist-full-partial folder)")
         source = root / "olist-full-partial"
     city = resolve_city(args.city)
+    load_before, yardstick = load_average(), yardstick_s()
     with tempfile.TemporaryDirectory(prefix="olistvrp-bench-etl-") as tmp:
         raw_dir, out_dir = Path(tmp) / "raw", Path(tmp) / "out"
         clock = time.perf_counter()
@@ -157,4 +159,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{name:<{width}}  {seconds:8.2f}  {seconds / total:6.1%}")
     print(f"{'total pools stage':<{width}}  {total:8.2f}  (target < 30 s)")
     print(f"{'baseline: plain read_csv':<{width}}  {baseline:8.2f}  stage / baseline = {total / baseline:.2f}x")
+    print(
+        f"{load_note(load_before, load_average())}; {yardstick_note(yardstick)}: "
+        f"the stage took {total / yardstick:,.0f} yd"
+    )
     return 0

@@ -11,6 +11,7 @@ import numpy as np
 from tqdm import tqdm
 
 from olistvrp.core.paths import data_root
+from olistvrp.perf._format import load_average, load_note
 from olistvrp.roads import ALGORITHMS
 
 # Where the central Sao Paulo extract has dense car roads (shared/README.md).
@@ -83,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
     rng = np.random.default_rng(args.seed)
 
     osrm.install(quiet=True)
+    load_before = load_average()
     start = time.perf_counter()
     prepared = osrm.prepare(pbf, algorithm=args.algorithm)
     prepare_s = time.perf_counter() - start
@@ -141,5 +143,5 @@ def run(args: argparse.Namespace) -> int:
     print("-" * (width + 40))
     for name, value, note in rows:
         print(f"{name:<{width}}  {value:>9}  {note}")
-    print("timings share the machine's cores with other work: compare ratios measured in one run, not absolute seconds")
+    print(f"{load_note(load_before, load_average())}: compare ratios measured in one run, not absolute seconds")
     return 0

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from olistvrp.instances.sampling import PoolSampler
+from olistvrp.perf._format import load_average, load_note
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -56,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.size - 1 > args.pool - args.depots:
         raise ValueError(f"--size {args.size} needs {args.size - 1} customers; the pool has {args.pool - args.depots}")
+    load_before = load_average()
     with tempfile.TemporaryDirectory(prefix="olistvrp-bench-sampling-") as tmp:
         path = make_pool(Path(tmp), args.pool, args.depots, args.seed)
         cost = np.load(path, mmap_mode="r")
@@ -101,6 +103,8 @@ def run(args: argparse.Namespace) -> int:
         "to_instances_s": t_inst,
         "synthetic_sample_batch_s": t_syn,
         "synthetic_instances_per_s": args.n / t_syn,
+        "sample_over_synthetic": t_sample / t_syn,
+        "load_average": {"before": load_before, "after": load_average()},
     }
     print(
         f"pool {args.pool} nodes (int32, memory-mapped), {args.n} instances of size {args.size}, best of {args.repeat}:"
@@ -115,7 +119,11 @@ def run(args: argparse.Namespace) -> int:
         f"  fleet budgets              {t_fleet:8.3f} s   " + ", ".join(f"{k}: {v}" for k, v in sorted(methods.items()))
     )
     print(f"  Instance objects           {t_inst:8.3f} s")
-    print(f"  synthetic.sample_batch     {t_syn:8.3f} s   {args.n / t_syn:10,.0f} instances/s (same size and count)")
+    print(
+        f"  synthetic.sample_batch     {t_syn:8.3f} s   {args.n / t_syn:10,.0f} instances/s (same size and count; "
+        f"pool sample / this = {t_sample / t_syn:.2f}x)"
+    )
+    print(f"  {load_note(load_before, figures['load_average']['after'])}; ratios are within this run")
     if args.out is not None:
         write_json_atomic(args.out, figures)
         print(f"figures: {args.out}")

@@ -14,7 +14,7 @@ from tqdm import tqdm
 
 from olistvrp.core.io import write_json_atomic
 from olistvrp.core.plotting import save_figure
-from olistvrp.perf._format import load_average
+from olistvrp.perf._format import load_average, load_note, yardstick_note, yardstick_s
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -139,9 +139,11 @@ def run(args: argparse.Namespace) -> int:
     for name, why in skipped.items():
         print(f"skipped {name}: {why}")
     load = load_average()
+    yardstick = yardstick_s()
     print(
-        f"gap to best-known %, mean over {args.seeds} seed(s); solver's own start; load average {load} on "
-        f"{os.cpu_count()} CPUs (shared machine: a solver gets less than a core, so gaps are pessimistic)"
+        f"gap to best-known %, mean over {args.seeds} seed(s); solver's own start; {load_note(load)} on "
+        f"{os.cpu_count()} CPUs (shared machine: a solver gets less than a core, so gaps are pessimistic); "
+        f"{yardstick_note(yardstick)}: a budget of t s is t / yardstick of them on this machine"
     )
     if args.out is not None:
         context = {
@@ -149,6 +151,7 @@ def run(args: argparse.Namespace) -> int:
             "budgets": budgets,
             "seeds": args.seeds,
             "load_average": load,
+            "yardstick_s": yardstick,
             "cpu_count": os.cpu_count(),
             "python": platform.python_version(),
             "skipped": skipped,

@@ -14,7 +14,7 @@ from tqdm import tqdm
 
 from olistvrp.core.io import write_json_atomic
 from olistvrp.core.plotting import save_figure
-from olistvrp.perf._format import cell, load_average
+from olistvrp.perf._format import cell, load_average, load_note, yardstick_note, yardstick_s
 
 DEFAULT_SOLVERS = "pyvrp,hgs,ortools"
 
@@ -130,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
         "start": "the solver's own",
         "cpu_count": os.cpu_count(),
         "load_average": load_average(),
+        "yardstick_s": yardstick_s(),
         "python": platform.python_version(),
     }
     print(_table(rows))
@@ -138,8 +139,8 @@ def run(args: argparse.Namespace) -> int:
         " of the separate runs over seeds, %; a trace answers t when |trace-run| is within the seed spread."
     )
     print(
-        f"{context['instances']}; load average {context['load_average']} on {context['cpu_count']} CPUs"
-        " (shared machine: timings are noisy)"
+        f"{context['instances']}; {load_note(context['load_average'])} on {context['cpu_count']} CPUs"
+        f" (shared machine: timings are noisy); {yardstick_note(context['yardstick_s'])}"
     )
     if args.out is not None:
         write_json_atomic(Path(args.out) / "bench-traces.json", {"context": context, "rows": rows, "records": records})
