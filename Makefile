@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q torch==2.13.0
-	$(BIN)/python -m pip install -q -e '.[all,test,docs]'
+	$(BIN)/python -m pip install -q -e '.[all,test,docs,lint]'
 	$(BIN)/olistvrp osrm install
 	$(MAKE) --no-print-directory browser
 	touch $(STAMP)
@@ -35,7 +35,13 @@ browser:
 docs: setup
 	$(BIN)/mkdocs build --strict --quiet --site-dir site
 
-test: setup docs
+# The ruff rule set and the type checker, both configured in pyproject.toml; before the tests, so a
+# lint failure is the first thing a run says.
+lint: setup
+	$(BIN)/ruff check olistvrp tests
+	$(BIN)/mypy
+
+test: setup lint docs
 	$(BIN)/python -m pytest -q
 
 demo: setup

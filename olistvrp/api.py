@@ -529,9 +529,9 @@ def report(
 
     out = Path(out)
     made = write_report(
-        results,
+        Path(results),
         out,
-        best_known_file=best_known,
+        best_known_file=Path(best_known) if best_known is not None else None,
         instances=[Path(p) for p in instances],
         osrm_url=osrm_url,
         focus=focus,
@@ -610,7 +610,7 @@ def synth(
             "index": path.with_suffix(".parquet").name,
             "fleet_at_lower_bound": tight,
         }
-        made.append(SynthSet(path, len(insts), size, tight, params["capacity_rule"]))
+        made.append(SynthSet(path, len(insts), size, tight, str(params["capacity_rule"])))
     update_manifest(out, "instances", {"generator": "synthetic", "files": files})
     return tuple(made)
 
@@ -663,7 +663,7 @@ def load(path: PathLike) -> list[Instance]:
     """Read a dataset (native file or folder, VRPLIB / CVRPLIB files, or the published pickle) as Instances."""
     from olistvrp.formats import load_any
 
-    return load_any(path)
+    return load_any(Path(path))
 
 
 # -- info and bks --------------------------------------------------------------------
@@ -759,11 +759,11 @@ def bks(
 
     if not budget_s > 0:
         raise ValueError(f"--budget must be positive, got {budget_s:g}")
-    instances = load_instances(dataset, limit, split)
-    folder = Path(out) if out is not None else bk.reference_dir(dataset)
+    instances = load_instances(Path(dataset), limit, split)
+    folder = Path(out) if out is not None else bk.reference_dir(Path(dataset))
     merged = 0
     if published is not None:
-        costs = bk.read_published(published, [i.name for i in instances])
+        costs = bk.read_published(Path(published), [i.name for i in instances])
         bk.merge_published(folder, costs)
         merged = len(costs)
         say(f"bks: {merged} published costs from {published} merged into {folder / bk.TABLE}")

@@ -95,7 +95,7 @@ def _add_broken(sub: argparse._SubParsersAction, name: str, error: ImportError) 
     p.set_defaults(func=fail, _broken=True)
 
 
-def _one_line(error: BaseException) -> str:
+def _one_line(error: BaseException | str) -> str:
     return " ".join(str(error).split()) or type(error).__name__
 
 
@@ -162,7 +162,7 @@ def _on_sigterm_interrupt() -> Callable[[], None]:
     SIGTERM during that clean-up is ignored. Returns what puts the previous handler back."""
     if threading.current_thread() is not threading.main_thread():
         return lambda: None  # signal handlers can only be set from the main thread
-    raised = []
+    raised: list[int] = []
 
     def handler(signum: int, frame: object) -> None:
         if not raised:
@@ -170,7 +170,11 @@ def _on_sigterm_interrupt() -> Callable[[], None]:
             raise Terminated()
 
     previous = signal.signal(signal.SIGTERM, handler)
-    return lambda: signal.signal(signal.SIGTERM, previous)
+
+    def restore() -> None:
+        signal.signal(signal.SIGTERM, previous)
+
+    return restore
 
 
 if __name__ == "__main__":

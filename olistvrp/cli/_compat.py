@@ -38,14 +38,22 @@ class _Renamed(argparse.Action):
         self.target(parser, namespace, values, self.target.option_strings[0])
 
 
-def _later_required(parser: argparse.ArgumentParser, action: argparse.Action) -> None:
+# A parser or one of its argument groups (a group shares its parser's defaults).
+Container = argparse._ActionsContainer
+
+
+def _typed(action: argparse.Action) -> dict[str, Any]:
+    return {} if action.type is None else {"type": action.type}
+
+
+def _later_required(parser: Container, action: argparse.Action) -> None:
     if action.required:
         action.required = False
         required = (*(parser.get_default("_required_options") or ()), action.dest)
         parser.set_defaults(_required_options=required)
 
 
-def renamed(parser: argparse.ArgumentParser, old: str, target: argparse.Action) -> None:
+def renamed(parser: Container, old: str, target: argparse.Action) -> None:
     """Accept `old` as a deprecated spelling of the option `target` (same type, choices and action)."""
     _later_required(parser, target)
     parser.add_argument(
@@ -55,19 +63,19 @@ def renamed(parser: argparse.ArgumentParser, old: str, target: argparse.Action) 
         dest=target.dest,
         nargs=target.nargs,
         const=target.const,
-        type=target.type,
         choices=target.choices,
         metavar=target.metavar,
         default=argparse.SUPPRESS,
         help=argparse.SUPPRESS,
+        **_typed(target),
     )
 
 
-def positional(parser: argparse.ArgumentParser, target: argparse.Action) -> None:
+def positional(parser: Container, target: argparse.Action) -> None:
     """Accept the value of the option `target` as a deprecated positional argument too."""
     _later_required(parser, target)
     hidden = f"_positional_{target.dest}"
-    parser.add_argument(hidden, nargs="?", type=target.type, default=None, help=argparse.SUPPRESS)
+    parser.add_argument(hidden, nargs="?", default=None, help=argparse.SUPPRESS, **_typed(target))
     moved = (*(parser.get_default("_positionals") or ()), (hidden, target.dest, target.option_strings[0]))
     parser.set_defaults(_positionals=moved)
 

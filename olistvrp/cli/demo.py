@@ -97,13 +97,12 @@ def build_city(folder: Path, n_test: int, seed: int, progress: bool = True) -> P
         return target
     root = data_root()
     extra = () if root is None or not (root / EXTRA_GEOLOCATION).is_file() else (root / EXTRA_GEOLOCATION,)
-    options = {
-        "pools": PoolOptions(
-            raw_dir=data.olist_dir, locations="geolocation", geolocation=extra, split_fractions=SPLIT_FRACTIONS
-        ),
-        "matrices": MatrixOptions(metric="osrm", osm=pbf),
-        "instances": InstanceOptions(sizes=(SIZE,), n_train=n_test, n_val=n_test, n_test=n_test),
-    }
+    pools = PoolOptions(
+        raw_dir=data.olist_dir, locations="geolocation", geolocation=extra, split_fractions=SPLIT_FRACTIONS
+    )
+    matrices = MatrixOptions(metric="osrm", osm=pbf)
+    instances = InstanceOptions(sizes=(SIZE,), n_train=n_test, n_val=n_test, n_test=n_test)
+    options: dict[str, object] = {"pools": pools, "matrices": matrices, "instances": instances}
     print(
         f"  olistvrp.build({str(folder)!r}, city='sao-paulo', seed={seed}, "
         + ", ".join(f"{name}={value}" for name, value in options.items())
@@ -114,9 +113,9 @@ def build_city(folder: Path, n_test: int, seed: int, progress: bool = True) -> P
         folder,
         city="sao-paulo",
         seed=seed,
-        pools=options["pools"],
-        matrices=options["matrices"],
-        instances=options["instances"],
+        pools=pools,
+        matrices=matrices,
+        instances=instances,
         progress=progress,
         on_stage=print_stage(options),
         say=lambda message: print(message, flush=True),

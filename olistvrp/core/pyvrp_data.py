@@ -21,7 +21,10 @@ def problem_data(instance: Instance, n_vehicles: int | None = None, *, durations
     vehicles = instance.fleet if n_vehicles is None else int(n_vehicles)
     vehicle = pyvrp.VehicleType(num_available=vehicles, capacity=[int(instance.capacity)])
     duration = cost if durations else np.zeros_like(cost)
-    return pyvrp.ProblemData(locations, clients, [pyvrp.Depot(location=0)], [vehicle], [cost], [duration])
+    # pyvrp's stubs spell a matrix ndarray[int, ...] (an old numpy shape spelling): an int64 array is what it takes.
+    return pyvrp.ProblemData(
+        locations, clients, [pyvrp.Depot(location=0)], [vehicle], [cost], [duration]  # type: ignore[list-item]
+    )
 
 
 def to_pyvrp(data: pyvrp.ProblemData, solution: Solution) -> pyvrp.Solution:

@@ -20,7 +20,7 @@ import zlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO
+from typing import IO, cast
 
 import numpy as np
 import pandas as pd
@@ -171,7 +171,7 @@ class TableSource:
                 yield handle
             else:
                 with gzip.open(handle) as stream:
-                    yield stream
+                    yield cast(IO[bytes], stream)  # a GzipFile reads bytes; typeshed does not call it an IO
 
     @property
     def compression(self) -> str | None:
@@ -229,7 +229,8 @@ class LineNumbers:
     line where the row starts); without a source, rows count from line 2."""
 
     def __init__(self, source: TableSource | None = None) -> None:
-        self.source, self._lines = source, None
+        self.source = source
+        self._lines: np.ndarray | None = None
 
     def __call__(self, rows: np.ndarray) -> list[int]:
         if self.source is None:

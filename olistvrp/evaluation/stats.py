@@ -404,7 +404,8 @@ def incumbent_curve(trace_json: str | None, budget_s: float) -> tuple[np.ndarray
     """(times, incumbent costs) of a stored trace within the budget: the running
     minimum of the best-feasible costs, at the moments it changed."""
     points = sorted((float(t), float(c)) for t, c in json.loads(trace_json or "[]") if float(t) <= budget_s + 1e-9)
-    times, costs = [], []
+    times: list[float] = []
+    costs: list[float] = []
     for t, c in points:
         if not costs or c < costs[-1]:
             times.append(max(0.0, t))

@@ -34,7 +34,10 @@ MAX_VICTIMS = 4  # routes tried per step, emptiest first: later ones rarely help
 
 def _arcs(routes: list[list[int]]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every arc (a -> b) of the routes, depot included, with its route and position of b."""
-    tails, heads, owner, position = [], [], [], []
+    tails: list[int] = []
+    heads: list[int] = []
+    owner: list[int] = []
+    position: list[int] = []
     for r, route in enumerate(routes):
         nodes = [0, *route, 0]
         tails.extend(nodes[:-1])

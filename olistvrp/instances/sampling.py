@@ -59,7 +59,7 @@ class SampledBatch:
     @classmethod
     def concat(cls, parts: Sequence[SampledBatch]) -> SampledBatch:
         """The rows of `parts` (same size, same optional arrays) as one batch; provenance of the first."""
-        rows = {
+        rows: dict[str, Any] = {
             name: None if getattr(parts[0], name) is None else np.concatenate([getattr(p, name) for p in parts])
             for name in _ROW_ARRAYS
         }

@@ -143,16 +143,18 @@ def earli_config(
 
     sizes = _check_sizes(sizes)
     n = len(sizes)
+    stage_epochs: list[int | None] = [None] * n
+    stage_time: list[float | None] = [None] * n
     if epochs is not None:
-        stage_epochs = per_stage(epochs, n, "epochs")
-        if min(stage_epochs) < 1:
+        counts = [int(e) for e in per_stage(epochs, n, "epochs")]
+        if min(counts) < 1:
             raise ValueError(f"epochs must be at least 1, got {list(epochs)}")
-        stage_time: list[float | None] = [None] * n
+        stage_epochs = list(counts)
     else:
-        stage_time = per_stage(stage_minutes, n, "stage_minutes") if stage_minutes else [minutes / n] * n
-        if any(not m > 0 for m in stage_time):
+        times = [float(m) for m in per_stage(stage_minutes, n, "stage_minutes")] if stage_minutes else [minutes / n] * n
+        if any(not m > 0 for m in times):
             raise ValueError("minutes / stage_minutes must be positive")
-        stage_epochs = [None] * n
+        stage_time = list(times)
     o = options
     lrs = per_stage(o.lr, n, "lr") if o.lr else [DEFAULT_LR[min(i, len(DEFAULT_LR) - 1)] for i in range(n)]
     lams = per_stage(o.lam, n, "lambda")

@@ -398,7 +398,8 @@ def _write_figures(df, meta, stage: Path, out: Path, osrm_url: str | None, say):
     drawing = ""
     try:
         for name, title, draw in figures.FIGURES:
-            fig, caption = draw(df, meta, road, pbf) if draw is figures.figure_maps else draw(df)
+            # Figure 8 (the map) also takes the results' metadata, the road geometry and the extract.
+            fig, caption = draw(df, meta, road, pbf) if draw is figures.figure_maps else draw(df)  # type: ignore[call-arg]
             if fig is None:
                 made[name] = caption
                 say(f"report: {title}: skipped ({caption})")
@@ -598,7 +599,7 @@ def _message_blocks(df: pd.DataFrame) -> list[Any]:
             "that carry it."
         ),
     ]
-    messages = []
+    messages: list[tuple[str, object]] = []
     for column in ("errors", "notes"):
         for text in df[column].dropna():
             messages.extend((column, m) for m in json.loads(text))

@@ -31,7 +31,7 @@ class RoadGeometry:
         self.cache = Path(cache)
         self.url = url
         self.profile = profile
-        self._client = None
+        self._client: Any = None  # a TableClient, made on the first miss (importing it costs requests)
         self._found: dict[str, list[list[float]]] = {}
         if self.cache.exists():
             try:
@@ -105,7 +105,7 @@ CAR_ROADS = frozenset(
 EARTH_RADIUS_M = 6_371_000.0
 
 
-def local_extract(lng: Sequence[float], lat: Sequence[float]) -> Path | None:
+def local_extract(lng: Sequence[float] | np.ndarray, lat: Sequence[float] | np.ndarray) -> Path | None:
     """The smallest named OSM extract (olistvrp/roads/extracts.json) on this machine whose box holds
     every point, or None. Only local copies count: a report never downloads."""
     from olistvrp.core.paths import SAMPLE_DIR, data_root

@@ -48,7 +48,7 @@ def run(
     deadline = start + float(time_s)
     data = problem_data(instance)
     init = to_pyvrp(data, initial_solutions[0]) if initial_solutions else None
-    stop = _Deadline(deadline)
+    stop: Any = _Deadline(deadline)  # or MultipleCriteria below; pyvrp takes any stopping criterion
     max_iterations = options.pop("max_iterations", None)
     if max_iterations is not None:
         # Iteration-capped runs are reproducible; the deadline still applies.

@@ -234,7 +234,7 @@ def test_best_known_sol_is_checked_against_its_instance(tmp_path):
     with pytest.raises(ValueError, match=r"route 1 carries \d+ > capacity"):
         stats.read_best_known(good, {"tiny": heavy})
     (tmp_path / "low").mkdir()
-    low = _write_sol(tmp_path / "low" / "tiny.sol", routes, true_cost - 1)
+    _write_sol(tmp_path / "low" / "tiny.sol", routes, true_cost - 1)
     with pytest.raises(ValueError, match=rf"states cost {true_cost - 1}, but its routes cost {true_cost} on tiny"):
         stats.read_best_known(tmp_path / "low", {"tiny": inst})
     with pytest.raises(ValueError, match="cannot be checked: the instance is not among the loaded ones"):

@@ -70,7 +70,7 @@ def summary(result: BuildResult, options: InstanceOptions) -> None:
     """One line per instance file: how many, how many with the fleet at its lower bound, by which method."""
     print(f"\ninstances ({result.out}): seed {result.seed}, capacity {options.capacity:,} mL")
     print(f"{'file':<28} {'n':>6}  {'fleet = bound':>13}  fleet methods")
-    for r in result.instances:
+    for r in result.instances or ():
         name = r.path.name if r.path else "-"
         note = " (kept from an earlier run)" if r.reused else ""
         methods = ", ".join(f"{k}: {v}" for k, v in sorted(r.fleet_methods.items()))

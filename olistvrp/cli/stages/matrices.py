@@ -52,10 +52,11 @@ def options(args: argparse.Namespace) -> MatrixOptions:
 
 def summary(result: BuildResult, options: MatrixOptions) -> None:
     """The metric and server used, each split's node funnel, what was dropped and what was resumed."""
-    made = result.matrices
+    made, city = result.matrices, result.city
+    assert made is not None and city is not None, "summary of a matrices stage that ran"
     server = made.section.get("server")
     source = f"OSRM {server['algorithm']} on {server['pbf']}" if server else f"{options.metric} (straight line)"
-    print(f"\nmatrices ({result.city.name}): {source}, cost unit {made.section['cost_unit']}")
+    print(f"\nmatrices ({city.name}): {source}, cost unit {made.section['cost_unit']}")
     for split in made.splits:
         print()
         print(format_funnel(list(split.funnel), title=f"nodes ({split.split})"))

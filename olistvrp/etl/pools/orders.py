@@ -248,7 +248,7 @@ def write_pool_files(
     """pool-<split>.parquet (rows where part == split index) and depots.parquet, atomically;
     returns the manifest's `outputs` (file -> rows, sha256)."""
     out_dir = Path(out_dir)
-    outputs = {}
+    outputs: dict[str, object] = {}
     for k, name in enumerate(SPLITS):
         path = out_dir / f"pool-{name}.parquet"
         outputs[path.name] = _write_parquet(pool[part == k], POOL_SCHEMA, path)

@@ -95,7 +95,7 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
 
 def shipped_checkpoints(folder: Path = CHECKPOINT_DIR) -> dict[int, Path]:
     """size -> path of the shipped `<dataset>-<size>.pt` files."""
-    found = {}
+    found: dict[int, Path] = {}
     for path in sorted(folder.glob("*-*.pt")):
         tail = path.stem.rsplit("-", 1)[-1]
         if tail.isdigit():

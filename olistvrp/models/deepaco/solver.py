@@ -235,7 +235,7 @@ def solve_deepaco(
         "failed_fleet_repairs": run.failed_repairs,
         **run.info,
     }
-    notes = ()
+    notes: tuple[str, ...] = ()
     if run.best is None:
         notes = (
             f"deepaco found no solution within the fleet budget of {instance.fleet} routes "

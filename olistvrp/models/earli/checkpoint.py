@@ -30,7 +30,7 @@ from olistvrp.models.earli.policy import AttentionPolicy, PolicyConfig
 
 FORMAT = "olistvrp-earli-1"
 SHIPPED_DIR = Path(__file__).resolve().parents[2] / "checkpoints"
-_SAFE_GLOBALS = [TorchVersion]  # a str subclass: torch.__version__ as stored in meta
+_SAFE_GLOBALS: list[Any] = [TorchVersion]  # a str subclass: torch.__version__ as stored in meta
 # A checkpoint of the other kind counts as this many times further off in size
 # (on roads, a synthetic N=100 model beats the road N=20 one at N=200).
 KIND_MISMATCH_FACTOR = 3.0

@@ -152,10 +152,10 @@ def decode(
             actions = actions[:t]
             break
         if t and t % COMPACT_EVERY == 0:
-            keep = unvisited.any(axis=0)
-            keep[0] = True
-            if keep.size - np.count_nonzero(keep) >= max(1, keep.size // COMPACT_SHARE):
-                keep = np.flatnonzero(keep)
+            seen = np.asarray(unvisited.any(axis=0))
+            seen[0] = True
+            if seen.size - np.count_nonzero(seen) >= max(1, seen.size // COMPACT_SHARE):
+                keep = np.flatnonzero(seen)
                 tables, cols, col_demand, unvisited = (
                     tables.columns(keep),
                     cols[keep],

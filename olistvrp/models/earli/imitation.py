@@ -167,7 +167,9 @@ def expert_labels(
     return [labels[i] for i in range(len(batch))]
 
 
-def teacher_actions(labels: Sequence[Label], symmetric: Sequence[bool], rng: np.random.Generator) -> torch.Tensor:
+def teacher_actions(
+    labels: Sequence[Label], symmetric: Sequence[bool] | np.ndarray, rng: np.random.Generator
+) -> torch.Tensor:
     """(B,T) the decoder's actions spelling each label: its routes in a random order, each reversed with
     probability 1/2 where its instance's matrix is symmetric, a depot move (0) after each route, padded
     with depot moves (what a finished row does)."""
