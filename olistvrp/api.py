@@ -405,11 +405,10 @@ def evaluate(
     command that ran it (default: this process's command line).
     """
     from olistvrp.core.registry import load_plugins, names_or_all
+    from olistvrp.evaluation import warm
     from olistvrp.evaluation.backends import make_backend, usable_cores
     from olistvrp.evaluation.grid import GridConfig, load_instances, run_grid
     from olistvrp.evaluation.rows import command_line
-    from olistvrp.evaluation.store import canonical_tags
-    from olistvrp.evaluation.warm import prepare as prepare_workers
 
     if workers < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
@@ -421,35 +420,41 @@ def evaluate(
             f"warning: --workers {workers} exceeds the {usable_cores()} usable cores; solver timings will be "
             "unfair (more than one solver process per core)"
         )
-    options = _init_options(init_options or {})
-    plugins = load_plugins(tuple(str(p) for p in plugins))
     # The dataset string keys the rows: `./d` and `d` must resume each other.
     name = os.path.normpath(str(dataset))
-    meta = dict(extra_meta or {})
-    known = _best_known_file(name, best_known, say)
-    if known is not None:
-        from olistvrp.evaluation.stats import read_best_known_checked
-
-        # Read now (fail before hours of runs, not after); a .sol is checked against its instance.
-        meta["best_known"] = read_best_known_checked(known, [name])
-    config = GridConfig(
-        dataset=name,
-        solvers=names_or_all(solvers, "solver"),
-        initializers=names_or_all(initializers, "initializer"),
-        budgets=tuple(float(b) for b in budgets),
-        seeds=tuple(int(s) for s in seeds),
-        n_init_solutions=int(n_init),
-        tags=canonical_tags(tags),
-        limit=limit,
-        split=split,
-        init_options=options,
-        plugins=plugins,
-        command=command_line() if command is None else str(command),
-    )
     with make_backend(backend, workers, scheduler) as runner:
         if instances is None:
             instances = load_instances(name, limit, split)
-        prepare_workers(runner, config, instances)  # they start and warm up while the driver plans
+        # The workers start now: they import while the driver reads the rest (pandas for the results alone
+        # takes half a second), and warm up once the grid's names are known (olistvrp/evaluation/warm.py).
+        warm.start(runner, names_or_all(solvers, "solver"), names_or_all(initializers, "initializer"),
+                   len(instances), len(seeds))  # fmt: skip
+        from olistvrp.evaluation.store import canonical_tags
+
+        options = _init_options(init_options or {})
+        plugins = load_plugins(tuple(str(p) for p in plugins))
+        meta = dict(extra_meta or {})
+        known = _best_known_file(name, best_known, say)
+        if known is not None:
+            from olistvrp.evaluation.stats import read_best_known_checked
+
+            # Read now (fail before hours of runs, not after); a .sol is checked against its instance.
+            meta["best_known"] = read_best_known_checked(known, [name])
+        config = GridConfig(
+            dataset=name,
+            solvers=names_or_all(solvers, "solver"),
+            initializers=names_or_all(initializers, "initializer"),
+            budgets=tuple(float(b) for b in budgets),
+            seeds=tuple(int(s) for s in seeds),
+            n_init_solutions=int(n_init),
+            tags=canonical_tags(tags),
+            limit=limit,
+            split=split,
+            init_options=options,
+            plugins=plugins,
+            command=command_line() if command is None else str(command),
+        )
+        warm.warm_up(runner, config, instances)
         return run_grid(config, Path(out), runner, instances=instances, progress=progress, say=say, extra_meta=meta)
 
 

@@ -112,16 +112,24 @@ def max_jobs(solvers: Sequence[str] | str, initializers: Sequence[str] | str, n_
     return max(1, n_instances * n_seeds * n_solvers * max(1, n_inits))
 
 
-def prepare(backend: Any, config: Any, instances: Sequence[Instance]) -> None:
-    """Start `backend`'s workers now, then warm them up for `config`'s grid (a backend without
-    `prepare` is left as it is). The workers start while the driver checks the names."""
-    start = getattr(backend, "prepare", None)
-    if start is None:
+def start(
+    backend: Any, solvers: Sequence[str] | str, initializers: Sequence[str] | str, n_instances: int, n_seeds: int
+) -> None:
+    """Start `backend`'s workers now (no more than the grid can use), before the driver's own set-up;
+    a backend without `prepare` is left as it is."""
+    begin = getattr(backend, "prepare", None)
+    if begin is not None:
+        begin(jobs=max_jobs(solvers, initializers, n_instances, n_seeds))
+
+
+def warm_up(backend: Any, config: Any, instances: Sequence[Instance]) -> None:
+    """Have `backend`'s workers load what `config`'s grid on `instances` needs (`plan`), before its first job."""
+    send = getattr(backend, "prepare", None)
+    if send is None:
         return
-    start(jobs=max_jobs(config.solvers, config.initializers, len(instances), len(config.seeds)))
     solvers = _names(config.solvers, "solver")
     initializers = _names(config.initializers, "initializer")
-    start(plan(solvers, initializers, instances, plugins=config.plugins, options_for=config.options_for))
+    send(plan(solvers, initializers, instances, plugins=config.plugins, options_for=config.options_for))
 
 
 def _names(requested: Sequence[str] | str, kind: str) -> tuple[str, ...]:
