@@ -75,7 +75,10 @@ def run(args: argparse.Namespace) -> int:
     except RoadsError as error:
         raise CommandError(str(error)) from None
     if made.dataset is not None:
-        print(f"dataset {made.dataset.key}: card {made.out / CARD}; `olistvrp verify {made.out}` checks its files")
+        print(
+            f"dataset {made.dataset.key}: card {made.out / CARD}; "
+            f"`olistvrp verify --dataset {made.out}` checks its files"
+        )
     return 0
 
 

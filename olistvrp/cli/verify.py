@@ -1,4 +1,4 @@
-"""`olistvrp verify DATASET`: every file of a built dataset against its manifest's sha256."""
+"""`olistvrp verify --dataset DATASET`: every file of a built dataset against its manifest's sha256."""
 
 from __future__ import annotations
 

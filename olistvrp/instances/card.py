@@ -140,7 +140,8 @@ def card_text(manifest: Mapping[str, Any], identity: DatasetIdentity, folder: Pa
         f"Capacitated vehicle routing instances on real delivery data: Olist orders of {city.get('name', '?')} "
         f"located on the map, sellers as depots, {matrices.get('metric', '?')} costs in "
         f"{matrices.get('cost_unit', '?')}. Built by olistvrp {manifest.get('package_version', __version__)}; "
-        f"results name it `{identity.key}`. `olistvrp verify <this folder>` checks every file against the manifest.",
+        f"results name it `{identity.key}`. `olistvrp verify --dataset <this folder>` checks every file against "
+        "the manifest.",
         *(
             [
                 "",

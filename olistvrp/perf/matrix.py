@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from olistvrp.cli import _compat
 from olistvrp.core.paths import data_root
 from olistvrp.perf._format import load_average, load_note
 from olistvrp.roads import ALGORITHMS
@@ -19,10 +20,14 @@ DENSE_BOX = (-46.671, -23.587, -46.597, -23.517)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--pbf", type=Path, default=None, help="OSM extract (default $OLISTVRP_DATA/osm/sao-paulo-centro.osm.pbf)"
+    osm = parser.add_argument(
+        "--osm", type=Path, default=None, help="OSM extract (default $OLISTVRP_DATA/osm/sao-paulo-centro.osm.pbf)"
     )
-    parser.add_argument("--algorithm", choices=ALGORITHMS, default="mld")
+    _compat.renamed(parser, "--pbf", osm)
+    algorithm = parser.add_argument(
+        "--osrm-algorithm", choices=ALGORITHMS, default="mld", help="OSRM routing algorithm"
+    )
+    _compat.renamed(parser, "--algorithm", algorithm)
     parser.add_argument("--points", type=int, default=500, help="points of the big Table request (default 500)")
     parser.add_argument(
         "--route-points", type=int, default=200, help="points of the Table vs Route comparison (default 200)"
@@ -73,11 +78,11 @@ def run(args: argparse.Namespace) -> int:
     from olistvrp.roads import osrm
     from olistvrp.roads.table import TableClient, round_half_up
 
-    pbf = args.pbf
+    pbf = args.osm
     if pbf is None:
         root = data_root()
         if root is None:
-            raise FileNotFoundError("set OLISTVRP_DATA or pass --pbf FILE.osm.pbf")
+            raise FileNotFoundError("set OLISTVRP_DATA or pass --osm FILE.osm.pbf")
         pbf = root / "osm" / "sao-paulo-centro.osm.pbf"
     if args.points < 2 or args.route_points < 2 or args.repeat < 1:
         raise ValueError("--points and --route-points must be >= 2, --repeat >= 1")
@@ -86,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     osrm.install(quiet=True)
     load_before = load_average()
     start = time.perf_counter()
-    prepared = osrm.prepare(pbf, algorithm=args.algorithm)
+    prepared = osrm.prepare(pbf, algorithm=args.osrm_algorithm)
     prepare_s = time.perf_counter() - start
     rows: list[tuple[str, str, str]] = []
     with (
@@ -136,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
 
     width = max(len(r[0]) for r in rows)
     print(
-        f"bench matrix: {prepared.pbf_name}, OSRM {osrm.OSRM_VERSION} {args.algorithm}, prepare {prepare_s:.2f} s "
+        f"perf matrix: {prepared.pbf_name}, OSRM {osrm.OSRM_VERSION} {args.osrm_algorithm}, prepare {prepare_s:.2f} s "
         f"(cached when ~0), seed {args.seed}; server 2 threads on 127.0.0.1"
     )
     print(f"{'measurement':<{width}}  {'seconds':>9}  notes")
