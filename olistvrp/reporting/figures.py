@@ -561,7 +561,11 @@ def figure_maps(df: pd.DataFrame, meta: Mapping[str, Any], road_geometry: Any = 
         if roads:
             from matplotlib.collections import LineCollection
 
-            ax.add_collection(LineCollection(roads, colors="#c8c8c8", linewidths=0.5, zorder=0, rasterized=True))
+            # Rasterized and without antialiasing: thousands of road segments would make a huge vector file.
+            layer = LineCollection(
+                roads, colors="#dadada", linewidths=0.5, zorder=0, rasterized=True, antialiased=False
+            )
+            ax.add_collection(layer)
         for k, route in enumerate(routes):
             nodes = [0, *route, 0]
             style = route_style(k)

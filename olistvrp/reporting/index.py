@@ -8,6 +8,7 @@ instances, starts, messages) is escaped by the renderer, never trusted as markup
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import re
@@ -22,7 +23,7 @@ import pandas as pd
 
 from olistvrp.core.io import sweep_temporaries, write_bytes_atomic
 from olistvrp.core.machine import describe
-from olistvrp.core.plotting import save_figure_formats
+from olistvrp.core.plotting import save_figure, save_figure_formats
 from olistvrp.evaluation import stats
 from olistvrp.evaluation.store import read_results
 from olistvrp.reporting import figures, maps, webpage
@@ -406,7 +407,9 @@ def _write_figures(df, meta, stage: Path, out: Path, osrm_url: str | None, say):
                 continue
             if draw is figures.figure_maps:
                 drawing = "OSRM road geometry" if "along OSRM road geometry" in caption else "straight lines"
-            paths = save_figure_formats(fig, stage / name)
+            paths = (
+                _save_map(fig, stage / name) if draw is figures.figure_maps else save_figure_formats(fig, stage / name)
+            )
             made[name], captions[name] = paths[0], caption
             say(f"report: {title}: {out / paths[0].name} (+ .pdf, .svg)")
         if road is not None:
@@ -415,6 +418,26 @@ def _write_figures(df, meta, stage: Path, out: Path, osrm_url: str | None, say):
         if server is not None:
             server.stop()
     return made, captions, drawing
+
+
+# A map's road layer is a raster even in PDF and SVG: a lower resolution there keeps every file small
+# (the routes and text stay vector); the PNG gets a 256-colour palette (lossless for line art this sparse).
+MAP_DPI = {"png": 150, "pdf": 100, "svg": 100}
+
+
+def _save_map(fig, stem: Path) -> list[Path]:
+    from PIL import Image
+
+    paths = [
+        save_figure(fig, stem.with_name(f"{stem.name}.{fmt}"), dpi=dpi, close=False) for fmt, dpi in MAP_DPI.items()
+    ]
+    figures.plt.close(fig)
+    with Image.open(paths[0]) as image:
+        quantized = image.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT)
+    buffer = io.BytesIO()
+    quantized.save(buffer, format="PNG", optimize=True)
+    write_bytes_atomic(paths[0], buffer.getvalue())
+    return paths
 
 
 def _summary(df: pd.DataFrame, meta: Mapping[str, Any], made: Mapping[str, Any]) -> pd.DataFrame:

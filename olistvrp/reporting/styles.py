@@ -89,12 +89,10 @@ def solver_style(name: str) -> Style:
 
 
 def start_order(names) -> list[str]:
-    """Starts in registry order (the learned start and the own start last, where they stand out),
-    then unregistered names alphabetically."""
-    order = [n for n in _registered("initializer") if n != LEARNED] + [LEARNED]
-    names = set(names)
-    rank = {n: i for i, n in enumerate(order)}
-    return sorted(names, key=lambda n: (n == OWN_START, rank.get(n, len(order)), n))
+    """Starts in the order every table and legend shows them (the initializer registry's order)."""
+    from olistvrp.initializers import initializer_order
+
+    return initializer_order(names)
 
 
 def solver_order(names) -> list[str]:

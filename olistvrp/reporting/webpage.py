@@ -26,6 +26,7 @@ h1{font-size:1.6em;margin:24px 0 8px}h2{font-size:1.25em;margin:32px 0 8px;borde
 h3{font-size:1.05em;margin:20px 0 6px}nav a{margin-right:12px}
 table{border-collapse:collapse;margin:8px 0 16px;font-size:.85em;display:block;overflow-x:auto;max-width:100%}
 th,td{border:1px solid #ddd;padding:3px 8px;text-align:left;white-space:nowrap}
+td.long{white-space:normal;min-width:24em}
 th{background:#f3f3f3;cursor:pointer;user-select:none}th[aria-sort=ascending]::after{content:" \\25B2"}
 th[aria-sort=descending]::after{content:" \\25BC"}
 figure{margin:12px 0 24px}figure svg,figure img{max-width:100%;height:auto;display:block}
@@ -79,11 +80,17 @@ def table(frame: pd.DataFrame, table_id: str = "") -> str:
     if frame.empty:
         return '<p class="skipped">(no rows)</p>'
     head = "".join(f'<th scope="col">{esc(c)}</th>' for c in frame.columns)
-    rows = "".join(
-        "<tr>" + "".join(f"<td>{esc(_text(v))}</td>" for v in row) + "</tr>" for row in frame.itertuples(index=False)
-    )
+    rows = "".join("<tr>" + "".join(_td(_text(v)) for v in row) + "</tr>" for row in frame.itertuples(index=False))
     ident = f' id="{esc(table_id)}"' if table_id else ""
     return f'<table class="sortable"{ident}><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>'
+
+
+def _td(text: str) -> str:
+    """A cell; long text (a list of names, a message) wraps instead of widening the table."""
+    return f'<td class="long">{esc(text)}</td>' if len(text) > LONG_CELL else f"<td>{esc(text)}</td>"
+
+
+LONG_CELL = 60
 
 
 def _text(value) -> str:
