@@ -152,8 +152,12 @@ def verify(instance: Instance, solution: Solution | None, reported_cost: float |
     if any(not 1 <= c < n for r in solution.routes for c in r):
         return Verdict(None, False, tuple(errors))  # no cost: the routes leave the matrix
     cost = solution.cost(instance)
-    if reported_cost is not None and not abs(float(reported_cost) - cost) <= 1e-6 * max(1.0, abs(cost)):
-        errors.append(f"cost mismatch: solver reported {reported_cost}, recomputed from the matrix {cost}")
+    try:
+        claimed = None if reported_cost is None else float(reported_cost)
+    except (TypeError, ValueError):
+        claimed = float("nan")  # not a number: a mismatch like any other
+    if claimed is not None and not abs(claimed - cost) <= 1e-6 * max(1.0, abs(cost)):
+        errors.append(f"cost mismatch: solver reported {reported_cost!r}, recomputed from the matrix {cost}")
     return Verdict(cost, not problems, tuple(errors))
 
 

@@ -246,3 +246,10 @@ def test_an_overrun_past_the_tolerance_is_flagged_and_noted_but_still_verifies(i
     assert result.verified and not result.errors  # late is not wrong: the routes check out
     assert any(n.startswith("budget overrun") for n in result.notes)
     assert result.extra["over_budget_s"] > 0.5 and result.extra["over_budget"] is True
+
+
+def test_a_reported_cost_that_is_not_a_number_is_a_mismatch(inst):
+    sol = _feasible(inst)
+    for claim in (float("nan"), "cheap"):
+        verdict = verify(inst, sol, claim)
+        assert verdict.cost == sol.cost(inst) and any("cost mismatch" in e for e in verdict.errors)
