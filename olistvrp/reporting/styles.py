@@ -33,8 +33,10 @@ START_COLOURS = (
     "#882255",
 )
 START_MARKERS = ("s", "^", "D", "v", "P", "X", "<", ">", "h", "*")
-SOLVER_COLOURS = ("#0072B2", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#882255", "#332288")
-SOLVER_MARKERS = ("o", "s", "^", "D", "P", "X", "v")
+# Solvers are series only where there are no starts to show (complete pipelines) but share a legend with
+# them: their own colours and markers, none a start's.
+SOLVER_COLOURS = ("#1F3A93", "#018571", "#7B3294", "#A6611A", "#2C7BB6", "#B2182B", "#4D4D4D")
+SOLVER_MARKERS = ("8", "p", "H", "d", "*", "1", "2")
 LINE_STYLES = ("-", "--", ":", "-.")
 
 

@@ -327,6 +327,8 @@ def test_one_style_per_start_and_solver_whatever_the_data_order(results):
     assert len({s.color for s in starts}) == len(starts) and len({s.marker for s in starts[:-1]}) == len(starts) - 1
     solvers = [styles.solver_style(n) for n in ("pyvrp", "hgs", "ortools", "cuopt", "deepaco")]
     assert len({s.marker for s in solvers}) == len(solvers)
+    assert not {s.color for s in solvers} & {s.color for s in starts}  # one legend holds both in Figure 3
+    assert not {s.marker for s in solvers} & {s.marker for s in starts}
     assert styles.start_style("my-plugin") == styles.start_style("my-plugin")  # unregistered: fixed by its name
 
     def colours(df):
