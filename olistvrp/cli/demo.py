@@ -20,6 +20,7 @@ from pathlib import Path
 
 from olistvrp.cli import CommandError, _compat
 from olistvrp.cli.evaluate import parse_budgets, parse_names
+from olistvrp.evaluation import defaults
 
 EXAMPLES = (
     "olistvrp demo",
@@ -47,14 +48,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     _compat.renamed(p, "--dataset-dir", dataset)
     p.add_argument("--results", type=Path, default=None, help="results parquet (default <out>/results.parquet)")
-    p.add_argument("--solvers", type=parse_names, default="all", help="default: every available solver")
-    p.add_argument("--initializers", type=parse_names, default="all", help="default: every available initializer")
+    p.add_argument("--solvers", type=parse_names, default=defaults.SOLVERS, help="default: every available solver")
+    p.add_argument(
+        "--initializers", type=parse_names, default=defaults.INITIALIZERS, help="default: every available initializer"
+    )
     p.add_argument(
         "--budgets", type=parse_budgets, default=(0.1, 0.2, 0.5, 1.0), help="seconds (default 0.1,0.2,0.5,1)"
     )
     n_test = p.add_argument("--n-test", type=int, default=8, help="test instances built and evaluated (default 8)")
     _compat.renamed(p, "--instances", n_test)
-    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument(
+        "--workers", type=int, default=defaults.WORKERS, help=f"worker processes (default {defaults.WORKERS})"
+    )
     p.add_argument("--seed", type=int, default=0, help="build seed (default 0); the grid uses seed 1")
     p.add_argument(
         "--synth-solvers",

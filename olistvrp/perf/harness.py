@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from olistvrp.cli.evaluate import parse_budgets, parse_names
+from olistvrp.evaluation import defaults
 from olistvrp.perf._format import load_average, load_note
 
 TARGETS = {"local": ((48, 3.0), (10, 10.0)), "dask": ((0, 5.0),)}  # (at least this many runs, overhead %)
@@ -23,7 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--initializers", type=parse_names, default=["nn"])
     p.add_argument("--budgets", type=parse_budgets, default=(0.5,))
     p.add_argument("--limit", type=int, default=48, help="instances: solver runs with one solver, start and budget")
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--workers", type=int, default=defaults.WORKERS)
     p.add_argument(
         "--backend",
         choices=("local", "dask"),
