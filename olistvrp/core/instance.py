@@ -38,7 +38,7 @@ def _frozen_array(values: Any, dtype: Any, name: str, ndim: int) -> np.ndarray:
 
 def _as_int_array(values: Any, name: str, ndim: int) -> np.ndarray:
     # Exact integers only: a fraction, NaN, a boolean or a value past QUANTITY_MAX is refused, never cast.
-    return _frozen_array(integers(values, f"Instance.{name}", high=QUANTITY_MAX), np.int64, name, ndim)
+    return _frozen_array(integers(values, f"Instance.{name}", low=0, high=QUANTITY_MAX), np.int64, name, ndim)
 
 
 @dataclass(frozen=True, eq=False)

@@ -122,5 +122,5 @@ def test_absurd_costs_are_refused_not_overflowed():
     instance = random_instance(5, 10, 0)
     cost = instance.cost.copy()
     cost[1, 2] = 2**61
-    with pytest.raises(ValueError, match="2\\*\\*60"):
+    with pytest.raises(ValueError, match=r"2\*\*(40|60)"):  # the instance refuses it (past 2**40) before the solver
         nearest_neighbour(instance.replace(cost=cost))
