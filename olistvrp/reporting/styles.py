@@ -35,7 +35,7 @@ START_COLOURS = (
 START_MARKERS = ("s", "^", "D", "v", "P", "X", "<", ">", "h", "*")
 # Solvers are series only where there are no starts to show (complete pipelines) but share a legend with
 # them: their own colours and markers, none a start's.
-SOLVER_COLOURS = ("#1F3A93", "#018571", "#7B3294", "#A6611A", "#2C7BB6", "#B2182B", "#4D4D4D")
+SOLVER_COLOURS = ("#1F3A93", "#018571", "#7B3294", "#A6611A", "#5A5A5A", "#B2182B", "#2C7BB6")
 SOLVER_MARKERS = ("8", "p", "H", "d", "*", "1", "2")
 LINE_STYLES = ("-", "--", ":", "-.")
 
