@@ -474,6 +474,23 @@ def test_a_write_that_the_disk_refuses_names_the_output(tmp_path, dataset):
     assert not list(out.glob("*.npz")) and not list(out.glob(".*.tmp"))
 
 
+def test_a_full_disk_names_the_output(tmp_path):
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(disk)], capture_output=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"a 64 KiB tmpfs cannot be mounted here (needs root): {mounted.stderr.decode().strip()}")
+    try:
+        write_native(tmp_path / "big", [make_random_instance(60, s) for s in range(20)])  # about 180 KB
+        out = disk / "out"
+        code, err = _cli("export", "--format", "native", "--dataset", str(tmp_path / "big"), "--out", str(out))
+        line = _one_error_line(err, "export")
+        assert code == 2 and f"{out / 'instances-test-n60.npz'}: No space left on device" in line
+        assert not list(out.iterdir())
+    finally:
+        subprocess.run(["umount", str(disk)], check=True)
+
+
 # -- containment ------------------------------------------------------------------------------------------------
 
 
