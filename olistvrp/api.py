@@ -474,19 +474,19 @@ def _refuse_writing_over_an_input(
         )
 
 
-def _init_options(given: Mapping[str, Mapping[str, Any]]) -> tuple[tuple[str, str, str], ...]:
-    """{initializer: {key: value}} as the grid's sorted triples; checkpoint paths made absolute and checked."""
+def _init_options(given: Mapping[str, Mapping[str, Any]]) -> tuple[tuple[str, str, Any], ...]:
+    """{initializer: {key: value}} as the grid's sorted triples, values as typed (booleans, numbers, text);
+    checkpoint paths made absolute and checked."""
     triples = []
     for name, options in given.items():
         for key, value in options.items():
-            value = str(value)
             if key == "checkpoint":
-                path = Path(value).expanduser()
+                path = Path(str(value)).expanduser()
                 if not path.is_file():
                     raise FileNotFoundError(f"{value}: {name} checkpoint not found")
                 value = str(path.resolve())
             triples.append((str(name), str(key), value))
-    return tuple(sorted(triples))
+    return tuple(sorted(triples, key=lambda t: (t[0], t[1])))
 
 
 def _best_known_file(dataset: str, given: PathLike | None, say: Callable[[str], None]) -> Path | None:

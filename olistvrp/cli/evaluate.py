@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
@@ -70,19 +71,36 @@ def parse_tag(text: str) -> tuple[str, object]:
     return key.strip(), parsed
 
 
-def parse_init_option(text: str) -> tuple[str, str, str]:
+def option_value(text: str) -> bool | int | float | str:
+    """An initializer option's value, typed here once (the initializer is handed the typed value): `true` or
+    `false`, an integer, a finite number, or the text itself (a path, a device, a name)."""
+    lowered = text.strip().lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    for cast in (int, float):
+        try:
+            value = cast(text)
+        except ValueError:
+            continue
+        if cast is float and not math.isfinite(value):
+            break  # "inf" and "nan" stay text; the initializer refuses them by name
+        return value
+    return text.strip()
+
+
+def parse_init_option(text: str) -> tuple[str, str, bool | int | float | str]:
     target, sep, value = text.partition("=")
     name, dot, key = target.partition(".")
     if not sep or not dot or not name.strip() or not key.strip():
         raise argparse.ArgumentTypeError(
             f"an initializer option is NAME.KEY=VALUE (e.g. earli.checkpoint=m.pt), got {text!r}"
         )
-    return name.strip(), key.strip(), value.strip()
+    return name.strip(), key.strip(), option_value(value)
 
 
-def init_options(args: argparse.Namespace) -> dict[str, dict[str, str]]:
-    """--init-option values plus --checkpoint, as {initializer: {key: value}}."""
-    options: dict[str, dict[str, str]] = {}
+def init_options(args: argparse.Namespace) -> dict[str, dict[str, object]]:
+    """--init-option values plus --checkpoint, as {initializer: {key: typed value}}."""
+    options: dict[str, dict[str, object]] = {}
     for name, key, value in getattr(args, "init_option", []) or []:
         options.setdefault(name, {})[key] = value
     if getattr(args, "checkpoint", None) is not None:

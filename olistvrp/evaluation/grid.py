@@ -375,10 +375,10 @@ class GridConfig:
     split: str = "test"
     plugins: tuple[str, ...] = ()
     # Keyword options per initializer, e.g. (("earli", "checkpoint", "/abs/model.pt"),), sorted.
-    init_options: tuple[tuple[str, str, str], ...] = ()
+    init_options: tuple[tuple[str, str, Any], ...] = ()  # (initializer, keyword, typed value)
     command: str | None = None  # the command line (or API call) the rows record
 
-    def options_for(self, initializer: str) -> dict[str, str]:
+    def options_for(self, initializer: str) -> dict[str, Any]:
         return {key: value for name, key, value in self.init_options if name == initializer}
 
     def __post_init__(self) -> None:

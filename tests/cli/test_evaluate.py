@@ -99,3 +99,14 @@ def test_the_summary_counts_every_failed_row_not_only_dead_workers():
 
     text = summary(GridReport(rows_written=4, failed_rows=2, failed_jobs=0, wall_s=1.0), Path("r.parquet"))
     assert "failed rows 2" in text and "0 worker failure(s)" in text
+
+
+def test_initializer_options_are_typed_once_at_the_command_line():
+    from olistvrp.cli.evaluate import parse_init_option
+
+    assert parse_init_option("earli.local_search=false") == ("earli", "local_search", False)
+    assert parse_init_option("earli.temperature=0.5") == ("earli", "temperature", 0.5)
+    assert parse_init_option("savings.k=3") == ("savings", "k", 3)
+    assert parse_init_option("earli.device=cuda") == ("earli", "device", "cuda")
+    assert parse_init_option("earli.temperature=inf") == ("earli", "temperature", "inf")  # refused by name later
+    assert parse_init_option("earli.checkpoint=models/m.pt") == ("earli", "checkpoint", "models/m.pt")

@@ -152,25 +152,19 @@ def decoder_for(device: torch.device | str, decoder: str = "auto") -> str:
     return decoder
 
 
-def _flag(name: str, value: bool | str) -> bool:
-    if isinstance(value, bool):
-        return value
-    text = str(value).strip().lower()
-    if text in ("1", "true", "yes", "on"):
-        return True
-    if text in ("0", "false", "no", "off"):
-        return False
-    raise ValueError(f"earli: {name} must be true or false, got {value!r}")
+def _flag(name: str, value: bool) -> bool:
+    # Options arrive typed (the command types --init-option values once, olistvrp/cli/evaluate.py).
+    if not isinstance(value, bool):
+        raise ValueError(f"earli: {name} must be true or false, got {value!r}")
+    return value
 
 
-def _temperature(value: float | str) -> float:
-    try:
-        t = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"earli: temperature must be a number, got {value!r}") from None
-    if not (t > 0 and t < float("inf")):
+def _temperature(value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f"earli: temperature must be a number, got {value!r}")
+    if not (value > 0 and value < float("inf")):
         raise ValueError(f"earli: temperature must be positive and finite, got {value!r}")
-    return t
+    return float(value)
 
 
 def _checkpoint_path(instance: Instance, checkpoint: str | Path | None) -> tuple[Path | None, str, str | None]:
@@ -194,13 +188,13 @@ def earli_initializer(
     time_cap_s: float | None = None,
     checkpoint: str | Path | None = None,
     *,
-    local_search: bool | str | None = None,
+    local_search: bool | None = None,
     device: str | None = None,
-    fleet_aware: bool | str = False,
+    fleet_aware: bool = False,
     start_use: str | None = None,
-    repair: bool | str = True,
+    repair: bool = True,
     decoder: str = "auto",
-    temperature: float | str = TEMPERATURE,
+    temperature: float = TEMPERATURE,
 ) -> InitResult:
     """Registry entry `earli`. `time_cap_s` stops the local search early (the
     solutions not yet polished are kept as decoded; `extra` says how many).
@@ -210,9 +204,9 @@ def earli_initializer(
     `repair` empties decoded solutions that use more routes than the fleet budget into the
     others' spare capacity (`baselines.fleet_repair`, as savings and sweep do) before polishing;
     `extra` keeps the decoded costs and routes and counts the repairs. `decoder`: see
-    `sample_solutions`. `temperature`: of the sampled rows (row 0 is greedy). `local_search`,
-    `fleet_aware`, `repair` may also be given as text ("true"/"false"), and `temperature` as a
-    number in text, as from --init-option."""
+    `sample_solutions`. `temperature`: of the sampled rows (row 0 is greedy). Options are typed
+    values (booleans, a number): `olistvrp evaluate --init-option` types its text once, at the
+    command line; text here is refused, naming the option."""
     check_arguments("earli", n_solutions, time_cap_s)
     if start_use is not None and start_use not in START_PROFILES:
         raise ValueError(f"earli: start_use must be one of {', '.join(START_PROFILES)}, got {start_use!r}")

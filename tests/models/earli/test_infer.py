@@ -111,10 +111,13 @@ def test_fleet_aware_decoding_never_adds_routes_and_is_reported(checkpoint):
     assert sum(aware.meets_fleet) >= sum(plain.meets_fleet)
 
 
-def test_options_given_as_text_are_parsed_and_a_missing_device_is_a_clear_error(checkpoint):
+def test_options_are_typed_values_and_a_missing_device_is_a_clear_error(checkpoint):
     inst = make_random_instance(15, seed=9, capacity=40).replace(fleet=14)
-    res = infer.earli_initializer(inst, 2, seed=0, checkpoint=str(checkpoint), local_search="false", device="cpu")
+    res = infer.earli_initializer(inst, 2, seed=0, checkpoint=str(checkpoint), local_search=False, device="cpu")
     assert "local_search_s" not in res.extra and "local_search" not in res.extra and res.extra["device"] == "cpu"
+    # Text is typed once, at the command line (olistvrp/cli/evaluate.py), never re-parsed here.
+    with pytest.raises(ValueError, match="earli: local_search must be true or false, got 'false'"):
+        infer.earli_initializer(inst, 2, seed=0, checkpoint=checkpoint, local_search="false")
     if not torch.cuda.is_available():
         with pytest.raises(RuntimeError, match="no CUDA device"):
             infer.earli_initializer(inst, 2, seed=0, checkpoint=checkpoint, device="cuda")
@@ -123,13 +126,13 @@ def test_options_given_as_text_are_parsed_and_a_missing_device_is_a_clear_error(
 def test_the_sampling_temperature_is_an_option_recorded_with_the_start(checkpoint):
     inst = make_random_instance(30, seed=5, capacity=40).replace(fleet=29)
     hot = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, local_search=False, temperature=5.0)
-    cold = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, local_search=False, temperature="0.01")
+    cold = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, local_search=False, temperature=0.01)
     assert hot.extra["temperature"] == 5.0 and cold.extra["temperature"] == 0.01
     assert infer.earli_initializer(inst, 2, seed=0, checkpoint=checkpoint).extra["temperature"] == infer.TEMPERATURE
     # Row 0 is greedy either way; near zero the sampled rows collapse onto it, hot ones spread out.
     assert hot.solutions[0] == cold.solutions[0]
     assert len(set(cold.solutions)) < len(set(hot.solutions))
-    for bad in ("warm", 0, -1.0, "inf"):
+    for bad in ("warm", 0, -1.0, float("inf"), "0.5", True):
         with pytest.raises(ValueError, match="temperature must be"):
             infer.earli_initializer(inst, 2, seed=0, checkpoint=checkpoint, temperature=bad)
 
@@ -143,9 +146,7 @@ def test_start_use_fits_the_number_and_polish_to_the_solver(checkpoint):
     best = infer.earli_initializer(inst, 12, seed=0, checkpoint=checkpoint, start_use="best")
     assert best.n_solutions == infer.START_PROFILES["best"].max_solutions == 8 and best.extra["local_search_s"] > 0
     # An explicit local_search wins over the profile; no start use keeps the plain behaviour.
-    forced = infer.earli_initializer(
-        inst, 8, seed=0, checkpoint=checkpoint, start_use="population", local_search="true"
-    )
+    forced = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint, start_use="population", local_search=True)
     assert forced.extra["start_profile"]["polish"] is True and forced.extra["local_search_s"] > 0
     plain = infer.earli_initializer(inst, 8, seed=0, checkpoint=checkpoint)
     assert plain.n_solutions == 8 and plain.extra["start_profile"]["start_use"] is None
