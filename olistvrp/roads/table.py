@@ -79,12 +79,14 @@ class TableClient:
     `output="flatbuffers"` (the default) asks for the Table service's FlatBuffers
     answer: no JSON to print on the server or to parse here, which is most of a
     big table's time. Its values are made exactly what JSON gives: durations
-    and distances are float32 there, rounded back to OSRM's 0.1 steps; a 0
-    off the diagonal may be an unroutable pair (JSON: null), so a block with
-    one is asked again as JSON (counted in `json_fallbacks`); snap distances
-    come from a JSON request with the same coordinates and one destination
-    (OSRM snaps every coordinate of a request the same way whatever the
-    sources and destinations).
+    and distances are float32 there, rounded back to OSRM's 0.1 steps (a block
+    with values float32 cannot hold exactly is asked again as JSON:
+    `json_fallbacks`); a 0 s, 0 m pair off the diagonal may be an unroutable
+    one (JSON: null), so JSON is asked for those rows and columns only
+    (`null_checks`); snap distances come from a JSON request with the same
+    coordinates and one destination. Both JSON requests send the block's own
+    coordinates: OSRM snaps every coordinate of a request the same way,
+    whatever the sources and destinations.
     """
 
     def __init__(
@@ -104,7 +106,8 @@ class TableClient:
         self.backoff_s = backoff_s
         self.profile = profile
         self.output = output
-        self.json_fallbacks = 0
+        self.json_fallbacks = 0  # blocks asked again as JSON (values float32 cannot hold)
+        self.null_checks = 0  # blocks with a 0 that may be null, checked with a small JSON request
         self.session = requests.Session()
 
     def copy(self) -> TableClient:
@@ -211,22 +214,42 @@ class TableClient:
     def _table_flatbuffers(
         self, path: str, params: dict[str, str], k: int, m: int, same: bool, n_coords: int
     ) -> Block | None:
-        """The block from the FlatBuffers answer, or None where JSON must say it (a 0 that may be null)."""
+        """The block from the FlatBuffers answer, or None where JSON must say it (values float32 cannot hold)."""
         answer = self._get_flatbuffers(path, {**params, "skip_waypoints": "true"})
         if answer.durations.shape != (k, m):
             raise OsrmRequestError(f"{self.url} answered a {answer.durations.shape} table for {k} x {m} points")
+        big = max(float(np.abs(answer.durations).max(initial=0)), float(np.abs(answer.distances).max(initial=0)))
+        if big * 10 >= _FB_EXACT:
+            return None
+        durations, distances = _tenths(answer.durations), _tenths(answer.distances)
+        # FlatBuffers sends 0 for "no route": off the diagonal, a 0 s, 0 m pair may be either. JSON says
+        # which, asked with the same coordinates (so the same snapping) for just those rows and columns.
         zero = (answer.durations == 0) & (answer.distances == 0)
         if same:
             np.fill_diagonal(zero, False)
-        big = max(float(np.abs(answer.durations).max(initial=0)), float(np.abs(answer.distances).max(initial=0)))
-        if zero.any() or big * 10 >= _FB_EXACT:
-            return None
-        # The snaps, from JSON: every coordinate as a source, one destination (a (k + l) x 1 table).
+        if zero.any():
+            rows = np.flatnonzero(zero.any(axis=1))
+            cols = np.flatnonzero(zero.any(axis=0))
+            self.null_checks += 1
+            check = self._get(
+                path,
+                {
+                    **params,
+                    "sources": ";".join(map(str, rows)),
+                    "destinations": ";".join(map(str, cols if same else cols + k)),
+                },
+            )
+            null = np.isnan(np.array(check["durations"], dtype=np.float64)).reshape(len(rows), len(cols))
+            sub = np.ix_(rows, cols)
+            unroutable = zero[sub] & null
+            durations[sub] = np.where(unroutable, np.nan, durations[sub])
+            distances[sub] = np.where(unroutable, np.nan, distances[sub])
+        # The snaps, from JSON: every coordinate as a source, one destination (a (k + m) x 1 table).
         payload = self._get(path, {**params, "sources": ";".join(map(str, range(n_coords))), "destinations": "0"})
         snaps = np.array([w["distance"] for w in payload["sources"]], dtype=np.float64)
         return Block(
-            durations=_tenths(answer.durations),
-            distances=_tenths(answer.distances),
+            durations=durations,
+            distances=distances,
             source_snap_m=snaps[:k],
             destination_snap_m=snaps[:k] if same else snaps[k:],
         )

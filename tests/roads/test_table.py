@@ -144,27 +144,27 @@ def _same_blocks(a, b) -> None:
 
 def test_flatbuffers_blocks_are_the_json_blocks_bit_for_bit(client, json_client, geo_points) -> None:
     # Inside points and far ones (snapped kilometres away), square and rectangular blocks. A block
-    # is asked again as JSON exactly when JSON has a 0 s, 0 m pair off the diagonal or a null.
+    # is checked with JSON exactly when JSON has a 0 s, 0 m pair off the diagonal or a null.
     pts = np.concatenate([geo_points["inside"][:40], geo_points["outside"][:15]])
     blocks = ((pts, None), (pts[:20], pts[20:]), (pts[30:], pts[:7]), (pts[:1], None), (pts[:40], None))
     for sources, destinations in blocks:
-        before = client.json_fallbacks
+        before = client.null_checks
         fb = client.table(sources, destinations)
         js = json_client.table(sources, destinations)
         _same_blocks(fb, js)
         unsure = np.isnan(js.durations) | ((js.durations == 0) & (js.distances == 0))
         if destinations is None and len(sources) > 1:
             np.fill_diagonal(unsure, False)
-        assert client.json_fallbacks - before == int(unsure.any())
-    assert client.output == "flatbuffers" and json_client.json_fallbacks == 0
+        assert client.null_checks - before == int(unsure.any())
+    assert client.output == "flatbuffers" and client.json_fallbacks == 0 and json_client.null_checks == 0
 
 
-def test_a_zero_that_may_be_unroutable_is_asked_again_as_json(client, json_client, geo_points) -> None:
+def test_a_zero_that_may_be_unroutable_is_checked_with_json(client, json_client, geo_points) -> None:
     # The same point twice: 0 s and 0 m between them, which FlatBuffers also sends for "no route".
     pts = np.concatenate([geo_points["inside"][:5], geo_points["inside"][:1]])
-    before = client.json_fallbacks
+    before = client.null_checks, client.json_fallbacks
     fb = client.table(pts)
-    assert client.json_fallbacks == before + 1
+    assert (client.null_checks, client.json_fallbacks) == (before[0] + 1, before[1])
     _same_blocks(fb, json_client.table(pts))
     assert fb.durations[0, 5] == 0 and not np.isnan(fb.durations).any()
 
