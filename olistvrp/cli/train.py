@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import fields
 from pathlib import Path
 
 from olistvrp.cli import _compat, _values
 from olistvrp.cli._lists import comma_list
-from olistvrp.models.deepaco.options import LOCAL_SEARCH, DeepACOConfig
+from olistvrp.models.deepaco.options import LOCAL_SEARCH, OPTION, DeepACOConfig
 from olistvrp.models.training import MODELS, TRAINERS, EarliOptions
 
 _ints = comma_list(int, "integers")
@@ -154,64 +155,31 @@ def _earli_arguments(p: argparse.ArgumentParser) -> None:
 def _deepaco_arguments(p: argparse.ArgumentParser) -> None:
     d = DeepACOConfig()
     g = p.add_argument_group("deepaco (with --model deepaco)")
-    g.add_argument("--aco-ants", type=int, default=d.n_ants, help="ants per instance")
-    g.add_argument("--aco-batch", type=int, default=d.batch, help="instances per step")
-    g.add_argument("--aco-steps-per-epoch", type=int, default=d.steps_per_epoch, help="steps between validations")
-    g.add_argument("--aco-epochs", type=int, default=d.epochs, help="epochs (--epochs replaces it)")
-    g.add_argument("--aco-lr", type=float, default=d.lr, help="AdamW learning rate")
-    g.add_argument("--aco-depth", type=int, default=d.depth, help="GNN layers")
-    g.add_argument("--aco-width", type=int, default=d.width, help="GNN width")
-    g.add_argument("--aco-k", type=int, default=None, help="neighbours per node in training (default n // 10)")
+    g.add_argument(OPTION["n_ants"], type=int, default=d.n_ants, help="ants per instance")
+    g.add_argument(OPTION["batch"], type=int, default=d.batch, help="instances per step")
+    g.add_argument(OPTION["steps_per_epoch"], type=int, default=d.steps_per_epoch, help="steps between validations")
+    g.add_argument(OPTION["epochs"], type=int, default=d.epochs, help="epochs (--epochs replaces it)")
+    g.add_argument(OPTION["lr"], type=float, default=d.lr, help="AdamW learning rate")
+    g.add_argument(OPTION["depth"], type=int, default=d.depth, help="GNN layers")
+    g.add_argument(OPTION["width"], type=int, default=d.width, help="GNN width")
+    g.add_argument(OPTION["k"], type=int, default=None, help="neighbours per node in training (default n // 10)")
     g.add_argument(
-        "--aco-ls",
+        OPTION["ls"],
         choices=LOCAL_SEARCH,
         default=d.ls,
         help="REINFORCE on costs after local search (as the reference) or before",
     )
-    g.add_argument("--aco-threads", type=int, default=d.threads, help="torch threads")
+    g.add_argument(OPTION["threads"], type=int, default=d.threads, help="torch threads")
 
 
 def earli_options(args: argparse.Namespace) -> EarliOptions:
-    return EarliOptions(
-        trainer=args.trainer,
-        reg=args.reg,
-        lam=args.lam,
-        lr=args.lr,
-        batch=args.batch,
-        iters_per_epoch=args.iters_per_epoch,
-        ppo_epochs=args.ppo_epochs,
-        minibatches=args.minibatches,
-        entropy=args.entropy,
-        pomo_k=args.pomo_k,
-        train_instances=args.train_instances,
-        expert=args.expert,
-        expert_seconds=args.expert_seconds,
-        expert_workers=args.expert_workers,
-        width=args.width,
-        heads=args.heads,
-        layers=args.layers,
-        ff=args.ff,
-        val_n=args.val_n,
-        val_seconds=args.val_seconds,
-        threads=args.threads,
-        device=args.device,
-        init=args.init,
-    )
+    """The earli group's options: each option's destination is the field's name."""
+    return EarliOptions(**{f.name: getattr(args, f.name) for f in fields(EarliOptions)})
 
 
 def deepaco_config(args: argparse.Namespace) -> DeepACOConfig:
-    return DeepACOConfig(
-        n_ants=args.aco_ants,
-        batch=args.aco_batch,
-        steps_per_epoch=args.aco_steps_per_epoch,
-        epochs=args.aco_epochs,
-        lr=args.aco_lr,
-        depth=args.aco_depth,
-        width=args.aco_width,
-        k=args.aco_k,
-        ls=args.aco_ls,
-        threads=args.aco_threads,
-    )
+    """The deepaco group's options, named by `OPTION` (field -> --aco-* option)."""
+    return DeepACOConfig(**{name: getattr(args, option[2:].replace("-", "_")) for name, option in OPTION.items()})
 
 
 def run(args: argparse.Namespace) -> int:
