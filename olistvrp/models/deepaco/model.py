@@ -107,6 +107,6 @@ def nearest_checkpoint(size: int, folder: Path = CHECKPOINT_DIR) -> Path:
     found = shipped_checkpoints(folder)
     if not found:
         raise FileNotFoundError(
-            f"{folder}: no DeepACO checkpoint shipped (train one with `olistvrp train --method deepaco`)"
+            f"{folder}: no DeepACO checkpoint shipped (train one with `olistvrp train --model deepaco`)"
         )
     return found[min(found, key=lambda s: (abs(s - size), s))]

@@ -1,4 +1,4 @@
-"""Imitation of a solver's solutions, an alternative to PPO (`--algo imitation`).
+"""Imitation of a solver's solutions, an alternative to PPO (`olistvrp train --trainer imitation`).
 
 PPO learns from one scalar per rollout; here every decoding step has a target.
 A finite training set (`finite_set`) is solved once by a short run of a

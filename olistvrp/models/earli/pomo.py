@@ -1,4 +1,4 @@
-"""POMO-style REINFORCE with a shared baseline, the alternative to PPO (`--algo pomo`).
+"""POMO-style REINFORCE with a shared baseline, the alternative to PPO (`olistvrp train --trainer pomo`).
 
 Per iteration, each of the B instances of the batch is decoded K times
 (sampled, temperature 1, one encoder pass per instance); each row's return is
