@@ -35,7 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         + ", ".join(DATASETS)
         + "); its extract is looked up by name in $OLISTVRP_DATA/osm",
     )
-    parser.add_argument("--algorithms", default=",".join(ALGORITHMS), help="OSRM algorithms to compare")
+    parser.add_argument("--osrm-algorithms", default=",".join(ALGORITHMS), help="OSRM algorithms to compare")
     parser.add_argument("--big", type=int, default=2000, help="points of the big table (0: skip it)")
     parser.add_argument("--tile", type=int, default=1000, help="tile size of the big table")
     parser.add_argument("--workers", type=int, default=2, help="Table requests at once for the big table")
@@ -134,9 +134,9 @@ def measure(work: Workload, algorithm: str, args: argparse.Namespace) -> Measure
 def run(args: argparse.Namespace) -> int:
     from olistvrp.roads import osrm
 
-    algorithms = [a.strip() for a in args.algorithms.split(",") if a.strip()]
+    algorithms = [a.strip() for a in args.osrm_algorithms.split(",") if a.strip()]
     if not algorithms or any(a not in ALGORITHMS for a in algorithms):
-        raise ValueError(f"--algorithms: a comma list of {ALGORITHMS}, got {args.algorithms!r}")
+        raise ValueError(f"--osrm-algorithms: a comma list of {ALGORITHMS}, got {args.osrm_algorithms!r}")
     if args.big < 0 or args.tile < 1 or args.workers < 1 or args.repeat < 1:
         raise ValueError("--big must be >= 0, --tile, --workers and --repeat >= 1")
     works = [workload(m) for m in (args.manifest or [Path(p) for p in DATASETS])]

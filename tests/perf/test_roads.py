@@ -23,7 +23,7 @@ def test_bench_replays_the_build_requests_with_the_load_and_ratios(data_root, tm
     manifest.write_text(json.dumps({"matrices": section}))
     parser = argparse.ArgumentParser()
     bench_roads.add_arguments(parser)
-    args = parser.parse_args(["--manifest", str(manifest), "--algorithms", "mld", "--big", "40", "--tile", "20"])
+    args = parser.parse_args(["--manifest", str(manifest), "--osrm-algorithms", "mld", "--big", "40", "--tile", "20"])
     assert bench_roads.run(args) == 0
     out = capsys.readouterr().out
     assert "load average" in out and "train: 35 snapped, 12 nodes" in out
