@@ -92,15 +92,19 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:  # what static checkers and IDEs see
     from olistvrp.api import (
         BuildResult,
+        DeepACOConfig,
+        EarliOptions,
         InstanceOptions,
         MatrixOptions,
         PoolOptions,
         ReportResult,
+        TrainResult,
         build,
         evaluate,
         load,
         report,
         solve,
+        train,
     )
     from olistvrp.core.instance import Instance, Solution, check_solution, solution_cost
     from olistvrp.core.registry import RegistryError, Unavailable, UnknownName

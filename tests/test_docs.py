@@ -3,6 +3,7 @@ no paths a user does not have. (`make docs`, run by `make test`, builds the site
 
 from __future__ import annotations
 
+import ast
 import re
 import tomllib
 from pathlib import Path
@@ -33,6 +34,17 @@ def test_every_public_name_has_an_api_page_in_the_nav(name):
     assert page.read_text(encoding="utf-8") == expected, f"{page.relative_to(ROOT)} should hold {expected!r}"
     assert f"api/{_page(name)}.md" in (ROOT / "mkdocs.yml").read_text(encoding="utf-8"), "add it to the nav"
     assert f"({_page(name)}.md)" in (DOCS / "api" / "index.md").read_text(encoding="utf-8"), "list it in the index"
+
+
+def test_static_readers_see_every_public_name():
+    """IDEs, type checkers and the docs generator read the package root without running it: its
+    TYPE_CHECKING imports (and the version import) must name every entry of __all__."""
+    tree = ast.parse((ROOT / "olistvrp" / "__init__.py").read_text(encoding="utf-8"))
+    seen = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            seen.update(alias.asname or alias.name for alias in node.names)
+    assert sorted(set(olistvrp.__all__) - seen) == []
 
 
 def test_no_api_page_for_a_name_that_is_not_public():
