@@ -245,8 +245,15 @@ def test_best_known_sol_is_checked_against_its_instance(tmp_path):
 
 
 def test_best_known_costs_come_only_from_verified_rows():
-    df = pd.DataFrame({"dataset": ["d"] * 3, "instance": ["a"] * 3, "feasible": [True, True, True],
-                       "cost": [100, 1, 90], "verified": [True, False, True]})
+    df = pd.DataFrame(
+        {
+            "dataset": ["d"] * 3,
+            "instance": ["a"] * 3,
+            "feasible": [True, True, True],
+            "cost": [100, 1, 90],
+            "verified": [True, False, True],
+        }
+    )
     assert stats.best_known(df).tolist() == [90.0]  # the unverified claim of cost 1 is not a best-known cost
 
 
