@@ -22,7 +22,7 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[2]
 ARGS = [
     "train",
-    "--method",
+    "--model",
     "earli",
     "--sizes",
     "8,10",
