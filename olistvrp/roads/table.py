@@ -298,15 +298,19 @@ def _stored_tile(
         if block.shape != (2, *shape) or snaps.shape != (shape[0],):
             raise ValueError(f"shapes {block.shape} and {snaps.shape}, expected {(2, *shape)} and {(shape[0],)}")
     except Exception as error:  # truncated or overwritten files: ValueError, EOFError, OSError
-        print(
-            f"matrices: {tile_path} or {snap_path.name} is damaged ({type(error).__name__}: {error}); "
-            "recomputing that tile",
-            file=sys.stderr,
-        )
+        _say_damaged(tile_path, snap_path, error)
         tile_path.unlink(missing_ok=True)
         snap_path.unlink(missing_ok=True)
         return None
     return block, snaps
+
+
+def _say_damaged(tile_path: Path, snap_path: Path, error: Exception) -> None:
+    print(
+        f"matrices: {tile_path} or {snap_path.name} is damaged ({type(error).__name__}: {error}); "
+        "recomputing that tile",
+        file=sys.stderr,
+    )
 
 
 def _looks_stored(tile_path: Path | None, snap_path: Path | None, shape: tuple[int, int]) -> bool:
@@ -320,11 +324,7 @@ def _looks_stored(tile_path: Path | None, snap_path: Path | None, shape: tuple[i
         if found != (2, *shape):
             raise ValueError(f"shape {found}, expected {(2, *shape)}")
     except Exception as error:  # truncated or overwritten files: ValueError, EOFError, OSError
-        print(
-            f"matrices: {tile_path} or {snap_path.name} is damaged ({type(error).__name__}: {error}); "
-            "recomputing that tile",
-            file=sys.stderr,
-        )
+        _say_damaged(tile_path, snap_path, error)
         tile_path.unlink(missing_ok=True)
         return False
     return True
