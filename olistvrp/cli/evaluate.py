@@ -176,11 +176,14 @@ def add_grid_arguments(p: argparse.ArgumentParser) -> None:
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("evaluate", help="run solvers x initializers x budgets x seeds on a dataset, appending results")
-    p.add_argument(
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument(
         "--dataset",
-        required=True,
         type=Path,
-        help="native dataset file/folder, folder of .vrp files, or a published pickle",
+        help="native dataset file/folder, folder of .vrp files, a published pickle, or a released suite's name",
+    )
+    where.add_argument(
+        "--suite", default=None, help="a released benchmark suite by name, e.g. sp-roads-200 (`olistvrp suites`)"
     )
     add_grid_arguments(p)
     results = p.add_argument(
@@ -253,6 +256,10 @@ def summary(report, out: Path) -> str:
 def run(args: argparse.Namespace) -> int:
     from olistvrp.api import evaluate
 
+    if args.suite is not None:
+        from olistvrp.instances.suites import find_suite
+
+        args.dataset = find_suite(args.suite).folder  # a name (or name@version) of a known suite
     report = evaluate(
         args.dataset,
         args.results,
