@@ -94,7 +94,15 @@ def reading(path: str | os.PathLike | None, what: str | None = None) -> Iterator
 
     A missing file stays a FileNotFoundError and other operating-system errors stay OSErrors (with the
     path when they had none), so that the command line says "not found" or "permission denied" as it
-    always has; a gzip stream that is not one is damage, an InputError."""
+    always has; a gzip stream that is not one is damage, an InputError.
+
+    Parameters
+    ----------
+    path
+        The file being read; messages that do not name it already are prefixed with it.
+    what
+        What the file is read as, for the message ("not a readable <what>: ...").
+    """
     try:
         yield
     except InputError:
@@ -116,7 +124,22 @@ def read_csv_rows(
 
     Every row has exactly the header's fields (a row with more or fewer is refused, naming its line, where
     pandas would shift the columns or pad them); blank lines are skipped and counted; an empty file, a
-    missing `required` column or undecodable bytes are refused in one line naming the file."""
+    missing `required` column or undecodable bytes are refused in one line naming the file.
+
+    Parameters
+    ----------
+    path
+        The CSV file.
+    what
+        What it is, for the messages ("best-known CSV").
+    required
+        Columns the header must have.
+
+    Returns
+    -------
+    header, rows
+        The column names, and (line, {column: text}) per data row.
+    """
     path = Path(path)
     with reading(path, what):
         text = path.read_text(encoding="utf-8")

@@ -87,7 +87,23 @@ def _finite(value: Any) -> float | None:
 
 
 def integer(value: Any, where: str, *, low: int | None = None, high: int | None = None) -> int:
-    """`value` as an exact int in [low, high] (and within int64), else an InputError naming `where`."""
+    """`value` as an exact int in [low, high] (and within int64), else an InputError naming `where`.
+
+    Parameters
+    ----------
+    value
+        An int, a numpy integer, an integral finite float, or text of one in ASCII digits ("12", "1e3").
+        Booleans, fractions, NaN, infinities and other types are refused.
+    where
+        Where the value came from, for the message: "file.vrp: CAPACITY", "--days", ...
+    low, high
+        The inclusive range (None: int64's own bound).
+
+    Returns
+    -------
+    int
+        The value, exactly.
+    """
     low = INT64_MIN if low is None else max(int(low), INT64_MIN)
     high = INT64_MAX if high is None else min(int(high), INT64_MAX)
     exact = _exact(value)
@@ -99,7 +115,21 @@ def integer(value: Any, where: str, *, low: int | None = None, high: int | None 
 def number(
     value: Any, where: str, *, low: float | None = None, high: float | None = None, above: float | None = None
 ) -> float:
-    """`value` as a finite float in [low, high] (or above `above`), else an InputError naming `where`."""
+    """`value` as a finite float in [low, high] (or above `above`), else an InputError naming `where`.
+
+    Parameters
+    ----------
+    value
+        A number or its text; booleans, NaN, infinities and other types are refused.
+    where
+        Where the value came from, for the message.
+    low, high, above
+        Inclusive bounds, and an exclusive lower one (None: no bound).
+
+    Returns
+    -------
+    float
+    """
     found = _finite(value)
     ok = (
         found is not None
@@ -180,7 +210,25 @@ def _refuse(array: np.ndarray, bad: np.ndarray, where: str, label: Label, what: 
 def integers(
     values: Any, where: str, *, low: int | None = None, high: int | None = None, label: Label = _entry
 ) -> np.ndarray:
-    """`values` as an int64 array of exact integers in [low, high]; the first bad entry named by `label`."""
+    """`values` as an int64 array of exact integers in [low, high]; the first bad entry named by `label`.
+
+    Parameters
+    ----------
+    values
+        An array or (nested) list. Booleans anywhere in it, text, ragged nesting, fractions, NaN,
+        infinities and values outside the range are refused.
+    where
+        The file and section or entry, for the message: "x.vrp: DEMAND_SECTION".
+    low, high
+        The inclusive range (None: int64's own bound).
+    label
+        Names an entry from its index, e.g. ``lambda i: f"node {i[0] + 1}"`` (default "entry i").
+
+    Returns
+    -------
+    numpy.ndarray
+        int64, of the input's shape.
+    """
     array = _array(values, where)
     if array.dtype.kind == "O":
         return _each(array, where, label, lambda v, w: integer(v, w, low=low, high=high), np.int64)
@@ -202,7 +250,20 @@ def numbers(
     above: float | None = None,
     label: Label = _entry,
 ) -> np.ndarray:
-    """`values` as a float64 array of finite numbers in range; the first bad entry named by `label`."""
+    """`values` as a float64 array of finite numbers in range; the first bad entry named by `label`.
+
+    Parameters
+    ----------
+    values, where, label
+        As for `integers`.
+    low, high, above
+        Inclusive bounds, and an exclusive lower one (None: no bound).
+
+    Returns
+    -------
+    numpy.ndarray
+        float64, of the input's shape.
+    """
     array = _array(values, where)
     if array.dtype.kind == "O":
         return _each(array, where, label, lambda v, w: number(v, w, low=low, high=high, above=above), np.float64)
