@@ -188,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
     _grid(args, results, dataset, args.solvers, args.budgets, bool(args.synthetic))
     print(f"  done in {time.perf_counter() - t:.1f} s")
 
-    if args.synth_solvers == ["none"]:
+    if args.synth_solvers != "all" and list(args.synth_solvers) == ["none"]:
         _step(3, "synthetic N=100 grid skipped (--synth-solvers none)")
     else:
         folder = args.dataset.with_name(f"demo-synthetic-n{SYNTH_SIZE}")
