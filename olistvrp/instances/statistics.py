@@ -16,7 +16,20 @@ from olistvrp.core.plotting import save_figure
 
 
 def group_stats(instances: Sequence[Instance]) -> dict[str, Any]:
-    """Statistics of one (split, size) group (pure; no I/O)."""
+    """Statistics of one (split, size) group (pure; no I/O).
+
+    Parameters
+    ----------
+    instances
+        Instances of one split and size.
+
+    Returns
+    -------
+    dict
+        instances, size, city, cost_unit, capacity, demand, fleet (bound tightness, fill, methods), cost
+        (exact mean and max; the median of a strided sample above ~1e6 entries, said in `median_exact`) and
+        asymmetry.
+    """
     caps = np.array([i.capacity for i in instances])
     demands = np.concatenate([i.demand[1:] for i in instances])
     fill = np.array([i.demand.sum() / (i.capacity * i.fleet) for i in instances])
@@ -74,7 +87,18 @@ def group_stats(instances: Sequence[Instance]) -> dict[str, Any]:
 
 
 def dataset_stats(instances: Sequence[Instance]) -> dict[str, dict[str, Any]]:
-    """`group_stats` of each (split, size) group, keyed `split/n<size>`, in sorted order."""
+    """`group_stats` of each (split, size) group.
+
+    Parameters
+    ----------
+    instances
+        Any loaded dataset.
+
+    Returns
+    -------
+    dict
+        `split/n<size>` -> that group's statistics, in sorted order.
+    """
     from olistvrp.formats.native import group_by_split_size
 
     groups = group_by_split_size(instances)
@@ -82,7 +106,20 @@ def dataset_stats(instances: Sequence[Instance]) -> dict[str, dict[str, Any]]:
 
 
 def plot_dataset(instances: Sequence[Instance], path: Path) -> Path:
-    """A figure per (split, size) group: the demand histogram and the first instance's customers and depot."""
+    """A figure per (split, size) group: the demand histogram and the first instance's customers and depot.
+
+    Parameters
+    ----------
+    instances
+        Any loaded dataset.
+    path
+        The image file written (atomically; PNG, or the format its suffix names).
+
+    Returns
+    -------
+    Path
+        `path`.
+    """
     from olistvrp.core.plotting import pyplot
 
     plt = pyplot()

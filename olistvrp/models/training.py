@@ -90,7 +90,22 @@ class TrainResult:
 
 
 def per_stage(values: Sequence, n: int, name: str) -> list:
-    """`values` for `n` stages: one value repeated, or exactly one per stage."""
+    """`values` for `n` stages: one value repeated, or exactly one per stage.
+
+    Parameters
+    ----------
+    values
+        One value, or one per stage.
+    n
+        The number of stages.
+    name
+        The option's name, for the refusal.
+
+    Returns
+    -------
+    list
+        `n` values.
+    """
     values = list(values)
     if len(values) == 1:
         return values * n
