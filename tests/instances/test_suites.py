@@ -38,7 +38,7 @@ def test_pack_refuses_instances_not_cut_from_the_pool():
 
 
 def test_suite_by_name_names_results_by_version(suite_root):
-    (suite,) = S.list_suites()
+    suite = next(s for s in S.list_suites() if s.name == "test-roads-8")
     assert suite.key == "test-roads-8@1.0"
     instances = olistvrp.load("test-roads-8")
     assert len(instances) == N_INSTANCES and instances[0].size == SIZE
