@@ -27,6 +27,7 @@ import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
+from numbers import Integral
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -388,7 +389,7 @@ class GridConfig:
             budget.seconds(b, "a budget", positive=True)
         if (
             isinstance(self.n_init_solutions, bool)
-            or not isinstance(self.n_init_solutions, int)
+            or not isinstance(self.n_init_solutions, Integral)
             or (self.n_init_solutions < 0)
         ):
             raise ValueError(f"--n-init must be a non-negative integer, got {self.n_init_solutions!r}")
