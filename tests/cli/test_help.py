@@ -101,3 +101,26 @@ def test_the_old_command_name_still_runs_with_a_warning(capsys):
     assert "usage: olistvrp perf" in captured.out and "sampling_speed" in captured.out
     assert main(["bench", "sampling_speed", "--pool", "50", "--depots", "10", "--size", "45"]) == 2
     assert "`olistvrp bench` is deprecated" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv, dest, value, old",
+    [
+        (["report", "r.parquet"], "results", "r.parquet", "the positional RESULTS"),
+        (["report", "--results", "r.parquet", "--instances", "d"], "dataset", ["d"], "--instances"),
+        (["evaluate", "--dataset", "d", "--out", "r.parquet"], "results", "r.parquet", "--out"),
+        (["osrm", "prepare", "--pbf", "x.osm.pbf", "--algorithm", "ch"], "osm", "x.osm.pbf", "--pbf"),
+        (["osrm", "prepare", "--osm", "x.osm.pbf", "--algorithm", "ch"], "osrm_algorithm", "ch", "--algorithm"),
+        (["demo", "--instances", "3"], "n_test", 3, "--instances"),
+        (["verify", "d"], "dataset", "d", "the positional DATASET"),
+    ],
+)
+def test_every_old_spelling_lands_on_its_new_name(argv, dest, value, old, capsys):
+    parser = build_parser(only=argv[0])
+    args = parser.parse_args(argv)
+    _compat.finish(parser, args)
+    got = getattr(args, dest)
+    assert ([str(v) for v in got] if isinstance(got, list) else str(got)) == (
+        value if isinstance(value, list) else str(value)
+    )
+    assert f"{old} is deprecated" in capsys.readouterr().err
