@@ -442,3 +442,6 @@ def test_grid_budgets_and_n_init_are_refused_when_not_finite_or_negative():
             grid.GridConfig(dataset="d", budgets=budgets, seeds=(1,))
     with pytest.raises(ValueError, match="--n-init"):
         grid.GridConfig(dataset="d", budgets=(1.0,), seeds=(1,), n_init_solutions=-5)
+    import numpy as np
+
+    assert grid.GridConfig(dataset="d", budgets=(1.0,), seeds=(1,), n_init_solutions=np.int64(3)).n_init_solutions == 3
