@@ -368,7 +368,7 @@ def build(
 
 def evaluate(
     dataset: PathLike,
-    out: PathLike = "results.parquet",
+    results: PathLike = "results.parquet",
     *,
     solvers: Sequence[str] | str = grid_defaults.SOLVERS,
     initializers: Sequence[str] | str = grid_defaults.INITIALIZERS,
@@ -390,10 +390,11 @@ def evaluate(
     command: str | None = None,
     say: Callable[[str], None] = _say,
 ) -> GridReport:
-    """Run solvers x initializers x budgets x seeds on `dataset`, appending rows to `out`, as `olistvrp evaluate` does.
+    """Run solvers x initializers x budgets x seeds on `dataset`, appending rows to the file `results`, as
+    `olistvrp evaluate` does.
 
     Names are registry names, "all", or one comma-separated string. Rows
-    already stored in `out` are skipped, so a rerun resumes. `plugins`
+    already stored in `results` are skipped, so a rerun resumes. `plugins`
     (module names or .py files) are imported first, here and in every
     worker, so the initializers and solvers they register can be named.
     `init_options` are keyword options per initializer, e.g.
@@ -412,9 +413,11 @@ def evaluate(
 
     if workers < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
-    if Path(out).is_dir():
-        raise ValueError(f"--out {out}: is a folder; give the results file, e.g. {Path(out) / 'results.parquet'}")
-    _refuse_writing_over_an_input(out, dataset, best_known, plugins, init_options)
+    if Path(results).is_dir():
+        raise ValueError(
+            f"--results {results}: is a folder; give the results file, e.g. {Path(results) / 'results.parquet'}"
+        )
+    _refuse_writing_over_an_input(results, dataset, best_known, plugins, init_options)
     if backend == "local" and workers > usable_cores():
         say(
             f"warning: --workers {workers} exceeds the {usable_cores()} usable cores; solver timings will be "
@@ -455,7 +458,7 @@ def evaluate(
             command=command_line() if command is None else str(command),
         )
         warm.warm_up(runner, config, instances)
-        return run_grid(config, Path(out), runner, instances=instances, progress=progress, say=say, extra_meta=meta)
+        return run_grid(config, Path(results), runner, instances=instances, progress=progress, say=say, extra_meta=meta)
 
 
 def _refuse_writing_over_an_input(
