@@ -569,7 +569,7 @@ class SynthSet:
 def synth(
     out: PathLike,
     sizes: Sequence[int],
-    n: int,
+    count: int,
     seed: int,
     *,
     split: str = "test",
@@ -579,7 +579,7 @@ def synth(
 ) -> tuple[SynthSet, ...]:
     """The paper's synthetic set (optionally distorted) as native files in `out`, as `olistvrp synth` does.
 
-    Same seed, same bytes. `distortion` (barrel or pincushion) and `alpha` go
+    `count` instances per size. Same seed, same bytes. `distortion` (barrel or pincushion) and `alpha` go
     together; `capacity` replaces the paper's rule (50 up to 150 nodes, else
     uniform 40..80)."""
     from olistvrp.core.io import sha256_file
@@ -587,8 +587,8 @@ def synth(
     from olistvrp.instances import synthetic
     from olistvrp.instances.manifest import read_manifest, update_manifest
 
-    if n < 1:
-        raise ValueError(f"--n must be at least 1, got {n}")
+    if count < 1:
+        raise ValueError(f"--count must be at least 1, got {count}")
     if (alpha is None) != (distortion is None):
         raise ValueError("--distortion and --alpha go together")
     alpha = float(alpha or 0.0)
@@ -599,7 +599,7 @@ def synth(
         params = {
             "generator": "olistvrp.instances.synthetic",
             "size": size,
-            "n": n,
+            "n": count,
             "seed": seed,
             "split": split,
             "distortion": distortion,
@@ -609,7 +609,9 @@ def synth(
             "cost_scale": synthetic.COST_SCALE,
             "cost_unit": synthetic.COST_UNIT,
         }
-        insts = synthetic.generate(size, n, seed, split=split, distortion=distortion, alpha=alpha, capacity=capacity)
+        insts = synthetic.generate(
+            size, count, seed, split=split, distortion=distortion, alpha=alpha, capacity=capacity
+        )
         path = write_native(out, insts, meta={"stage": "synth", "parameters": params})
         tight = sum(i.fleet == i.fleet_lower_bound for i in insts)
         files[path.name] = {
