@@ -119,7 +119,26 @@ def start(
     a backend without `prepare` is left as it is."""
     begin = getattr(backend, "prepare", None)
     if begin is not None:
-        begin(jobs=max_jobs(solvers, initializers, n_instances, n_seeds))
+        # The named entries' modules can be imported at once (the registry knows them without importing);
+        # `warm_up` adds the warm-up hooks once the grid is known.
+        begin(_imports(solvers, initializers), jobs=max_jobs(solvers, initializers, n_instances, n_seeds))
+
+
+def _imports(solvers: Sequence[str] | str, initializers: Sequence[str] | str) -> tuple[tuple[str, dict], ...]:
+    from olistvrp.core.registry import RegistryError
+    from olistvrp.initializers import REGISTRY
+    from olistvrp.solvers import SOLVERS
+
+    modules: dict[str, None] = {}
+    for registry, names in ((SOLVERS, solvers), (REGISTRY, initializers)):
+        for name in () if names == "all" else names:
+            try:
+                module = _module_of(registry.entry(name).target)
+            except RegistryError:
+                continue  # a plugin's name, or unknown: the grid says which
+            if module is not None:
+                modules[module] = None
+    return tuple(("importlib:import_module", {"name": module}) for module in modules)
 
 
 def warm_up(backend: Any, config: Any, instances: Sequence[Instance]) -> None:
