@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 _WARM = False
-GROWTH = 4  # pairs of a value level over those of the one before
+GROWTH = 2  # pairs of a value level over those of the one before
 
 
 @njit(cache=True, nogil=True)
@@ -199,7 +199,7 @@ def join(s: np.ndarray, demand: np.ndarray, capacity: int, first: int | None = N
     capacity
         Vehicle capacity.
     first
-        About how many pairs the first value level holds (default 4 m); the result does not depend on it.
+        About how many pairs the first value level holds (default 8 m); the result does not depend on it.
 
     Returns
     -------
@@ -208,7 +208,7 @@ def join(s: np.ndarray, demand: np.ndarray, capacity: int, first: int | None = N
     """
     global _WARM
     s = np.ascontiguousarray(s, dtype=np.float64)
-    first = int(first or 4 * s.shape[0])
+    first = int(first or 8 * s.shape[0])
     if first < 1:
         raise ValueError(f"first must be >= 1, got {first}")
     result = _join(s, np.asarray(demand, dtype=np.int64).copy(), int(capacity), first)
