@@ -116,12 +116,12 @@ class MatrixOptions:
     metric: str = "osrm"
     osm: str | Path | None = None  # an .osm.pbf file or a named extract; None: the city preset's
     max_snap_m: float = 200.0
-    algorithm: str = "mld"
+    osrm_algorithm: str = "mld"  # as `--osrm-algorithm`
     tile_size: int = 500
 
     def __post_init__(self) -> None:
         _choice("metric", self.metric, METRICS)
-        _choice("algorithm", self.algorithm, ALGORITHMS)
+        _choice("osrm_algorithm", self.osrm_algorithm, ALGORITHMS)
         set_ = object.__setattr__
         set_(self, "max_snap_m", numbers.number(self.max_snap_m, "max_snap_m", above=0, high=numbers.SNAP_MAX_M))
         set_(self, "tile_size", numbers.integer(self.tile_size, "tile_size", low=1, high=numbers.TILE_MAX))
@@ -264,7 +264,7 @@ def build_matrices_stage(out: Path, city: City, options: MatrixOptions, *, progr
         metric=options.metric,
         pbf=pbf,
         max_snap_m=options.max_snap_m,
-        algorithm=options.algorithm,
+        algorithm=options.osrm_algorithm,
         tile_size=int(options.tile_size),
         progress=progress,
     )

@@ -43,8 +43,8 @@ def test_importing_olistvrp_loads_no_heavy_library(tmp_path):
 def test_stage_options_are_checked_where_they_are_made():
     with pytest.raises(ValueError, match="metric must be one of osrm, haversine, euclidean"):
         MatrixOptions(metric="manhattan")
-    with pytest.raises(ValueError, match="algorithm"):
-        MatrixOptions(algorithm="dijkstra")
+    with pytest.raises(ValueError, match="osrm_algorithm must be one of"):
+        MatrixOptions(osrm_algorithm="dijkstra")
     with pytest.raises(ValueError, match="fleet_search"):
         InstanceOptions(fleet_search="greedy")
     with pytest.raises(ValueError, match="sizes must be at least 2"):

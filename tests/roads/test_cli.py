@@ -90,15 +90,15 @@ def test_stage_haversine_needs_no_server(tmp_path: Path, geo_points, capsys) -> 
 
 
 def test_osrm_prepare_command(tmp_cache: Path, centro_pbf: Path, tmp_path: Path, capsys) -> None:
-    args = argparse.Namespace(pbf=str(centro_pbf), algorithm="mld", profile="car")
+    args = argparse.Namespace(osm=str(centro_pbf), osrm_algorithm="mld", profile="car")
     assert osrm_cli.run_prepare(args) == 0
     assert "prepared sao-paulo-centro.osm.pbf (mld, car)" in capsys.readouterr().out
     bad = tmp_path / "bad.osm.pbf"
     bad.write_bytes(b"x" * 100)
     with pytest.raises(CommandError, match="not an OSM PBF"):
-        osrm_cli.run_prepare(argparse.Namespace(pbf=str(bad), algorithm="mld", profile="car"))
+        osrm_cli.run_prepare(argparse.Namespace(osm=str(bad), osrm_algorithm="mld", profile="car"))
     with pytest.raises(FileNotFoundError, match="profile 'tank' not found"):
-        osrm_cli.run_prepare(argparse.Namespace(pbf=str(centro_pbf), algorithm="mld", profile="tank"))
+        osrm_cli.run_prepare(argparse.Namespace(osm=str(centro_pbf), osrm_algorithm="mld", profile="tank"))
 
 
 def test_osrm_install_command(capsys) -> None:
@@ -140,6 +140,8 @@ def test_serve_on_a_taken_port(tmp_cache: Path, centro_pbf: Path) -> None:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        args = argparse.Namespace(pbf=str(centro_pbf), algorithm="mld", profile="car", port=port, max_table_size=1000)
+        args = argparse.Namespace(
+            osm=str(centro_pbf), osrm_algorithm="mld", profile="car", port=port, max_table_size=1000
+        )
         with pytest.raises(CommandError, match=f"port {port} on 127.0.0.1 is already in use"):
             osrm_cli.run_serve(args)

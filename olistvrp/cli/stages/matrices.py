@@ -45,7 +45,7 @@ def options(args: argparse.Namespace) -> MatrixOptions:
         metric=args.metric,
         osm=args.osm,
         max_snap_m=args.max_snap_m,
-        algorithm=args.osrm_algorithm,
+        osrm_algorithm=args.osrm_algorithm,
         tile_size=args.tile_size,
     )
 
