@@ -175,12 +175,16 @@ def _answer(conn: Connection, index: int, path: str, job: Any) -> None:
         result = resolve(path)(job)
     except Exception as error:
         result = _failure(error)
+    _send_result(conn, index, result)
+
+
+def _send_result(conn: Connection, index: int, result: Any) -> None:
     try:
         conn.send((index, result))
-    except (BrokenPipeError, ConnectionResetError):
-        os._exit(0)  # the driver is gone
+    except OSError:  # a broken or closed pipe: the driver is gone
+        os._exit(0)
     except Exception as error:  # a result that cannot be pickled: the job fails, the worker lives
-        conn.send((index, JobFailed(f"job result cannot be sent: {type(error).__name__}: {error}")))
+        _send_result(conn, index, JobFailed(f"job result cannot be sent: {type(error).__name__}: {error}"))
 
 
 @dataclass
@@ -208,7 +212,7 @@ class LocalBackend:
     warm: tuple[str, ...] = ("olistvrp.evaluation.grid",)
     depth: int = 2
     name: str = "local"
-    stop_timeout_s: float = 1.0
+    stop_timeout_s: float = 2.0
     _pool: list[_Worker] = field(default_factory=list, repr=False)
     _calls: tuple[WarmCall, ...] = field(default=(), repr=False)
 
