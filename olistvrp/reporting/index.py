@@ -86,17 +86,24 @@ def md_escape(value) -> str:
     return _MD_SPECIAL.sub(r"\\\1", " ".join(str(value).split()))
 
 
+def _md_text(text: str) -> str:
+    """Plain text for Markdown: as it is when it holds no markup (numbers, intervals like "1.23 [0.98, 1.50]",
+    words), else escaped."""
+    return text if _MD_PLAIN.fullmatch(text) and "](" not in text else md_escape(text)
+
+
+_MD_PLAIN = re.compile(r"[-A-Za-z0-9.,\s\[\]()=;:/%+']*")
+
+
 def _cell_md(value) -> str:
-    text = _cell(value)
-    # Numbers and intervals ("1.23 [0.98, 1.50]") are ours and safe; anything else is escaped.
-    return text if re.fullmatch(r"[-\d.,\s\[\]()=a-z;/%+]*", text) and "](" not in text else md_escape(text)
+    return _md_text(_cell(value))
 
 
 def render_markdown(blocks: Sequence[Any]) -> str:
     lines: list[str] = []
     for block in blocks:
         if isinstance(block, Heading):
-            lines += ["#" * block.level + " " + md_escape(block.text), ""]
+            lines += ["#" * block.level + " " + _md_text(block.text), ""]
         elif isinstance(block, Text):
             lines += [block.template.format(**{k: md_escape(v) for k, v in block.names.items()}), ""]
         elif isinstance(block, Table):
@@ -105,7 +112,7 @@ def render_markdown(blocks: Sequence[Any]) -> str:
             lines += [_markdown(block.frame)]
         else:
             fig = block.figure
-            lines += [f"### {md_escape(fig.title)}", ""]
+            lines += [f"### {_md_text(fig.title)}", ""]
             if fig.path is None:
                 lines += [f"_Skipped: {md_escape(fig.why)}._", ""]
             else:
@@ -144,6 +151,8 @@ def _block_html(block: Any, table_id: str) -> str:
         text = webpage.esc(block.template)
         text = re.sub(r"`([^`]+)`", r"<code>\1</code>", text)
         text = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", text)
+        text = re.sub(r"(?<!\w)_([^_]+)_(?!\w)", r"<em>\1</em>", text)
+        text = re.sub(r"\[([^\]]+)\]\(([^)\s]+)\)", r'<a href="\2">\1</a>', text)  # the authored links (CSVs)
         return "<p>" + text.format(**{k: webpage.esc(v) for k, v in block.names.items()}) + "</p>"
     if isinstance(block, Table):
         label = f"<p><b>{webpage.esc(block.label)}</b></p>" if block.label else ""

@@ -70,6 +70,7 @@ def test_html_escapes_every_name_and_holds_its_parts(hostile_report):
     assert 'id="leaderboard"' in page and 'id="run-summary"' in page and 'id="machine"' in page
     assert not re.search(r'(src|href)="(https?:|//)', page)  # self-contained: nothing loaded from elsewhere
     assert page.count('<table class="sortable"') >= 5 and "<svg" in page
+    assert '<a href="leaderboard.csv">leaderboard.csv</a>' in page and "[leaderboard.csv]" not in page
     assert page.count("<h1>") == 1 and "<p>Regenerated from " in page and "<code>olistvrp report</code>" in page
 
 

@@ -15,7 +15,7 @@ import pytest
 from olistvrp.core.machine import cpu_model
 from olistvrp.evaluation.store import read_results
 from olistvrp.formats.native import write_native
-from olistvrp.reporting.index import write_report
+from olistvrp.reporting.index import md_escape, write_report
 from tests.conftest import make_random_instance
 
 pytestmark = pytest.mark.slow
@@ -70,7 +70,7 @@ def test_report_over_two_datasets_in_one_results_file(two_datasets, tmp_path):
 
     # per-dataset tables: each (dataset, size) its own heading and rows, in every table
     for dataset, customers in (("small", 7), ("large", 11)):
-        heading = f"**{two_datasets.parent / dataset}**, N-1 = {customers} customers"
+        heading = f"**{md_escape(f'{two_datasets.parent / dataset}, N-1 = {customers} customers')}**"
         assert index.count(heading) == 4, heading  # mean gap, primal integral, win ratio, feasibility
     for name in ("mean_gap", "primal_integral", "win_ratio", "feasibility"):
         table = pd.read_csv(out / f"{name}.csv")
@@ -81,7 +81,7 @@ def test_report_over_two_datasets_in_one_results_file(two_datasets, tmp_path):
     assert len(pi) == 2 * 2 * 2 and pi["mean_primal_integral"].between(0, 10).all()
     assert "## Primal integral (DIMACS)" in index
     # the machine
-    assert "## Machine" in index and cpu_model() in index and "cores, load" in index
+    assert "## Machine" in index and md_escape(cpu_model()) in index and "cores, load" in index
     # vector figures beside every PNG
     drawn = [path for path in made.values() if isinstance(path, Path)]
     assert len(drawn) >= 4
