@@ -417,7 +417,8 @@ class DaskBackend:
         return next(iter(facts.values())) if facts else machine_facts()
 
     def prepare(self, calls: Sequence[WarmCall] = (), jobs: int | None = None) -> None:
-        """Run `calls` once in every worker of the cluster now (workers that join later do not)."""
+        """Run `calls` once in every worker of the cluster now (workers that join later do not). The driver
+        waits for them: Dask runs a plain function on every worker only that way."""
         if calls:
             self._client.run(run_calls, list(calls))
 
