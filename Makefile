@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.olistvrp-setup
 # fetched by `olistvrp fetch` or the sample embedded in the package
 # (olistvrp/sample_data), saying which.
 
-.PHONY: setup browser test docs demo clean-demo
+.PHONY: setup browser lint test docs demo clean-demo
 
 setup: $(STAMP)
 
