@@ -70,6 +70,9 @@ nav:
       - olistvrp.report: api/report.md
       - olistvrp.solve: api/solve.md
       - olistvrp.load: api/load.md
+      - olistvrp.synth: api/synth.md
+      - olistvrp.info: api/info.md
+      - olistvrp.bks: api/bks.md
       - olistvrp.PoolOptions: api/PoolOptions.md
       - olistvrp.MatrixOptions: api/MatrixOptions.md
       - olistvrp.InstanceOptions: api/InstanceOptions.md
@@ -77,6 +80,9 @@ nav:
       - olistvrp.EarliOptions: api/EarliOptions.md
       - olistvrp.DeepACOConfig: api/DeepACOConfig.md
       - olistvrp.TrainResult: api/TrainResult.md
+      - olistvrp.SynthSet: api/SynthSet.md
+      - olistvrp.DatasetInfo: api/DatasetInfo.md
+      - olistvrp.BksResult: api/BksResult.md
       - olistvrp.ReportResult: api/ReportResult.md
       - olistvrp.SolveResult: api/SolveResult.md
       - olistvrp.Instance: api/Instance.md

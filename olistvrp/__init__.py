@@ -20,7 +20,9 @@ from olistvrp.core.version import __version__
 # Public name -> the module that defines it.
 _HOMES = {
     "olistvrp.api": (
+        "BksResult",
         "BuildResult",
+        "DatasetInfo",
         "DeepACOConfig",
         "EarliOptions",
         "InstanceOptions",
@@ -32,6 +34,10 @@ _HOMES = {
         "load",
         "report",
         "solve",
+        "SynthSet",
+        "bks",
+        "info",
+        "synth",
         "train",
         "TrainResult",
     ),
@@ -44,7 +50,9 @@ _HOMES = {
 _HOME_OF = {name: module for module, names in _HOMES.items() for name in names}
 
 __all__ = [
+    "BksResult",
     "BuildResult",
+    "DatasetInfo",
     "DeepACOConfig",
     "EarliOptions",
     "InitResult",
@@ -54,17 +62,20 @@ __all__ = [
     "PoolOptions",
     "RegistryError",
     "ReportResult",
-    "SolveResult",
     "Solution",
+    "SolveResult",
     "SolverFacts",
     "SolverRun",
+    "SynthSet",
     "TrainResult",
     "Unavailable",
     "UnknownName",
     "__version__",
+    "bks",
     "build",
     "check_solution",
     "evaluate",
+    "info",
     "load",
     "make_result",
     "register_initializer",
@@ -72,6 +83,7 @@ __all__ = [
     "report",
     "solution_cost",
     "solve",
+    "synth",
     "train",
 ]
 
@@ -91,19 +103,25 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # what static checkers and IDEs see
     from olistvrp.api import (
+        BksResult,
         BuildResult,
+        DatasetInfo,
         DeepACOConfig,
         EarliOptions,
         InstanceOptions,
         MatrixOptions,
         PoolOptions,
         ReportResult,
+        SynthSet,
         TrainResult,
+        bks,
         build,
         evaluate,
+        info,
         load,
         report,
         solve,
+        synth,
         train,
     )
     from olistvrp.core.instance import Instance, Solution, check_solution, solution_cost
