@@ -1,7 +1,8 @@
 """olistvrp: a reproducible benchmark and toolkit for repeated VRP on real delivery data.
 
-The pipeline as functions (olistvrp/api.py): `build`, `evaluate`, `report`,
-`solve` and `load`; plugins through `register_initializer` and
+The pipeline as functions (olistvrp/api.py), one per command: `build`,
+`synth`, `train`, `evaluate`, `report`, `info`, `bks`, plus `solve` and
+`load`; plugins through `register_initializer` and
 `register_solver` (or the entry-point groups `olistvrp.initializers` and
 `olistvrp.solvers`).
 
