@@ -36,6 +36,8 @@ from olistvrp.models.training import train as train
 from olistvrp.roads import ALGORITHMS, METRICS
 
 if TYPE_CHECKING:  # only for annotations: importing these costs pandas / pyarrow
+    import pandas as pd
+
     from olistvrp.etl.cities import City
     from olistvrp.etl.pools.result import PoolsResult
     from olistvrp.evaluation.grid import GridReport
@@ -459,6 +461,49 @@ def evaluate(
         )
         warm.warm_up(runner, config, instances)
         return run_grid(config, Path(results), runner, instances=instances, progress=progress, say=say, extra_meta=meta)
+
+
+def failed_rows(
+    results: PathLike,
+    dataset: PathLike,
+    *,
+    solvers: Sequence[str] | str = grid_defaults.SOLVERS,
+    initializers: Sequence[str] | str = grid_defaults.INITIALIZERS,
+    budgets: Sequence[float] = grid_defaults.BUDGETS,
+    seeds: Sequence[int] = grid_defaults.SEEDS,
+    tags: Mapping[str, Any] | None = None,
+) -> pd.DataFrame:
+    """The stored rows of one grid that failed (a run raised, died or hung); rerunning `evaluate` with the
+    same grid retries them. Rows of other grids in the same file are left out.
+
+    Parameters
+    ----------
+    results
+        The results file `evaluate` appends to.
+    dataset
+        What the rows call the dataset (`GridReport.dataset`, or the path as given to `evaluate`).
+    solvers, initializers, budgets, seeds, tags
+        The grid, as given to `evaluate`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The failed rows, with their `errors`.
+    """
+    from olistvrp.core.registry import names_or_all
+    from olistvrp.evaluation.store import ResultStore, canonical_tags
+
+    failed = ResultStore(Path(results)).failed_rows(str(dataset))
+    failed = failed[
+        failed["budget_s"].isin([float(b) for b in budgets])
+        & failed["seed"].isin([int(s) for s in seeds])
+        & (failed["tags"] == canonical_tags(dict(tags or {})))
+    ]
+    for column, names in (("solver", solvers), ("initializer", initializers)):
+        chosen = names_or_all(names, column)
+        if chosen != "all":
+            failed = failed[failed[column].isin(list(chosen))]
+    return failed
 
 
 def _refuse_writing_over_an_input(

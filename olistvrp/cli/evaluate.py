@@ -277,17 +277,17 @@ def run(args: argparse.Namespace) -> int:
 def exit_status(args: argparse.Namespace, dataset: str) -> int:
     """1 while a stored row of this command's grid failed (a run raised, died or hung), else 0: rerunning
     the command retries them. Rows of other grids in the same file do not count."""
-    from olistvrp.evaluation.store import ResultStore, canonical_tags
+    from olistvrp.api import failed_rows
 
-    failed = ResultStore(Path(args.results)).failed_rows(dataset)
-    failed = failed[
-        failed["budget_s"].isin([float(b) for b in args.budgets])
-        & failed["seed"].isin(list(args.seeds))
-        & (failed["tags"] == canonical_tags(dict(getattr(args, "tag", []) or [])))
-    ]
-    for column, names in (("solver", args.solvers), ("initializer", args.initializers)):
-        if names != "all":
-            failed = failed[failed[column].isin(list(names))]
+    failed = failed_rows(
+        args.results,
+        dataset,
+        solvers=args.solvers,
+        initializers=args.initializers,
+        budgets=args.budgets,
+        seeds=args.seeds,
+        tags=dict(getattr(args, "tag", []) or []),
+    )
     if failed.empty:
         return 0
     first = failed.iloc[0]
