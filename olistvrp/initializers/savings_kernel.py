@@ -82,17 +82,18 @@ def _sort_desc(values: np.ndarray) -> np.ndarray:  # pragma: no cover (compiled)
 
 @njit(cache=True, nogil=True)
 def _savings(cost: np.ndarray, lam: float, noise: float, u: np.ndarray) -> np.ndarray:  # pragma: no cover
-    """`savings_matrix(cost, lam)`, times (1 + noise * u) where noise != 0: the same float operations."""
+    """`savings_matrix(cost, lam)`, times (1 + noise * u) where noise != 0: the same float operations
+    (the integer costs made float64 first, as `savings_matrix` does)."""
     n = cost.shape[0]
     m = n - 1
     s = np.empty((m, m))
     for a in range(m):
-        ca0 = cost[a + 1, 0]
+        ca0 = float(cost[a + 1, 0])
         for b in range(m):
             if a == b:
                 s[a, b] = -np.inf
                 continue
-            v = (ca0 + cost[0, b + 1]) - lam * cost[a + 1, b + 1]
+            v = (ca0 + float(cost[0, b + 1])) - lam * float(cost[a + 1, b + 1])
             if noise != 0.0:
                 v = v * (1.0 + noise * u[a, b])
             s[a, b] = v
@@ -222,7 +223,8 @@ def construct(
     """`join` of the savings `savings_matrix(cost, lam) * (1 + noise * u)`, computed in the kernel.
 
     `u` is the (m, m) uniform draw of the noise (ignored, and may be None, when `noise` is 0)."""
-    c = np.ascontiguousarray(cost, dtype=np.float64)
+    # Instance costs are int64: read as they are (no float copy of the matrix per candidate).
+    c = cost if cost.dtype == np.int64 and cost.flags.c_contiguous else np.ascontiguousarray(cost, dtype=np.float64)
     m = c.shape[0] - 1
     if noise:
         u = np.ascontiguousarray(u, dtype=np.float64)
