@@ -124,3 +124,18 @@ def test_every_old_spelling_lands_on_its_new_name(argv, dest, value, old, capsys
         value if isinstance(value, list) else str(value)
     )
     assert f"{old} is deprecated" in capsys.readouterr().err
+
+
+def test_every_example_parses():
+    import shlex
+
+    for name, parser in PARSERS:
+        examples = [line.strip() for line in parser.epilog.split("docs:")[0].splitlines()[1:] if line.strip()]
+        for example in examples:
+            argv = shlex.split(example)[1:]
+            if "--help" in argv:
+                continue
+            top = build_parser(only=argv[0])
+            args = top.parse_args(argv)  # a stale option or value exits here, naming the example's error
+            _compat.finish(top, args)
+            assert args.command == name.split()[0], example
