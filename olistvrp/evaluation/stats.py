@@ -116,7 +116,7 @@ def checked_solution_cost(path: Path, instance: Instance | None) -> int:
     if instance is None:
         raise ValueError(
             f"{path}: best-known solution of instance {path.stem!r} cannot be checked: the instance is "
-            "not among the loaded ones (give the dataset that holds it, e.g. `olistvrp report --instances DATASET`)"
+            "not among the loaded ones (give the dataset that holds it, e.g. `olistvrp report --dataset DATASET`)"
         )
     solution, stated = read_cvrplib_solution(path)
     problems = check_entry(instance, solution, stated)  # the one best-known rule, fleet budget included
