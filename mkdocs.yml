@@ -73,6 +73,7 @@ nav:
       - olistvrp.synth: api/synth.md
       - olistvrp.info: api/info.md
       - olistvrp.bks: api/bks.md
+      - olistvrp.export: api/export.md
       - olistvrp.PoolOptions: api/PoolOptions.md
       - olistvrp.MatrixOptions: api/MatrixOptions.md
       - olistvrp.InstanceOptions: api/InstanceOptions.md
@@ -83,6 +84,7 @@ nav:
       - olistvrp.SynthSet: api/SynthSet.md
       - olistvrp.DatasetInfo: api/DatasetInfo.md
       - olistvrp.BksResult: api/BksResult.md
+      - olistvrp.ExportedFile: api/ExportedFile.md
       - olistvrp.ReportResult: api/ReportResult.md
       - olistvrp.SolveResult: api/SolveResult.md
       - olistvrp.Instance: api/Instance.md

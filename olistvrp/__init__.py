@@ -1,7 +1,7 @@
 """olistvrp: a reproducible benchmark and toolkit for repeated VRP on real delivery data.
 
 The pipeline as functions (olistvrp/api.py), one per command: `build`,
-`synth`, `train`, `evaluate`, `report`, `info`, `bks`, plus `solve` and
+`synth`, `train`, `evaluate`, `report`, `info`, `bks`, `export`, plus `solve` and
 `load`; plugins through `register_initializer` and
 `register_solver` (or the entry-point groups `olistvrp.initializers` and
 `olistvrp.solvers`).
@@ -37,11 +37,13 @@ _HOMES = {
         "solve",
         "SynthSet",
         "bks",
+        "export",
         "info",
         "synth",
         "train",
         "TrainResult",
     ),
+    "olistvrp.formats.export": ("ExportedFile",),
     "olistvrp.core.instance": ("Instance", "Solution", "check_solution", "solution_cost"),
     "olistvrp.core.registry": ("RegistryError", "Unavailable", "UnknownName"),
     "olistvrp.initializers": ("InitResult", "make_result", "register_initializer"),
@@ -56,6 +58,7 @@ __all__ = [
     "DatasetInfo",
     "DeepACOConfig",
     "EarliOptions",
+    "ExportedFile",
     "InitResult",
     "Instance",
     "InstanceOptions",
@@ -76,6 +79,7 @@ __all__ = [
     "build",
     "check_solution",
     "evaluate",
+    "export",
     "info",
     "load",
     "make_result",
@@ -118,6 +122,7 @@ if TYPE_CHECKING:  # what static checkers and IDEs see
         bks,
         build,
         evaluate,
+        export,
         info,
         load,
         report,
@@ -127,6 +132,7 @@ if TYPE_CHECKING:  # what static checkers and IDEs see
     )
     from olistvrp.core.instance import Instance, Solution, check_solution, solution_cost
     from olistvrp.core.registry import RegistryError, Unavailable, UnknownName
+    from olistvrp.formats.export import ExportedFile
     from olistvrp.initializers import InitResult, make_result, register_initializer
     from olistvrp.solvers import SolveResult, SolverRun, register_solver
     from olistvrp.solvers.facts import SolverFacts

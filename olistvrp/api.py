@@ -41,6 +41,7 @@ if TYPE_CHECKING:  # only for annotations: importing these costs pandas / pyarro
     from olistvrp.etl.cities import City
     from olistvrp.etl.pools.result import PoolsResult
     from olistvrp.evaluation.grid import GridReport
+    from olistvrp.formats.export import ExportedFile
     from olistvrp.instances.card import DatasetIdentity
     from olistvrp.instances.sets import InstanceSetResult
     from olistvrp.roads.matrices import MatricesResult
@@ -712,6 +713,31 @@ def solve(
         instance, solver, budget_s, initial_solutions=tuple(initial_solutions), seed=seed, init_time_s=init_s, **options
     )
     return replace(result, extra={**dict(result.extra), **extra}) if extra else result
+
+
+def export(dataset: PathLike, format: str, out: PathLike) -> tuple[ExportedFile, ...]:
+    """Write a dataset as VRPLIB files, the published EARLI pickle format or native files, as `olistvrp export` does.
+
+    Parameters
+    ----------
+    dataset
+        Anything `load` reads: a native file or folder, a .vrp file, a .pkl file, a suite name.
+    format
+        "vrplib" (one <name>.vrp per instance, EXPLICIT FULL_MATRIX), "pickle" (the published EARLI dict,
+        one file per split and size) or "native" (instances-<split>-n<size>.npz).
+    out
+        Output folder (for pickle with a single size also a .pkl file). A file of `dataset` is never
+        written over: the export is refused before anything is written.
+
+    Returns
+    -------
+    tuple[ExportedFile, ...]
+        The files written, with their instance counts.
+    """
+    from olistvrp.core.io import files_of
+    from olistvrp.formats.export import export_instances
+
+    return export_instances(load(dataset), format, Path(out), read_from=files_of(dataset), source=str(dataset))
 
 
 def load(path: PathLike) -> list[Instance]:

@@ -57,6 +57,7 @@ def test_sampled_tours_are_feasible_seeded_and_unchanged_by_dropping_columns(mon
     from olistvrp.models.earli.data import TensorBatch
 
     tables = decode_numpy.decoder_tables(policy, TensorBatch.from_sampled(SampledBatch.from_instances([inst])))
+
     def run(seed):
         return decode_numpy.decode(
             tables,
@@ -66,6 +67,7 @@ def test_sampled_tours_are_feasible_seeded_and_unchanged_by_dropping_columns(mon
             temperature=0.5,
             rng=np.random.default_rng(seed),
         )
+
     a, b, c = run(0), run(0), run(1)
     assert a == b and a != c
     for tour in a + c:
