@@ -48,6 +48,10 @@ _BUILT_IN: dict[str, str | Entry] = {
     "earli": Entry("earli", "olistvrp.models.earli.infer:earli_initializer", InitializerFacts(fits_solver=True)),
     "savings": "olistvrp.initializers.savings:savings_initializer",
     "sweep": "olistvrp.initializers.sweep:sweep_initializer",
+    # Savings and EARLI starts together; fitted to the solver through its EARLI half.
+    "portfolio": Entry(
+        "portfolio", "olistvrp.initializers.portfolio:portfolio_initializer", InitializerFacts(fits_solver=True)
+    ),
 }
 
 REGISTRY = Registry("initializer", _BUILT_IN, group="olistvrp.initializers", default_facts=InitializerFacts())
