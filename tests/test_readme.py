@@ -34,28 +34,33 @@ def test_readme_links_exist():
     assert not missing, f"README.md links to files that do not exist: {missing}"
 
 
+HEADLINE = ROOT / "docs/results-headline-sp-roads-200/mean_gap.csv"
+BUDGETS = (0.5, 1.0, 2.0, 5.0)
+
+
 def _headline_rows(text: str) -> list[list[str]]:
     section = text.split("## Headline results", 1)[1].split("\n## ", 1)[0]
     rows = [[c.strip().strip("*") for c in line.strip("|").split("|")] for line in section.splitlines()]
-    return [r for r in rows if len(r) == 5 and r[0] in ("pyvrp", "hgs")]
+    return [r for r in rows if len(r) == 2 + len(BUDGETS) and r[0] in ("pyvrp", "hgs", "ortools")]
 
 
-def test_headline_table_matches_the_committed_results():
-    """Every number of the headline table is the 1 s mean gap of the committed result set it names."""
+def test_headline_table_matches_the_committed_study():
+    """Every number of the headline table is the mean gap of the committed study it names, and every
+    empty cell is a budget the study did not run."""
     names = {"own start": "", "nearest neighbour": "nn", "savings": "savings", "earli": "earli"}
-    sets = ("synthetic-500", "synthetic-200", "road-200")
-    gaps: dict[tuple[str, str], float] = {}
-    for name in sets:
-        with open(ROOT / f"docs/results-fitted-{name}/mean_gap.csv", newline="") as f:
-            for row in csv.DictReader(f):
-                if float(row["budget_s"]) == 1.0:
-                    gaps[(name, row["method"])] = 100 * float(row["mean_gap"])
+    gaps: dict[tuple[str, float], float] = {}
+    with open(HEADLINE, newline="") as f:
+        for row in csv.DictReader(f):
+            gaps[(row["method"], float(row["budget_s"]))] = 100 * float(row["mean_gap"])
     rows = _headline_rows(README.read_text(encoding="utf-8"))
-    assert len(rows) == 8
+    assert len(rows) == 11
     for solver, start, *values in rows:
         method = f"{solver}+{names[start]}" if names[start] else solver
-        for name, value in zip(sets, values, strict=True):
-            assert float(value) == pytest.approx(gaps[(name, method)], abs=0.006), (name, method)
+        for budget, value in zip(BUDGETS, values, strict=True):
+            if value:
+                assert float(value) == pytest.approx(gaps[(method, budget)], abs=0.006), (method, budget)
+            else:
+                assert (method, budget) not in gaps, (method, budget)
 
 
 def test_readme_commands_use_current_options(capsys):
