@@ -87,6 +87,7 @@ class Study:
     grids: tuple[GridSpec, ...]
     workers: int = 2
     sha256: str = ""
+    focus: str = "earli"  # the start the report's paired comparison is centred on (`report --focus`)
 
     @property
     def suite_key(self) -> str:
@@ -146,6 +147,13 @@ def read_study(path: str | Path) -> Study:
     if unknown:
         raise StudyError(f"{path}: unknown table(s) {', '.join(unknown)} (expected study, best_known, grid)")
     head = _get(raw, "study", dict, path, "file")
+    for where, table, keys in (
+        ("study", head, {"name", "title", "suite", "suite_version", "status", "workers", "focus"}),
+        ("best_known", raw.get("best_known", {}), {"solver", "budget_s", "seeds"}),
+    ):
+        extra = sorted(set(table) - keys) if isinstance(table, dict) else []
+        if extra:
+            raise StudyError(f"{path}: [{where}] unknown key(s) {', '.join(extra)}")
     status = _get(head, "status", str, path, "study", "current")
     if status not in STATUSES:
         raise StudyError(f"{path}: [study] status = {status!r} is not one of {', '.join(STATUSES)}")
@@ -193,6 +201,7 @@ def read_study(path: str | Path) -> Study:
         grids=tuple(grids),
         workers=int(_get(head, "workers", int, path, "study", 2)),
         sha256=hashlib.sha256(data).hexdigest(),
+        focus=_get(head, "focus", str, path, "study", "earli"),
     )
 
 
@@ -432,7 +441,7 @@ def run_study(
         from olistvrp.api import report as write_report
 
         cpu = _cpu_s()
-        write_report(out / RESULTS, out, best_known=known / bk.TABLE, say=say)
+        write_report(out / RESULTS, out, best_known=known / bk.TABLE, focus=study.focus, say=say)
         _append_command(out / "index.md", study, command)
         stages["report"] = {"cpu_s": round(_cpu_s() - cpu, 2)}
     worker_s = results_worker_s(out / RESULTS)

@@ -62,6 +62,21 @@ def test_a_bad_study_file_is_refused_naming_the_file_and_key(tmp_path):
     path.write_text("[study\n")
     with pytest.raises(St.StudyError, match="bad.toml: not valid TOML"):
         St.read_study(path)
+    path.write_text(
+        STUDY.format(version="1.0", limit=3).replace('status = "current"', 'status = "current"\nfocs = "x"')
+    )
+    with pytest.raises(St.StudyError, match=r"bad.toml: \[study\] unknown key\(s\) focs"):
+        St.read_study(path)
+
+
+def test_the_study_names_the_start_its_report_centres_on(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(STUDY.format(version="1.0", limit=3))
+    assert St.read_study(path).focus == "earli"
+    path.write_text(
+        STUDY.format(version="1.0", limit=3).replace('status = "current"', 'status = "current"\nfocus = "savings"')
+    )
+    assert St.read_study(path).focus == "savings"
 
 
 def test_dry_run_counts_trace_reuse_and_the_shipped_best_known_runs(suite_env):
