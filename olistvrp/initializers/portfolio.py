@@ -39,12 +39,9 @@ def portfolio_initializer(
     whether the model's part fell back (then this start says so too)."""
     check_arguments("portfolio", n_solutions, time_cap_s)
     from olistvrp.initializers.savings import savings_initializer
-    from olistvrp.models.earli.infer import START_PROFILES, earli_initializer
+    from olistvrp.models.earli.infer import earli_initializer
 
-    n_savings, n_model = split(n_solutions)
-    profile = START_PROFILES.get(start_use) if start_use is not None else None
-    if profile is not None and profile.max_solutions is not None:  # the model's part as `earli` gives it
-        n_model = min(n_model, profile.max_solutions)
+    n_savings, n_model = split(n_solutions)  # earli caps its part to the solver's start profile itself
     start = time.perf_counter()
     classical = savings_initializer(instance, n_savings, seed, time_cap_s)
     left = None if time_cap_s is None else time_cap_s - (time.perf_counter() - start)
@@ -80,4 +77,4 @@ def warm_up(instances: Sequence[Instance] = (), checkpoint: str | Path | None = 
     from olistvrp.models.earli.infer import warm_up as earli_warm_up
 
     savings_warm_up()
-    earli_warm_up(instances, checkpoint, **{k: v for k, v in options.items() if k in ("device", "decoder")})
+    earli_warm_up(instances, checkpoint, **options)  # it ignores the options it does not take
