@@ -13,6 +13,8 @@ from pathlib import Path
 from olistvrp.cli import _compat, _values
 from olistvrp.cli._lists import comma_list
 from olistvrp.models.deepaco.options import LOCAL_SEARCH, OPTION, DeepACOConfig
+from olistvrp.models.heatmap.options import OPTION as HS_OPTION
+from olistvrp.models.heatmap.options import HeatmapConfig
 from olistvrp.models.training import MODELS, TRAINERS, EarliOptions
 
 _ints = comma_list(int, "integers")
@@ -22,11 +24,15 @@ EXAMPLES = (
     "olistvrp train --model earli --sizes 50,100 --minutes 30 --out runs/earli",
     "olistvrp train --model earli --trainer pomo --sizes 20 --epochs 3 --seed 1",
     "olistvrp train --model deepaco --sizes 100 --epochs 5 --aco-ls before",
+    "olistvrp train --model heat-savings --sizes 200,500 --epochs 40 --out runs/heat-savings",
 )
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("train", help="train the EARLI agent (PPO, POMO or imitation curriculum) or DeepACO's model")
+    p = sub.add_parser(
+        "train",
+        help="train the EARLI agent (PPO, POMO or imitation curriculum), DeepACO's model or the savings heatmap",
+    )
     model = p.add_argument("--model", choices=MODELS, default="earli", help="which initializer's model to train")
     _compat.renamed(p, "--method", model)
     p.add_argument(
@@ -59,6 +65,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     _earli_arguments(p)
     _deepaco_arguments(p)
+    _heat_savings_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -172,6 +179,35 @@ def _deepaco_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(OPTION["threads"], type=int, default=d.threads, help="torch threads")
 
 
+def _heat_savings_arguments(p: argparse.ArgumentParser) -> None:
+    d = HeatmapConfig()
+    g = p.add_argument_group("heat-savings (with --model heat-savings; --epochs: one count, default 40)")
+    g.add_argument(
+        HS_OPTION["train_instances"], type=int, default=d.train_instances, help="labelled training instances per size"
+    )
+    g.add_argument(
+        HS_OPTION["val_instances"], type=int, default=d.val_instances, help="validation instances per size (beta's fit)"
+    )
+    g.add_argument(
+        HS_OPTION["expert_seconds_per_100"],
+        type=float,
+        default=d.expert_seconds_per_100,
+        help="HGS seconds per labelled instance, per 100 nodes",
+    )
+    g.add_argument(HS_OPTION["expert_workers"], type=int, default=d.expert_workers, help="processes solving the labels")
+    g.add_argument(HS_OPTION["batch"], type=int, default=d.batch, help="instances per step")
+    g.add_argument(HS_OPTION["lr"], type=float, default=d.lr, help="AdamW learning rate")
+    g.add_argument(HS_OPTION["depth"], type=int, default=d.depth, help="GNN layers")
+    g.add_argument(HS_OPTION["width"], type=int, default=d.width, help="GNN width")
+    g.add_argument(HS_OPTION["k"], type=int, default=d.k, help="neighbours per customer in the graph")
+    g.add_argument(HS_OPTION["threads"], type=int, default=d.threads, help="torch threads")
+
+
+def heat_savings_config(args: argparse.Namespace) -> HeatmapConfig:
+    """The heat-savings group's options, named by its `OPTION` (field -> --hs-* option)."""
+    return HeatmapConfig(**{name: getattr(args, option[2:].replace("-", "_")) for name, option in HS_OPTION.items()})
+
+
 def earli_options(args: argparse.Namespace) -> EarliOptions:
     """The earli group's options: each option's destination is the field's name."""
     return EarliOptions(**{f.name: getattr(args, f.name) for f in fields(EarliOptions)})
@@ -199,6 +235,7 @@ def run(args: argparse.Namespace) -> int:
             resume=args.resume,
             earli=earli_options(args) if args.model == "earli" else EarliOptions(),
             deepaco=deepaco_config(args) if args.model == "deepaco" else DeepACOConfig(),
+            heat_savings=heat_savings_config(args) if args.model == "heat-savings" else HeatmapConfig(),
             progress=not args.no_progress,
             log=lambda m: print(m, file=sys.stderr),
         )

@@ -52,6 +52,10 @@ _BUILT_IN: dict[str, str | Entry] = {
     "portfolio": Entry(
         "portfolio", "olistvrp.initializers.portfolio:portfolio_initializer", InitializerFacts(fits_solver=True)
     ),
+    # Savings guided by a learned edge heatmap (olistvrp.models.heatmap).
+    "heat-savings": "olistvrp.initializers.heat_savings:heat_savings_initializer",
+    # One iteration of DeepACO's ants and local search (the complete pipeline is the solver `deepaco`).
+    "deepaco": "olistvrp.models.deepaco.start:deepaco_initializer",
 }
 
 REGISTRY = Registry("initializer", _BUILT_IN, group="olistvrp.initializers", default_facts=InitializerFacts())

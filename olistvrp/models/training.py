@@ -2,7 +2,8 @@
 
 `model="earli"` runs the EARLI agent's size curriculum (PPO, POMO or
 imitation: `EarliOptions.trainer`), `model="deepaco"` one DeepACO heatmap
-network per size (`DeepACOConfig`). The options common to both (dataset,
+network per size (`DeepACOConfig`), `model="heat-savings"` one savings
+heatmap over all the sizes (`HeatmapConfig`). The options common to both (dataset,
 sizes, time or epochs, seed, resume) are parameters of `train`; each
 model's own options are one frozen dataclass, checked when it is made.
 
@@ -18,11 +19,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from olistvrp.models.deepaco.options import DeepACOConfig
+from olistvrp.models.heatmap.options import HeatmapConfig
 
 if TYPE_CHECKING:  # only for annotations: importing these costs torch
     from olistvrp.models.earli.train import TrainConfig
 
-MODELS = ("earli", "deepaco")
+MODELS = ("earli", "deepaco", "heat-savings")
 # TrainConfig.algo's choices, here so that the command's parser needs no torch (earli/train.py uses this tuple).
 TRAINERS = ("ppo", "pomo", "imitation")
 DEFAULT_LR = (3e-4, 2.5e-4, 1.5e-4, 0.5e-4)  # per curriculum stage; the last repeats
@@ -213,6 +215,7 @@ def train(
     resume: bool = False,
     earli: EarliOptions = EarliOptions(),
     deepaco: DeepACOConfig = DeepACOConfig(),
+    heat_savings: HeatmapConfig = HeatmapConfig(),
     progress: bool = True,
     log: Callable[[str], None] = _say,
 ) -> TrainResult:
@@ -223,19 +226,21 @@ def train(
     out
         Run folder (checkpoints, log, curve); default `runs/<model>`.
     model
-        "earli" (the RL agent's curriculum, one checkpoint per stage) or "deepaco" (one heatmap network per size).
+        "earli" (the RL agent's curriculum, one checkpoint per stage), "deepaco" (one heatmap network per size)
+        or "heat-savings" (one savings heatmap for all the sizes, supervised on HGS solutions).
     dataset
         "synthetic", or a dataset folder built by `olistvrp build`.
     sizes
         Sizes N (nodes including the depot): EARLI's curriculum stages, or DeepACO's networks.
     minutes, stage_minutes, epochs
         Total wall time split over the sizes, per-size minutes (EARLI), or per-size epoch counts instead of a
-        time budget (deterministic runs). For DeepACO, `minutes=0` means no time limit.
+        time budget (deterministic runs). For DeepACO, `minutes=0` means no time limit. heat-savings trains
+        for its epochs (one value: `epochs` or `heat_savings.epochs`); `minutes` does not apply to it.
     seed
         Seed of every random draw and of the initial weights.
     resume
         Continue the run in `out` from its saved state (the same configuration reaches the same weights).
-    earli, deepaco
+    earli, deepaco, heat_savings
         Each model's own options; only the named model's are used.
     progress
         Show progress bars on stderr.
@@ -250,7 +255,11 @@ def train(
     if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}; got {model!r}")
     folder = Path(out) if out is not None else Path("runs") / model
-    if model == "deepaco":
+    if model == "heat-savings":
+        paths = [
+            _train_heat_savings(folder, str(dataset), _check_sizes(sizes), epochs, seed, heat_savings, progress, log)
+        ]
+    elif model == "deepaco":
         paths = _train_deepaco(
             folder, str(dataset), _check_sizes(sizes), minutes, epochs, seed, resume, deepaco, progress
         )
@@ -291,3 +300,32 @@ def _train_deepaco(
             train_one(dataset, size, out, seed=int(seed), minutes=share, config=cfg, resume=resume, progress=progress)
         )
     return paths
+
+
+def _train_heat_savings(
+    out: Path,
+    dataset: str,
+    sizes: tuple[int, ...],
+    epochs: Sequence[int] | None,
+    seed: int,
+    config: HeatmapConfig,
+    progress: bool,
+    log: Callable[[str], None],
+) -> Path:
+    """One network over `sizes` of `dataset` (train draws for labels, val draws for beta).
+
+    Writes `<out>/heat-savings-<dataset>.pt`."""
+    from olistvrp.models.deepaco.train import training_source
+    from olistvrp.models.heatmap.train import train as train_heatmap
+
+    if epochs is not None:
+        if len(epochs) != 1 or int(epochs[0]) < 1:
+            raise ValueError(f"heat-savings trains one network: give one epoch count of at least 1, got {list(epochs)}")
+        config = replace(config, epochs=int(epochs[0]))
+    sources = []
+    for size in sizes:
+        draw_train, source = training_source(dataset, size, "train")
+        draw_val, _ = training_source(dataset, size, "val")
+        sources.append((source["dataset"], size, draw_train, draw_val))
+    name = f"heat-savings-{sources[0][0]}"
+    return train_heatmap(sources, out, seed=int(seed), config=config, name=name, progress=progress, log=log)

@@ -170,3 +170,12 @@ def test_the_api_trains_deepaco_one_network_per_size(tmp_path):
 def test_earli_options_are_typed_once():
     options = EarliOptions(lam=[1, 2], lr=[1e-3], init="m.pt")
     assert options.lam == (1.0, 2.0) and options.lr == (1e-3,) and str(options.init) == "m.pt"
+
+
+def test_heat_savings_options_are_on_the_same_command():
+    from olistvrp.models.heatmap.options import HeatmapConfig
+
+    args = _parse("--model", "heat-savings", "--hs-k", "6", "--hs-expert-seconds", "0.5")
+    assert cli_train.heat_savings_config(args) == HeatmapConfig(k=6, expert_seconds_per_100=0.5)
+    with pytest.raises(ValueError, match=r"--hs-batch must be at least 1"):
+        cli_train.heat_savings_config(_parse("--model", "heat-savings", "--hs-batch", "0"))

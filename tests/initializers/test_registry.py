@@ -26,7 +26,9 @@ def run_initializer(name, instance, n_solutions, seed, time_cap_s=None):
 
 
 def test_registry_names():
-    assert list(initializers.REGISTRY) == ["random", "nn", "tnt", "qbl", "earli", "savings", "sweep", "portfolio"]
+    assert list(initializers.REGISTRY) == [
+        *("random", "nn", "tnt", "qbl", "earli", "savings", "sweep", "portfolio", "heat-savings", "deepaco")
+    ]
     assert {"random", "nn", "tnt", "qbl", "savings", "sweep"} <= set(available_initializers())
 
 

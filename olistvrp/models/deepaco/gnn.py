@@ -65,32 +65,33 @@ def build_batch(
     b, n, _ = costs.shape
     if len(graphs) != b:
         raise ValueError(f"{len(graphs)} graphs for {b} instances")
-    node_x = np.zeros((b, n, 2), dtype=np.float32)
+    node_x = np.zeros((b, n, 2), dtype=np.float64)
     node_x[:, :, 0] = np.asarray(demands, dtype=np.float64) / np.asarray(capacities, dtype=np.float64)[:, None]
     node_x[:, 0, 1] = 1.0
-    edge_parts, src_parts, dst_parts, gid_parts, ls_parts, ld_parts = [], [], [], [], [], []
+    edge_x = []
     for g, graph in enumerate(graphs):
         if graph.n != n:
             raise ValueError(f"graph {g} has {graph.n} nodes, its cost matrix {n}")
-        scale = cost_scale(costs[g])
-        c = costs[g].astype(np.float64) / scale
-        edge_parts.append(np.stack([c[graph.src, graph.dst], c[graph.dst, graph.src]], axis=1))
-        src_parts.append(graph.src + g * n)
-        dst_parts.append(graph.dst + g * n)
-        gid_parts.append(np.full(graph.n_edges, g, dtype=np.int64))
-        ls_parts.append(graph.src)
-        ld_parts.append(graph.dst)
+        c = costs[g].astype(np.float64) / cost_scale(costs[g])
+        edge_x.append(np.stack([c[graph.src, graph.dst], c[graph.dst, graph.src]], axis=1))
+    return concat_graphs(list(node_x), edge_x, graphs)
+
+
+def concat_graphs(node_x: list[np.ndarray], edge_x: list[np.ndarray], graphs: list[SparseGraph]) -> GraphBatch:
+    """One `GraphBatch` of graphs of any sizes with their node and edge features: graph g's nodes follow
+    graph g-1's (`n` is the largest size; the local indices stay per graph)."""
+    offsets = np.cumsum([0] + [g.n for g in graphs])[:-1]
     cat = np.concatenate
     return GraphBatch(
-        n_graphs=b,
-        n=n,
-        node_x=torch.from_numpy(node_x.reshape(b * n, 2)),
-        edge_x=torch.from_numpy(cat(edge_parts).astype(np.float32)),
-        src=torch.from_numpy(cat(src_parts)),
-        dst=torch.from_numpy(cat(dst_parts)),
-        graph_of_edge=torch.from_numpy(cat(gid_parts)),
-        local_src=torch.from_numpy(cat(ls_parts)),
-        local_dst=torch.from_numpy(cat(ld_parts)),
+        n_graphs=len(graphs),
+        n=max(g.n for g in graphs),
+        node_x=torch.from_numpy(cat(node_x).astype(np.float32)),
+        edge_x=torch.from_numpy(cat(edge_x).astype(np.float32)),
+        src=torch.from_numpy(cat([g.src + o for g, o in zip(graphs, offsets, strict=True)])),
+        dst=torch.from_numpy(cat([g.dst + o for g, o in zip(graphs, offsets, strict=True)])),
+        graph_of_edge=torch.from_numpy(cat([np.full(g.n_edges, k, dtype=np.int64) for k, g in enumerate(graphs)])),
+        local_src=torch.from_numpy(cat([g.src for g in graphs])),
+        local_dst=torch.from_numpy(cat([g.dst for g in graphs])),
     )
 
 

@@ -53,14 +53,14 @@ def heatmaps(model: HeatmapGNN | None, instances: list[Instance], *, k: int | No
         model.train(was_training)
 
 
-def checkpoint_bytes(model: HeatmapGNN, metadata: dict[str, Any]) -> bytes:
+def checkpoint_bytes(model: HeatmapGNN, metadata: dict[str, Any], fmt: str = CHECKPOINT_FORMAT) -> bytes:
     # A JSON round trip makes equal metadata pickle to equal bytes (pickle's
     # memo depends on object identity, e.g. of strings loaded on resume).
     metadata = json.loads(json.dumps(metadata, sort_keys=True))
     buffer = io.BytesIO()
     torch.save(
         {
-            "format": CHECKPOINT_FORMAT,
+            "format": fmt,
             "config": model.config.to_dict(),
             "state_dict": model.state_dict(),
             "metadata": metadata,
@@ -70,20 +70,23 @@ def checkpoint_bytes(model: HeatmapGNN, metadata: dict[str, Any]) -> bytes:
     return buffer.getvalue()
 
 
-def save_checkpoint(path: str | Path, model: HeatmapGNN, metadata: dict[str, Any]) -> None:
-    write_bytes_atomic(path, checkpoint_bytes(model, metadata))
+def save_checkpoint(
+    path: str | Path, model: HeatmapGNN, metadata: dict[str, Any], fmt: str = CHECKPOINT_FORMAT
+) -> None:
+    write_bytes_atomic(path, checkpoint_bytes(model, metadata, fmt))
 
 
-def load_checkpoint(path: str | Path) -> Checkpoint:
+def load_checkpoint(path: str | Path, fmt: str = CHECKPOINT_FORMAT, what: str = "DeepACO") -> Checkpoint:
+    """A heatmap network saved by `save_checkpoint` in format `fmt` (`what` names it in errors)."""
     path = Path(path)
     if not path.exists():
-        raise FileNotFoundError(f"{path}: DeepACO checkpoint not found")
+        raise FileNotFoundError(f"{path}: {what} checkpoint not found")
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as error:  # torch raises many types for a corrupt file
-        raise ValueError(f"{path}: not a readable DeepACO checkpoint ({error})") from error
-    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path}: not a DeepACO checkpoint (expected format {CHECKPOINT_FORMAT!r})")
+        raise ValueError(f"{path}: not a readable {what} checkpoint ({error})") from error
+    if not isinstance(payload, dict) or payload.get("format") != fmt:
+        raise ValueError(f"{path}: not a {what} checkpoint (expected format {fmt!r})")
     model = HeatmapGNN(GNNConfig(**payload["config"]))
     try:
         model.load_state_dict(payload["state_dict"])

@@ -82,6 +82,14 @@ def solve_one(args: tuple[SampledBatch, int, str, float, int]) -> Label:
     return Label(i, fingerprint(one, 0), int(result.cost), result.solution.routes)
 
 
+def _solve_or_reason(args: tuple[SampledBatch, int, str, float, int]) -> Label | str:
+    """`solve_one`, with an expert that finds nothing answered by the reason (a process pool's job)."""
+    try:
+        return solve_one(args)
+    except RuntimeError as error:
+        return str(error)
+
+
 def _line(label: Label) -> str:
     return (
         json.dumps(
@@ -127,9 +135,13 @@ def expert_labels(
     workers: int = 1,
     progress: bool = True,
     log: Callable[[str], None] = print,
-) -> list[Label]:
+    skip_failed: bool = False,
+) -> list[Label | None]:
     """One expert label per instance of `batch`, solving only those `path` does not hold yet (appended as
-    they finish, so a stopped run loses at most the solves in flight). Instance i is solved with seed + i."""
+    they finish, so a stopped run loses at most the solves in flight). Instance i is solved with seed + i.
+
+    An instance the expert finds no feasible solution for stops the run (RuntimeError naming it), or, with
+    `skip_failed`, is logged and left out: None in its place (a later run tries it again)."""
     from tqdm import tqdm
 
     if expert not in EXPERTS:
@@ -148,23 +160,28 @@ def expert_labels(
             total=len(jobs), desc=f"expert solutions ({expert} {seconds:g} s, N={batch.size})", disable=not progress
         )
 
-        def keep(label: Label) -> None:
+        def keep(label: Label | str) -> None:
+            bar.update(1)
+            if isinstance(label, str):
+                if not skip_failed:
+                    raise RuntimeError(label)
+                log(f"{path}: {label}; left out of the labelled set")
+                return
             labels[label.index] = label
             with open(path, "a") as fh:
                 fh.write(_line(label))
-            bar.update(1)
 
         if workers <= 1:
             for job in jobs:
-                keep(solve_one(job))
+                keep(_solve_or_reason(job))
         else:
             import multiprocessing
 
             with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-                for label in pool.map(solve_one, jobs):
+                for label in pool.map(_solve_or_reason, jobs):
                     keep(label)
         bar.close()
-    return [labels[i] for i in range(len(batch))]
+    return [labels.get(i) for i in range(len(batch))]
 
 
 def teacher_actions(
