@@ -80,6 +80,7 @@ nav:
       - olistvrp.BuildResult: api/BuildResult.md
       - olistvrp.EarliOptions: api/EarliOptions.md
       - olistvrp.DeepACOConfig: api/DeepACOConfig.md
+      - olistvrp.HeatmapConfig: api/HeatmapConfig.md
       - olistvrp.TrainResult: api/TrainResult.md
       - olistvrp.SynthSet: api/SynthSet.md
       - olistvrp.DatasetInfo: api/DatasetInfo.md

@@ -30,6 +30,7 @@ from olistvrp.instances.sampling import DEFAULT_CAPACITY
 
 # The model stage's API, re-exported (torch-free until a model trains).
 from olistvrp.models.deepaco.options import DeepACOConfig as DeepACOConfig
+from olistvrp.models.heatmap.options import HeatmapConfig as HeatmapConfig
 from olistvrp.models.training import EarliOptions as EarliOptions
 from olistvrp.models.training import TrainResult as TrainResult
 from olistvrp.models.training import train as train

@@ -125,6 +125,7 @@ def heat_savings_initializer(
 
     setup = time.perf_counter()
     from olistvrp.models.heatmap import model as heatmap_model
+    from olistvrp.models.threads import one_thread
 
     path = _checkpoint(checkpoint)
     loaded = heatmap_model.load(path)
@@ -133,7 +134,8 @@ def heat_savings_initializer(
     setup_s = time.perf_counter() - setup  # 0.0x s once warm: a cache look-up and a stat
     start = time.perf_counter()
     used_beta = loaded.beta if beta is None else float(beta)
-    heat = heatmap_model.dense_heat(instance.cost, instance.demand, instance.capacity, loaded)
+    with one_thread():
+        heat = heatmap_model.dense_heat(instance.cost, instance.demand, instance.capacity, loaded)
     network_s = time.perf_counter() - start
     solutions, info = population(instance, heat, used_beta, int(n_solutions), seed, time_cap_s, start)
     wall = time.perf_counter() - start

@@ -218,14 +218,11 @@ def solve_deepaco(
         if "params" in options:
             raise ValueError("give DeepACO either params= or n_ants/alpha/beta/rho/k, not both")
         options["params"] = AcoParams(**loose)
-    # One thread, like the other (single-threaded) solvers; torch's pool only
-    # slows these small per-step tensors down on a shared machine.
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    from olistvrp.models.threads import one_thread
+
+    # One thread, like the other (single-threaded) solvers.
+    with one_thread():
         run = run_aco(instance, time_s, seed=seed, initial_solutions=tuple(initial_solutions), **options)
-    finally:
-        torch.set_num_threads(threads)
     extra = {
         "heatmap": run.heatmap,
         "heatmap_s": round(run.heatmap_s, 6),

@@ -28,6 +28,7 @@ from olistvrp.models.deepaco.ants import AntParams, construct, instance_tensors,
 from olistvrp.models.deepaco.model import heatmaps, load_checkpoint, nearest_checkpoint
 from olistvrp.models.deepaco.solver import AcoParams
 from olistvrp.models.local_search import DEEPACO_POLISH, PolishSearch
+from olistvrp.models.threads import one_thread
 
 NAME = "deepaco"
 MIN_ANTS = 4  # fewer ants rarely give one start within a tight fleet
@@ -58,9 +59,7 @@ def deepaco_initializer(
     loaded = _model(str(path.resolve()), path.stat().st_mtime_ns)
     identity = checkpoint_identity(path)
     setup_s = time.perf_counter() - setup
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # the harness's one thread per job; torch's pool only slows these small tensors
-    try:
+    with one_thread():  # the harness's one thread per job
         start = time.perf_counter()
         heat = heatmaps(loaded.model, [instance], k=AcoParams().k)
         cost_t, demand_t, capacity_t = instance_tensors([instance])
@@ -81,8 +80,6 @@ def deepaco_initializer(
             if improved is not None:
                 found.setdefault(improved.routes, improved.cost(instance))
         wall = time.perf_counter() - start
-    finally:
-        torch.set_num_threads(threads)
     from olistvrp.core.instance import Solution
 
     best = sorted(found, key=lambda routes: (found[routes], routes))[: int(n_solutions)]

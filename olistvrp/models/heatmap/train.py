@@ -284,6 +284,7 @@ def plot_history(history: list[dict], fitted: list[dict], path: Path) -> None:
     right.plot([r["beta"] for r in fitted], [r["vs_savings_pct"] for r in fitted], marker="o", ms=3)
     right.axhline(0.0, color="black", lw=0.8, ls="--")
     right.set_xscale("symlog", linthresh=0.01)
+    right.set_xlim(left=0.0)
     right.set_xlabel("beta")
     right.set_ylabel("cost vs plain savings (%)")
     right.set_title(f"validation: best of {FIT_STARTS} starts", fontsize=9)
