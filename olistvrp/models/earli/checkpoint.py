@@ -54,6 +54,10 @@ def save_checkpoint(path: str | Path, policy: AttentionPolicy, meta: dict[str, A
     return Path(path)
 
 
+class OtherModelCheckpoint(ValueError):
+    """The file is a checkpoint of another olistvrp model (e.g. the savings heatmap), not EARLI's."""
+
+
 def read_checkpoint(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
@@ -70,7 +74,8 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
         raise ValueError(f"{path}: not a readable torch checkpoint ({type(error).__name__}: {error})") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
-        raise ValueError(f"{path}: not an EARLI checkpoint (format {found!r}, expected {FORMAT!r})")
+        kind = OtherModelCheckpoint if isinstance(found, str) and found.startswith("olistvrp-") else ValueError
+        raise kind(f"{path}: not an EARLI checkpoint (format {found!r}, expected {FORMAT!r})")
     return payload
 
 
@@ -121,7 +126,10 @@ def checkpoint_kind(meta: dict[str, Any]) -> str:
 def _shipped(folder: str, stamp: tuple) -> tuple[tuple[str, str, int], ...]:
     found = []
     for path in sorted(Path(folder).glob("*.pt")):
-        meta = read_checkpoint(path)["meta"]
+        try:
+            meta = read_checkpoint(path)["meta"]
+        except OtherModelCheckpoint:
+            continue  # another model's file shares the folder (the savings heatmap ships there too)
         found.append((str(path), checkpoint_kind(meta), int(meta["size"])))
     return tuple(found)
 

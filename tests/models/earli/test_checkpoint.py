@@ -109,3 +109,23 @@ def test_kind_of_a_file_without_city_or_unit_comes_from_the_matrix():
     asym[1, 2] += 5
     assert instance_kind(inst.replace(cost=sym)) == "synthetic"
     assert instance_kind(inst.replace(cost=asym)) == "road"
+
+
+def test_another_models_checkpoint_in_the_folder_is_passed_over(tmp_path):
+    """The savings heatmap ships beside the EARLI models: choosing EARLI's checkpoint skips it, and reading it
+    as EARLI's is still refused naming both formats."""
+    from olistvrp.models.deepaco.gnn import GNNConfig, HeatmapGNN
+    from olistvrp.models.earli.checkpoint import SHIPPED_DIR, choose_checkpoint, read_checkpoint, shipped_checkpoints
+    from olistvrp.models.heatmap import model as heatmap_model
+    from tests.conftest import make_random_instance
+
+    save_checkpoint(tmp_path / "earli-synthetic-50.pt", tiny_policy(), {"kind": "synthetic", "size": 50})
+    heat = tmp_path / "heat-savings-synthetic.pt"
+    heatmap_model.save(heat, HeatmapGNN(GNNConfig(width=4, depth=1)), beta=0.0, k=3, floor=0.03, metadata={})
+    assert [p for p, _, _ in shipped_checkpoints(tmp_path)] == [str(tmp_path / "earli-synthetic-50.pt")]
+    with pytest.raises(ValueError, match="format 'olistvrp-heat-savings-1', expected 'olistvrp-earli-1'"):
+        read_checkpoint(heat)
+    shipped = [p for p, _, _ in shipped_checkpoints(SHIPPED_DIR)]
+    assert shipped and all(p.rsplit("/", 1)[-1].startswith("earli-") for p in shipped)
+    inst = make_random_instance(500, seed=0).replace(city="synthetic")
+    assert choose_checkpoint(inst)[0].name == "earli-synthetic-500.pt"
