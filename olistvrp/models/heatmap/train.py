@@ -90,13 +90,14 @@ def fit_beta(
     rows = []
     base = None
     for beta in betas:
-        costs, fits = [], []
+        best: list[int] = []
+        fits: list[bool] = []
         for instance, heat in zip(instances, heats, strict=True):
             solutions, _ = population(instance, heat, beta, n_solutions, 0, None, time.perf_counter())
             within = [s.cost(instance) for s in solutions if s.n_routes <= instance.fleet]
             fits.append(bool(within))
-            costs.append(min(within) if within else min(s.cost(instance) for s in solutions))
-        costs = np.asarray(costs, dtype=np.float64)
+            best.append(min(within) if within else min(s.cost(instance) for s in solutions))
+        costs = np.asarray(best, dtype=np.float64)
         base = costs if base is None else base
         rows.append(
             {
