@@ -85,7 +85,7 @@ def test_shipped_checkpoints_load_and_serve_their_kind():
     from olistvrp.instances import synthetic
     from olistvrp.models.earli.checkpoint import load_checkpoint
 
-    shipped = sorted(infer.SHIPPED_DIR.glob("*.pt"))
+    shipped = sorted(infer.SHIPPED_DIR.glob("earli-*.pt"))  # the savings heatmap ships beside them
     if not shipped:
         pytest.skip("no checkpoint shipped in olistvrp/checkpoints/")
     kinds = set()
