@@ -22,7 +22,7 @@ from pathlib import Path
 
 import torch
 
-from olistvrp.core.instance import Instance
+from olistvrp.core.instance import Instance, Solution
 from olistvrp.initializers.result import InitResult, check_arguments, make_result
 from olistvrp.models.deepaco.ants import AntParams, construct, instance_tensors, log_weights
 from olistvrp.models.deepaco.model import heatmaps, load_checkpoint, nearest_checkpoint
@@ -40,7 +40,12 @@ def _model(path: str, _mtime_ns: int):
 
 
 def _checkpoint(instance: Instance, checkpoint: str | Path | None) -> Path:
-    return Path(checkpoint) if checkpoint is not None else nearest_checkpoint(instance.size)
+    if checkpoint is None:
+        return nearest_checkpoint(instance.size)
+    path = Path(checkpoint)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: DeepACO checkpoint not found")
+    return path
 
 
 def deepaco_initializer(
@@ -80,8 +85,6 @@ def deepaco_initializer(
             if improved is not None:
                 found.setdefault(improved.routes, improved.cost(instance))
         wall = time.perf_counter() - start
-    from olistvrp.core.instance import Solution
-
     best = sorted(found, key=lambda routes: (found[routes], routes))[: int(n_solutions)]
     solutions = [Solution(routes) for routes in best]
     fallback = None

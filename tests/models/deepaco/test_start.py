@@ -29,3 +29,8 @@ def test_through_the_harness_as_a_registered_start(inst):
     assert get_initializer("deepaco") is deepaco_initializer
     starts = make_starts(inst, "deepaco", 4, 0)
     assert starts.n_candidates >= 1 and starts.init_s > 0
+
+
+def test_a_missing_checkpoint_is_named(inst, tmp_path):
+    with pytest.raises(FileNotFoundError, match="nothere.pt: DeepACO checkpoint not found"):
+        deepaco_initializer(inst, 2, checkpoint=tmp_path / "nothere.pt")
