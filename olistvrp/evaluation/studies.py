@@ -387,7 +387,13 @@ def run_study(
         say(line)
     copy = out / STUDY_COPY
     if copy.exists() and hashlib.sha256(copy.read_bytes()).hexdigest() != study.sha256:
-        raise StudyError(f"{copy}: holds another version of the study file; use a fresh --out for the edited study")
+        problem = extension_problem(read_study(copy), study)
+        if problem:
+            raise StudyError(
+                f"{copy}: holds another version of the study file that the edited one does not extend ({problem}); "
+                "use a fresh --out for the edited study"
+            )
+        say(f"{study.path}: extends the study run in {out}: its stored rows are kept, only the new runs are made")
     shutil.copyfile(study.path, copy)
     suite, instances = _suite_instances(study)
     cpu0, wall0 = _cpu_s(), time.perf_counter()
@@ -517,6 +523,33 @@ def _append_command(index: Path, study: Study, command: str | None) -> None:
     from olistvrp.core.io import write_bytes_atomic
 
     write_bytes_atomic(index, text.encode())
+
+
+def _grid_covers(new: GridSpec, old: GridSpec) -> bool:
+    """Every run of `old` is a run of `new`, made the same way (tags, starts' count, checkpoints, options)."""
+    return (
+        set(old.solvers) <= set(new.solvers)
+        and set(old.initializers) <= set(new.initializers)
+        and set(old.budgets) <= set(new.budgets)
+        and set(old.seeds) <= set(new.seeds)
+        and dict(old.tags) == dict(new.tags)
+        and (old.n_init, old.limit) == (new.n_init, new.limit)
+        and all(new.checkpoints.get(i) == old.checkpoints.get(i) for i in old.initializers)
+        and all(dict(new.init_options.get(i, {})) == dict(old.init_options.get(i, {})) for i in old.initializers)
+    )
+
+
+def extension_problem(old: Study, new: Study) -> str | None:
+    """Why the rows of study `old` are not valid rows of `new`, or None when `new` only adds runs to it
+    (more solvers, starts, budgets, seeds or grids; title, status and comments may change)."""
+    if (old.name, old.suite_key) != (new.name, new.suite_key):
+        return f"study {old.name} on {old.suite_key} became {new.name} on {new.suite_key}"
+    if old.best_known != new.best_known:
+        return "its [best_known] runs changed"
+    for k, grid in enumerate(old.grids, 1):
+        if not any(_grid_covers(g, grid) for g in new.grids):
+            return f"grid {k} of the stored file is not inside any grid of the edited one with the same settings"
+    return None
 
 
 def list_studies(folder: str | Path) -> list[Study]:

@@ -20,9 +20,17 @@ cheapest position inside it), which keeps large gaps open for large demands;
 then the next-emptiest route is tried (up to `MAX_VICTIMS` of them). The
 repair never returns an infeasible solution: when it fails, the unrepaired
 solution is returned and `succeeded` says so.
+
+The functions below are the Python reference (`repair_fleet(..., reference=True)`);
+by default `repair_fleet` runs the compiled `fleet_repair_kernel`, which makes
+the same moves with the same tie-breaks and returns the same solutions (tested
+for equality). The kernel takes int64 costs (as `Instance` stores them) and
+customers 1..N-1; anything else goes to the reference.
 """
 
 from __future__ import annotations
+
+from itertools import chain
 
 import numpy as np
 
@@ -34,22 +42,18 @@ MAX_VICTIMS = 4  # routes tried per step, emptiest first: later ones rarely help
 
 def _arcs(routes: list[list[int]]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every arc (a -> b) of the routes, depot included, with its route and position of b."""
-    tails: list[int] = []
-    heads: list[int] = []
-    owner: list[int] = []
-    position: list[int] = []
-    for r, route in enumerate(routes):
-        nodes = [0, *route, 0]
-        tails.extend(nodes[:-1])
-        heads.extend(nodes[1:])
-        owner.extend([r] * (len(nodes) - 1))
-        position.extend(range(len(nodes) - 1))
-    return (
-        np.array(tails, dtype=np.int64),
-        np.array(heads, dtype=np.int64),
-        np.array(owner, dtype=np.int64),
-        np.array(position, dtype=np.int64),
-    )
+    lengths = np.fromiter((len(r) + 1 for r in routes), dtype=np.int64, count=len(routes))
+    total = int(lengths.sum())
+    customers = np.fromiter(chain.from_iterable(routes), dtype=np.int64, count=total - len(routes))
+    owner = np.repeat(np.arange(len(routes), dtype=np.int64), lengths)
+    position = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+    # A route c1..cL has arcs 0 -> c1, ..., cL -> 0: its customers are the heads of all arcs but the
+    # last and the tails of all arcs but the first.
+    tails = np.zeros(total, dtype=np.int64)
+    heads = np.zeros(total, dtype=np.int64)
+    tails[position != 0] = customers
+    heads[position != lengths[owner] - 1] = customers
+    return tails, heads, owner, position
 
 
 def _reinsert(instance: Instance, routes: list[list[int]], loads: list[int], customers: list[int], rule: str) -> bool:
@@ -80,35 +84,38 @@ def _eject_for(instance: Instance, routes: list[list[int]], loads: list[int], c:
     """Make room for `c` by one swap: c takes the place of a smaller customer e whose route then
     holds c, and e goes to its cheapest position in another route with room for it (in place).
 
-    The cheapest such pair (c's detour in e's place plus e's insertion) is taken; False if none exists.
+    The cheapest such pair (c's detour in e's place plus e's insertion) is taken, the first in route
+    and position order on ties (each e's insertion: the first cheapest arc); False if none exists.
     """
     cost, demand = instance.cost, instance.demand
     d = int(demand[c])
     tails, heads, owner, position = _arcs(routes)
-    best: tuple | None = None
-    for r, route in enumerate(routes):
-        for p, e in enumerate(route):
-            de = int(demand[e])
-            if de >= d or spare[r] + de < d:
-                continue
-            room = (spare[owner] >= de) & (owner != r)
-            if not room.any():
-                continue
-            prev = route[p - 1] if p else 0
-            nxt = route[p + 1] if p + 1 < len(route) else 0
-            swap = cost[prev, c] + cost[c, nxt] - cost[prev, e] - cost[e, nxt]
-            delta = cost[tails, e] + cost[e, heads] - cost[tails, heads]
-            arc = int(np.flatnonzero(room)[np.argmin(delta[room])])
-            total = int(swap + delta[arc])
-            if best is None or total < best[0]:
-                best = (total, r, p, e, int(owner[arc]), int(position[arc]))
-    if best is None:
+    # Customer e sits at the head of arc t (t is never a route's last arc), between tails[t] and heads[t + 1].
+    at = np.flatnonzero(heads != 0)
+    e, r = heads[at], owner[at]
+    de = demand[e].astype(np.int64)
+    eligible = (de < d) & (spare[r] + de >= d)
+    at, e, r, de = at[eligible], e[eligible], r[eligible], de[eligible]
+    if not at.size:
         return False
-    _, r, p, e, r2, p2 = best
-    routes[r][p] = c
-    loads[r] += d - int(demand[e])
-    routes[r2].insert(p2, e)
-    loads[r2] += int(demand[e])
+    # (arcs, candidates): where e could go, and what it adds there.
+    room = (spare[owner][:, None] >= de[None, :]) & (owner[:, None] != r[None, :])
+    has_room = room.any(axis=0)
+    if not has_room.any():
+        return False
+    delta = cost[np.ix_(tails, e)] + cost[np.ix_(e, heads)].T - cost[tails, heads][:, None]
+    arc = np.argmin(np.where(room, delta, np.inf), axis=0)  # the first cheapest arc with room
+    prev, nxt = tails[at], heads[at + 1]
+    swap = cost[prev, c] + cost[c, nxt] - cost[prev, e] - cost[e, nxt]
+    total = np.trunc(swap + delta[arc, np.arange(at.size)]).astype(np.int64)
+    total = np.where(has_room, total, np.iinfo(np.int64).max)
+    q = int(np.argmin(total))  # the first cheapest candidate
+    rr, p, ee = int(r[q]), int(position[at[q]]), int(e[q])
+    r2, p2 = int(owner[arc[q]]), int(position[arc[q]])
+    routes[rr][p] = c
+    loads[rr] += d - int(demand[ee])
+    routes[r2].insert(p2, ee)
+    loads[r2] += int(demand[ee])
     return True
 
 
@@ -128,28 +135,57 @@ def _empty_one(instance: Instance, routes: list[list[int]]) -> list[list[int]] |
     return None
 
 
-def repair_fleet(instance: Instance, solution: Solution) -> tuple[Solution, dict]:
+def _repair_reference(instance: Instance, solution: Solution) -> list[list[int]] | None:
+    """The repaired routes (at most `instance.fleet` of them), or None when the repair fails."""
+    routes = [list(r) for r in solution.routes]
+    while len(routes) > instance.fleet:
+        fewer = _empty_one(instance, routes)
+        if fewer is None:
+            return None
+        routes = fewer
+    return routes
+
+
+def _kernel_applies(instance: Instance, solution: Solution) -> bool:
+    """Whether the compiled repair takes this input: int64 costs, customers 1..N-1."""
+    if instance.cost.dtype != np.int64 or instance.demand.dtype != np.int64:
+        return False
+    nodes = [c for r in solution.routes for c in r]
+    return not nodes or (min(nodes) >= 1 and max(nodes) < instance.size)
+
+
+def repair_fleet(instance: Instance, solution: Solution, reference: bool = False) -> tuple[Solution, dict]:
     """(solution within the fleet budget if the repair managed it, else `solution`; what happened).
 
     The info dict: `needed` (the solution was over the budget), `succeeded`
     (None when not needed), `routes_before`, `routes_after`, `cost_before`,
-    `cost_after`.
+    `cost_after`. `reference=True` runs the Python reference instead of the
+    compiled kernel (same result).
     """
     before = solution.n_routes
     info: dict = {"needed": before > instance.fleet, "succeeded": None, "routes_before": before, "routes_after": before}
     if not info["needed"]:
         return solution, info
-    routes = [list(r) for r in solution.routes]
-    while len(routes) > instance.fleet:
-        fewer = _empty_one(instance, routes)
-        if fewer is None:
-            break
-        routes = fewer
-    info["succeeded"] = len(routes) <= instance.fleet
-    if not info["succeeded"]:
-        return solution, info
-    repaired = Solution(tuple(tuple(r) for r in routes))
-    info.update(routes_after=repaired.n_routes, cost_before=solution.cost(instance), cost_after=repaired.cost(instance))
+    if reference or not _kernel_applies(instance, solution):
+        routes = _repair_reference(instance, solution)
+        info["succeeded"] = routes is not None
+        if routes is None:
+            return solution, info
+        repaired = Solution(tuple(tuple(r) for r in routes))
+        costs = {"cost_before": solution.cost(instance), "cost_after": repaired.cost(instance)}
+    else:
+        from olistvrp.initializers import fleet_repair_kernel
+
+        compiled = fleet_repair_kernel.repair(
+            instance.cost, instance.demand, instance.capacity, instance.fleet, solution.routes, MAX_VICTIMS
+        )
+        info["succeeded"] = compiled is not None
+        if compiled is None:
+            return solution, info
+        routes, before_cost, after_cost = compiled
+        repaired = Solution(tuple(tuple(r) for r in routes))
+        costs = {"cost_before": before_cost, "cost_after": after_cost}  # `Solution.cost`'s, summed in the kernel
+    info.update(routes_after=repaired.n_routes, **costs)
     return repaired, info
 
 

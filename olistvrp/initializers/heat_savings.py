@@ -55,7 +55,7 @@ def guided_savings(cost: np.ndarray, heat: np.ndarray, beta: float) -> GuidedSav
     if beta:
         fixed += beta * cost_scale(cost) * np.log(heat[1:, 1:])
     np.fill_diagonal(fixed, -np.inf)
-    return GuidedSavings(fixed, c[1:, 1:])
+    return GuidedSavings(fixed, np.ascontiguousarray(c[1:, 1:]))  # contiguous: the kernel reads it as it is
 
 
 def construct(
@@ -70,12 +70,12 @@ def construct(
     from olistvrp.initializers import savings_kernel
     from olistvrp.initializers.savings import _routes
 
-    s = savings.matrix(lam)
-    if noise:
-        if rng is None:
-            raise ValueError("heat-savings: noise needs an explicit rng")
-        s *= 1.0 + noise * rng.uniform(-1.0, 1.0, s.shape)
-    succ, pred = savings_kernel.join(s, instance.demand, instance.capacity)
+    if noise and rng is None:
+        raise ValueError("heat-savings: noise needs an explicit rng")
+    u = rng.uniform(-1.0, 1.0, savings.inner.shape) if noise else None  # the draw `matrix(lam) * (1 + noise u)` takes
+    succ, pred = savings_kernel.guided_construct(
+        savings.fixed, savings.inner, lam, noise, u, instance.demand, instance.capacity
+    )
     return _routes(succ.tolist(), pred.tolist())
 
 

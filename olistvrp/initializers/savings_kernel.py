@@ -101,6 +101,23 @@ def _savings(cost: np.ndarray, lam: float, noise: float, u: np.ndarray) -> np.nd
 
 
 @njit(cache=True, nogil=True)
+def _guided(
+    fixed: np.ndarray, inner: np.ndarray, lam: float, noise: float, u: np.ndarray
+) -> np.ndarray:  # pragma: no cover
+    """(fixed - lam * inner) * (1 + noise * u) where noise != 0, with numpy's float operations in numpy's order
+    (so `heat_savings` gets the bytes its numpy form gave, without two (m, m) temporaries per candidate)."""
+    m = fixed.shape[0]
+    s = np.empty((m, m))
+    for a in range(m):
+        for b in range(m):
+            v = fixed[a, b] - lam * inner[a, b]
+            if noise != 0.0:
+                v = v * (1.0 + noise * u[a, b])
+            s[a, b] = v
+    return s
+
+
+@njit(cache=True, nogil=True)
 def _join(s: np.ndarray, demand: np.ndarray, capacity: int, first: int):  # pragma: no cover (compiled)
     m = s.shape[0]
     n = m + 1
@@ -235,17 +252,57 @@ def construct(
     return join(_savings(c, float(lam), float(noise), u), demand, capacity)
 
 
+def guided_construct(
+    fixed: np.ndarray,
+    inner: np.ndarray,
+    lam: float,
+    noise: float,
+    u: np.ndarray | None,
+    demand: np.ndarray,
+    capacity: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """`join` of the savings (fixed - lam * inner) * (1 + noise * u), computed in the kernel: the guided savings
+    of `olistvrp.initializers.heat_savings` (fixed and inner (m, m) float64)."""
+    m = fixed.shape[0]
+    if noise:
+        u = np.ascontiguousarray(u, dtype=np.float64)
+        if u.shape != (m, m):
+            raise ValueError(f"the noise draw must have shape {(m, m)}, got {u.shape}")
+    else:
+        u = np.empty((0, 0))
+    s = _guided(
+        np.ascontiguousarray(fixed, dtype=np.float64),
+        np.ascontiguousarray(inner, dtype=np.float64),
+        float(lam),
+        float(noise),
+        u,
+    )
+    return join(s, demand, capacity)
+
+
 def compiled() -> bool:
-    """Whether the kernel runs without compiling first in this process."""
-    return _WARM
+    """Whether the kernel (and the fleet repair's) runs without compiling first in this process."""
+    from olistvrp.initializers import fleet_repair_kernel
+
+    return _WARM and fleet_repair_kernel.is_warm()
 
 
 def warm_up() -> float:
-    """Compile (or load from numba's disk cache) the kernel; returns the seconds it took (0 when warm)."""
+    """Compile (or load from numba's disk cache) the kernel and the fleet repair's, which every savings start
+    calls; returns the seconds it took (0 when warm)."""
+    from olistvrp.initializers import fleet_repair_kernel
+
+    return _warm_up() + fleet_repair_kernel.warm_up()
+
+
+def _warm_up() -> float:
     if _WARM:
         return 0.0
     start = time.perf_counter()
     cost = np.array([[0, 2, 2], [2, 0, 1], [2, 1, 0]])
     construct(cost, 1.0, 0.0, None, np.array([0, 1, 1]), 2)
     construct(cost, 1.0, 0.01, np.zeros((2, 2)), np.array([0, 1, 1]), 2)
+    fixed = np.array([[-np.inf, 3.0], [3.0, -np.inf]])
+    guided_construct(fixed, np.ones((2, 2)), 1.0, 0.0, None, np.array([0, 1, 1]), 2)
+    guided_construct(fixed, np.ones((2, 2)), 1.0, 0.01, np.zeros((2, 2)), np.array([0, 1, 1]), 2)
     return time.perf_counter() - start

@@ -93,3 +93,10 @@ def sweep_initializer(instance: Instance, n_solutions: int, seed: int, time_cap_
     solutions, info = sweep_population(instance, int(n_solutions), seed, time_cap_s)
     wall = time.perf_counter() - begin
     return make_result("sweep", instance, solutions, wall, extra=info)
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's disk cache) the fleet repair's kernel before timed work; seconds taken."""
+    from olistvrp.initializers import fleet_repair_kernel
+
+    return fleet_repair_kernel.warm_up()

@@ -140,3 +140,26 @@ def test_study_run_resumes_after_a_kill(suite_env):
     assert (out / "study.toml").read_bytes() == path.read_bytes()
     # Done: a dry run now has nothing left.
     assert St.plan_study(St.read_study(path), out).runs == ()
+
+
+def test_an_edited_study_may_extend_a_run_but_not_change_it(suite_env):
+    old = St.read_study(write_study(suite_env))
+    text = STUDY.format(version="1.0", limit=3)
+
+    def edited(new_text: str) -> St.Study:
+        path = suite_env / "edited.toml"
+        path.write_text(new_text)
+        return St.read_study(path)
+
+    more = edited(text.replace("budgets = [0.05, 0.1]", "budgets = [0.05, 0.1, 0.2]").replace('"current"', '"planned"'))
+    assert St.extension_problem(old, more) is None
+    extra_grid = edited(
+        text + '\n[[grid]]\nsolvers = ["hgs"]\ninitializers = ["sweep"]\nbudgets = [0.1]\nseeds = [1]\n'
+    )
+    assert St.extension_problem(old, extra_grid) is None
+    fewer = edited(text.replace('initializers = ["nn", "savings"]', 'initializers = ["nn"]'))
+    assert "grid 1" in St.extension_problem(old, fewer)
+    other_checkpoint = edited(text.replace("limit = 3", 'limit = 3\ncheckpoints = { savings = "x.pt" }'))
+    assert "grid 1" in St.extension_problem(old, other_checkpoint)
+    other_bks = edited(text.replace("budget_s = 0.05", "budget_s = 0.1"))
+    assert "best_known" in St.extension_problem(old, other_bks)

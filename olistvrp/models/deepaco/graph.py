@@ -56,10 +56,14 @@ def knn_graph(cost: np.ndarray, k: int) -> SparseGraph:
         sub = cost[1:, 1:].astype(np.float64, copy=True)
         # A customer is not its own neighbour; the depot edges come separately.
         np.fill_diagonal(sub, np.inf)
-        # Stable argsort: equal costs keep index order, so the graph is deterministic.
-        nearest = np.argsort(sub, axis=1, kind="stable")[:, :k_eff] + 1
-        parts_src.append(np.repeat(customers, k_eff))
-        parts_dst.append(nearest.reshape(-1))
+        # The k smallest per row, ties at the k-th value by index (the first k of a stable argsort,
+        # in a partition's time: a full sort was most of the graph's cost at N=500).
+        kth = np.partition(sub, k_eff - 1, axis=1)[:, k_eff - 1 : k_eff]
+        tied = sub == kth
+        need = k_eff - (sub < kth).sum(axis=1, keepdims=True)
+        rows, cols = np.nonzero((sub < kth) | (tied & (np.cumsum(tied, axis=1) <= need)))
+        parts_src.append(rows + 1)
+        parts_dst.append(cols + 1)
     src = np.concatenate(parts_src)
     dst = np.concatenate(parts_dst)
     keys = np.unique(src * n + dst)

@@ -307,10 +307,12 @@ def warm_up(
 
 
 def _helpers() -> None:
-    """Imports the fleet repair and the polishing search (part of the uncharged set-up; Python caches
-    the modules, so later calls cost a dictionary look-up)."""
-    import olistvrp.initializers.fleet_repair  # noqa: F401
+    """Imports the polishing search and compiles the fleet repair (part of the uncharged set-up; later calls
+    cost a dictionary look-up)."""
     import olistvrp.models.local_search  # noqa: F401
+    from olistvrp.initializers import fleet_repair_kernel
+
+    fleet_repair_kernel.warm_up()
 
 
 def _repair(instance: Instance, decoded: list[Solution], extra: dict) -> list[Solution]:

@@ -23,9 +23,15 @@ NODE_FEATURES = 4
 EDGE_FEATURES = 4
 
 
-def edge_features(cost: np.ndarray, graph: SparseGraph) -> np.ndarray:
-    """(E, 4) float64 features of the graph's edges (see the module doc)."""
-    c = np.asarray(cost, dtype=np.float64) / cost_scale(cost)
+def unit_free(cost: np.ndarray) -> np.ndarray:
+    """The costs over their mean off-diagonal cost, float64."""
+    return np.asarray(cost, dtype=np.float64) / cost_scale(cost)
+
+
+def edge_features(cost: np.ndarray, graph: SparseGraph, *, unit: np.ndarray | None = None) -> np.ndarray:
+    """(E, 4) float64 features of the graph's edges (see the module doc); `unit` is `unit_free(cost)` when the
+    caller has it."""
+    c = unit_free(cost) if unit is None else unit
     src, dst = graph.src, graph.dst
     customers = (src > 0) & (dst > 0)
     saving = np.where(customers, c[src, 0] + c[0, dst] - c[src, dst], 0.0)
@@ -40,9 +46,9 @@ def edge_features(cost: np.ndarray, graph: SparseGraph) -> np.ndarray:
     return np.stack([c[src, dst], c[dst, src], saving, rank], axis=1)
 
 
-def node_features(cost: np.ndarray, demand: np.ndarray, capacity: int) -> np.ndarray:
-    """(n, 4) float64 node features (see the module doc)."""
-    c = np.asarray(cost, dtype=np.float64) / cost_scale(cost)
+def node_features(cost: np.ndarray, demand: np.ndarray, capacity: int, *, unit: np.ndarray | None = None) -> np.ndarray:
+    """(n, 4) float64 node features (see the module doc); `unit` as for `edge_features`."""
+    c = unit_free(cost) if unit is None else unit
     x = np.zeros((c.shape[0], NODE_FEATURES))
     x[:, 0] = np.asarray(demand, dtype=np.float64) / float(capacity)
     x[0, 1] = 1.0
@@ -59,8 +65,9 @@ def feature_batch(
     `GraphBatch.n` is the largest size; local indices stay per graph, so
     heatmaps are read back per graph with `split_edges`."""
     graphs = [knn_graph(c, k) for c in costs]
-    nodes = [node_features(c, d, q) for c, d, q in zip(costs, demands, capacities, strict=True)]
-    edges = [edge_features(c, g) for c, g in zip(costs, graphs, strict=True)]
+    units = [unit_free(c) for c in costs]
+    nodes = [node_features(c, d, q, unit=u) for c, d, q, u in zip(costs, demands, capacities, units, strict=True)]
+    edges = [edge_features(c, g, unit=u) for c, g, u in zip(costs, graphs, units, strict=True)]
     return concat_graphs(nodes, edges, graphs), graphs
 
 

@@ -21,6 +21,18 @@ def test_knn_edges_match_brute_force_and_depot_edges_go_both_ways():
     assert np.array_equal(graph.dense_mask().sum(), graph.n_edges)
 
 
+def test_ties_at_the_kth_cost_go_to_the_smaller_index():
+    rng = np.random.default_rng(5)
+    for n, k in ((12, 3), (40, 10), (60, 7)):
+        cost = rng.integers(0, 4, (n, n))  # few distinct values: many ties at the k-th
+        graph = knn_graph(cost, k)
+        edges = set(zip(graph.src.tolist(), graph.dst.tolist(), strict=True))
+        for i in range(1, n):
+            others = [j for j in range(1, n) if j != i]
+            expected = set(sorted(others, key=lambda j: (cost[i, j], j))[:k])
+            assert {j for (s, j) in edges if s == i and j != 0} == expected
+
+
 def test_k_larger_than_customers_is_capped_and_tiny_graphs_work():
     cost = np.array([[0, 3, 4], [3, 0, 5], [4, 5, 0]])
     graph = knn_graph(cost, 10)
