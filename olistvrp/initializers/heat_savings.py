@@ -68,7 +68,7 @@ def construct(
     """One parallel savings construction on s'(lam), times (1 + noise * u) (capacity-feasible; the fleet is
     not looked at)."""
     from olistvrp.initializers import savings_kernel
-    from olistvrp.initializers.savings import _routes
+    from olistvrp.initializers.savings import linked_routes
 
     if noise and rng is None:
         raise ValueError("heat-savings: noise needs an explicit rng")
@@ -76,7 +76,7 @@ def construct(
     succ, pred = savings_kernel.guided_construct(
         savings.fixed, savings.inner, lam, noise, u, instance.demand, instance.capacity
     )
-    return _routes(succ.tolist(), pred.tolist())
+    return linked_routes(succ.tolist(), pred.tolist())
 
 
 def population(

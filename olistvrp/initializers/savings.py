@@ -113,11 +113,11 @@ def parallel_savings(s: np.ndarray, demand: np.ndarray, capacity: int, block: in
         now, now_values = pairs[take], values[take]
         _join(now[np.argsort(-now_values, kind="stable")], state, capacity)
         pairs, values = pairs[~take], values[~take]
-    return _routes(state["succ"], state["pred"])
+    return linked_routes(state["succ"], state["pred"])
 
 
-def _routes(succ: list[int], pred: list[int]) -> Solution:
-    """The routes of the linked lists, by first customer."""
+def linked_routes(succ: list[int], pred: list[int]) -> Solution:
+    """The routes of successor and predecessor lists (0 = none), by first customer."""
     routes = []
     for start in range(1, len(succ)):
         if pred[start]:
@@ -165,7 +165,7 @@ def clarke_wright(
         m = instance.size - 1
         u = rng.uniform(-1.0, 1.0, (m, m)) if noise else None  # the draw of the reference, below
         succ, pred = savings_kernel.construct(instance.cost, lam, noise, u, instance.demand, instance.capacity)
-        return _routes(succ.tolist(), pred.tolist())
+        return linked_routes(succ.tolist(), pred.tolist())
     s = savings_matrix(instance.cost, lam)
     if noise:
         s *= 1.0 + noise * rng.uniform(-1.0, 1.0, s.shape)

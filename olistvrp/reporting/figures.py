@@ -183,7 +183,7 @@ def _series(table: pd.DataFrame, column: str):
 # -- Figure 3: gap vs time budget, and each start against the own start ----------------------------
 
 
-def figure_gap_vs_budget(df: pd.DataFrame):
+def figure_gap_vs_budget(df: pd.DataFrame, focus: str = LEARNED):
     df = main_rows(df)
     if df.empty:
         return None, "no results"
@@ -205,12 +205,12 @@ def figure_gap_vs_budget(df: pd.DataFrame):
             by = ("solver",) if column == PIPELINES else ("initializer",)
             table = stats.mean_gaps(rows, scope=("budget_s",), by=by)
             drawn = False
-            learned_here = LEARNED in set(table.get("initializer", ()))
+            focus_here = focus in set(table.get("initializer", ()))
             for solver, start, style, label in _series(table, column):
                 key = "solver" if column == PIPELINES else "initializer"
                 part = table[table[key] == (solver if column == PIPELINES else start)].sort_values("budget_s")
-                # Bands only where they stay readable: the learned start's and the own start's.
-                band = column == PIPELINES or start == LEARNED or (start == OWN_START and not learned_here)
+                # Bands only where they stay readable: the focus start's and the own start's.
+                band = column == PIPELINES or start == focus or (start == OWN_START and not focus_here)
                 drawn |= _line(ax, part["budget_s"], part, "mean_gap", label, style, band)
             ax.set_title(f"{column}, {_where(dataset, customers)}", fontsize=9)
             ax.set_ylabel("mean gap to best known (%)", fontsize=8)
@@ -227,9 +227,9 @@ def figure_gap_vs_budget(df: pd.DataFrame):
     fig.suptitle("Gap vs time budget", fontsize=11)
     return fig, (
         "Top: mean gap to the best-known cost vs time budget, one panel per solver, one line per start; the solver's "
-        "own start is the black dashed line; bands (95% bootstrap CI over instances) for the learned start and the own "
-        "start only. Bottom: each start minus the solver's own start, paired per instance (percentage points; below 0 "
-        "= better than the own start), mean with a 95% bootstrap CI. Means over the instances where every line of the "
+        f"own start is the black dashed line; bands (95% bootstrap CI over instances) for {focus} and the own start "
+        "only. Bottom: each start minus the solver's own start, paired per instance (percentage points; below 0 = "
+        "better than the own start), mean with a 95% bootstrap CI. Means over the instances where every line of the "
         "panel was feasible: " + "; ".join(counts) + "."
     )
 
@@ -277,7 +277,7 @@ def _paired_panel(ax, table: pd.DataFrame, column: str) -> None:
 # -- Figure 4: starts vs problem size ----------------------------------------------------------------
 
 
-def figure_gap_vs_size(df: pd.DataFrame, budget: float | None = None):
+def figure_gap_vs_size(df: pd.DataFrame, budget: float | None = None, focus: str = LEARNED):
     df = main_rows(df)
     if df.empty:
         return None, "no results"
@@ -302,7 +302,7 @@ def figure_gap_vs_size(df: pd.DataFrame, budget: float | None = None):
             for solver, start, style, label in _series(table, column):
                 key, value = ("solver", solver) if column == PIPELINES else ("initializer", start)
                 part = table[table[key] == value].sort_values("customers")
-                drawn |= _line(ax, part["customers"] + 1, part, "mean_gap", label, style, band=start == LEARNED)
+                drawn |= _line(ax, part["customers"] + 1, part, "mean_gap", label, style, band=start == focus)
             sizes_here = sorted(int(c) + 1 for c in part_rows["customers"].unique())
             ax.set_xticks(sizes_here, [str(c) for c in sizes_here])
             ax.set_title(f"{column}, {short_name(dataset)}, {budget:g} s", fontsize=9)
@@ -313,13 +313,13 @@ def figure_gap_vs_size(df: pd.DataFrame, budget: float | None = None):
             ax.grid(alpha=0.3)
     _legend(fig, axes)
     fig.suptitle("Starts vs problem size", fontsize=11)
-    return fig, f"Mean gap per start vs problem size at the {budget:g} s budget; band: the learned start's 95% CI."
+    return fig, f"Mean gap per start vs problem size at the {budget:g} s budget; band: {focus}'s 95% CI."
 
 
 # -- Figure 5a: win ratio vs budget ----------------------------------------------------------------
 
 
-def figure_win_ratio(df: pd.DataFrame):
+def figure_win_ratio(df: pd.DataFrame, focus: str = LEARNED):
     df = main_rows(df)
     table = stats.win_ratios(df, scope=("dataset", "customers", "solver", "budget_s"))
     table = table[table["wins"] + table["losses"] > 0]
@@ -335,7 +335,7 @@ def figure_win_ratio(df: pd.DataFrame):
             drawn = False
             for start in start_order(mine["initializer"].unique()):
                 part = mine[mine["initializer"] == start].sort_values("budget_s")
-                drawn |= _line(ax, part["budget_s"], part, "win_ratio", start, start_style(start), start == LEARNED)
+                drawn |= _line(ax, part["budget_s"], part, "win_ratio", start, start_style(start), start == focus)
             ax.axhline(50, color="grey", linestyle=":", linewidth=1)
             ax.set_ylim(0, 100)
             ax.set_xlabel("time budget (s)", fontsize=8)
@@ -806,3 +806,5 @@ FIGURES = (
     ("fig10_capacity_regularisation", "Figure 10: capacity-regularisation trade-off", figure_capacity_regularisation),
     ("fig11_time_to_target", "Figure 11: time to target", figure_time_to_target),
 )
+# The figures that draw a band for one start take the report's focus start (`report --focus`).
+FOCUSED = (figure_gap_vs_budget, figure_gap_vs_size, figure_win_ratio)

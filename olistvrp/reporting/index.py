@@ -363,7 +363,7 @@ def write_report(
     df = stats.add_primal_integrals(figures.prepare(df, external))
     stage = _stage(out)
     try:
-        made, captions, drawing = _write_figures(df, meta, stage, out, osrm_url, say)
+        made, captions, drawing = _write_figures(df, meta, stage, out, osrm_url, say, focus)
         parts = tables(df, focus)
         for name, table in parts.items():
             _write_csv(table, stage / f"{name}.csv")
@@ -394,7 +394,7 @@ def _points(df: pd.DataFrame, meta: Mapping[str, Any]) -> tuple[list[float], lis
     return lng, lat
 
 
-def _write_figures(df, meta, stage: Path, out: Path, osrm_url: str | None, say):
+def _write_figures(df, meta, stage: Path, out: Path, osrm_url: str | None, say, focus: str = FOCUS):
     made: dict[str, Path | str] = {}
     captions: dict[str, str] = {}
     lng, lat = _points(df, meta)
@@ -409,7 +409,12 @@ def _write_figures(df, meta, stage: Path, out: Path, osrm_url: str | None, say):
     try:
         for name, title, draw in figures.FIGURES:
             # Figure 8 (the map) also takes the results' metadata, the road geometry and the extract.
-            fig, caption = draw(df, meta, road, pbf) if draw is figures.figure_maps else draw(df)  # type: ignore[call-arg]
+            if draw is figures.figure_maps:
+                fig, caption = draw(df, meta, road, pbf)  # type: ignore[call-arg]
+            elif draw in figures.FOCUSED:
+                fig, caption = draw(df, focus=focus)  # type: ignore[call-arg]
+            else:
+                fig, caption = draw(df)  # type: ignore[call-arg]
             if fig is None:
                 made[name] = caption
                 say(f"report: {title}: skipped ({caption})")

@@ -492,3 +492,17 @@ def test_a_narrow_interval_shows_the_digits_of_its_width():
     assert _fmt_ci(0.00021, 0.000201, 0.000219, 16) == "0.02 [0.020, 0.022]"
     assert _fmt_ci(0.01, 0.01, 0.01, 4) == "1.00 (all 4 equal)"
     assert _fmt_ci(0.01, float("nan"), float("nan"), 1) == "1.00 (n=1)"
+
+
+def test_figure_3_draws_its_band_for_the_focus_start(results):
+    import matplotlib.colors as mcolors
+
+    df = figures.prepare(read_results(results)[0])
+    for focus in ("earli", "nn"):
+        fig, caption = figures.figure_gap_vs_budget(df, focus=focus)
+        top = [ax for ax in fig.axes if ax.get_title().startswith("pyvrp, ")]
+        for ax in top:
+            (band,) = ax.collections
+            line = next(line for line in ax.get_lines() if line.get_label() == focus)
+            assert mcolors.same_color(band.get_facecolor()[0][:3], mcolors.to_rgb(line.get_color()))
+        assert f"for {focus} and the own start" in caption
