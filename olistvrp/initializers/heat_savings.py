@@ -104,10 +104,14 @@ def population(
     return fleet_aware_candidates(instance, n_solutions, build, time_cap_s, start)
 
 
-def _checkpoint(checkpoint: str | Path | None) -> Path:
-    from olistvrp.models.heatmap.model import SHIPPED
+def _checkpoint(checkpoint: str | Path | None, instance: Instance | None = None) -> Path:
+    """The given checkpoint, else the shipped model of the instance's kind (synthetic or road)."""
+    from olistvrp.models.earli.checkpoint import instance_kind
+    from olistvrp.models.heatmap.model import SHIPPED, SHIPPED_BY_KIND
 
-    return Path(checkpoint) if checkpoint is not None else SHIPPED
+    if checkpoint is not None:
+        return Path(checkpoint)
+    return SHIPPED if instance is None else SHIPPED_BY_KIND[instance_kind(instance)]
 
 
 def heat_savings_initializer(
@@ -118,7 +122,8 @@ def heat_savings_initializer(
     checkpoint: str | Path | None = None,
     beta: float | None = None,
 ) -> InitResult:
-    """`n_solutions` guided-savings starts (see the module doc); `beta` overrides the checkpoint's."""
+    """`n_solutions` guided-savings starts (see the module doc); `checkpoint` defaults to the shipped model of
+    the instance's kind (synthetic or road), `beta` overrides the checkpoint's."""
     check_arguments(NAME, n_solutions, time_cap_s)
     from olistvrp.initializers import savings_kernel
     from olistvrp.models.earli.checkpoint import checkpoint_identity
@@ -127,7 +132,7 @@ def heat_savings_initializer(
     from olistvrp.models.heatmap import model as heatmap_model
     from olistvrp.models.threads import one_thread
 
-    path = _checkpoint(checkpoint)
+    path = _checkpoint(checkpoint, instance)
     loaded = heatmap_model.load(path)
     identity = checkpoint_identity(path)
     savings_kernel.warm_up()
@@ -160,10 +165,10 @@ def warm_up(instances: Sequence[Instance] = (), checkpoint: str | Path | None = 
     from olistvrp.models.heatmap import model as heatmap_model
 
     savings_kernel.warm_up()
-    path = _checkpoint(checkpoint)
-    if not path.exists():
-        return  # the call itself says so, naming the file
-    loaded = heatmap_model.load(path)
-    checkpoint_identity(path)
     for instance in instances:
+        path = _checkpoint(checkpoint, instance)
+        if not path.exists():
+            continue  # the call itself says so, naming the file
+        loaded = heatmap_model.load(path)
+        checkpoint_identity(path)
         heatmap_model.dense_heat(instance.cost, instance.demand, instance.capacity, loaded)

@@ -74,6 +74,17 @@ def test_registered():
     assert get_initializer("heat-savings") is heat_savings_initializer
 
 
-def test_the_shipped_checkpoint_loads():
-    loaded = heatmap_model.load(heatmap_model.SHIPPED)
-    assert loaded.beta >= 0 and loaded.k >= 1 and "beta_fit" in loaded.metadata
+def test_the_shipped_checkpoints_load():
+    for path in heatmap_model.SHIPPED_BY_KIND.values():
+        loaded = heatmap_model.load(path)
+        assert loaded.beta >= 0 and loaded.k >= 1 and "beta_fit" in loaded.metadata
+
+
+def test_the_default_model_follows_the_instance_kind():
+    from olistvrp import load
+
+    synthetic = make_random_instance(12, seed=2)
+    road = load("sample-roads-50")[0]
+    for inst, kind in ((synthetic, "synthetic"), (road, "road")):
+        res = heat_savings_initializer(inst, 2)
+        assert res.extra["checkpoint_name"] == heatmap_model.SHIPPED_BY_KIND[kind].name

@@ -23,6 +23,9 @@ from olistvrp.models.heatmap.features import feature_batch, split_edges
 
 FORMAT = "olistvrp-heat-savings-1"
 SHIPPED = Path(__file__).resolve().parents[2] / "checkpoints" / "heat-savings-synthetic.pt"
+# The shipped model per instance kind (`olistvrp.models.earli.checkpoint.instance_kind`): road instances get
+# the one trained on the Sao Paulo road benchmark's train split.
+SHIPPED_BY_KIND = {"synthetic": SHIPPED, "road": SHIPPED.with_name("heat-savings-city-sao-paulo-geo.pt")}
 # Heat of the edges outside the graph, and the least any edge gets. Measured on the validation set: a
 # floor of 1e-4 pushed the 12 % of expert arcs the 10-neighbour graph misses far down the merge order
 # (+1.3 % raw cost at beta 0.01); at 0.03 they stay within reach.
