@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 from dataclasses import dataclass
@@ -74,6 +75,20 @@ def save_checkpoint(
     path: str | Path, model: HeatmapGNN, metadata: dict[str, Any], fmt: str = CHECKPOINT_FORMAT
 ) -> None:
     write_bytes_atomic(path, checkpoint_bytes(model, metadata, fmt))
+
+
+def cached_checkpoint(path: str | Path) -> Checkpoint:
+    """`load_checkpoint` of a DeepACO checkpoint, cached per file version (its path and modification time),
+    for the solver and the start alike."""
+    path = Path(path)
+    if not path.exists():
+        return load_checkpoint(path)  # raises, naming the file
+    return _cached_checkpoint(str(path.resolve()), path.stat().st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_checkpoint(path: str, _mtime_ns: int) -> Checkpoint:
+    return load_checkpoint(path)
 
 
 def load_checkpoint(path: str | Path, fmt: str = CHECKPOINT_FORMAT, what: str = "DeepACO") -> Checkpoint:

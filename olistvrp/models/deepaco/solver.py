@@ -30,7 +30,7 @@ from olistvrp.models.deepaco.ants import (
     log_weights,
     update_pheromone,
 )
-from olistvrp.models.deepaco.model import heatmaps, load_checkpoint, nearest_checkpoint
+from olistvrp.models.deepaco.model import cached_checkpoint, heatmaps, nearest_checkpoint
 from olistvrp.models.local_search import DEEPACO_POLISH, PolishSearch
 
 
@@ -56,11 +56,6 @@ class AcoRun:
     failed_repairs: int
     heatmap: str  # "uniform" or the checkpoint path
     info: dict = field(default_factory=dict)
-
-
-@functools.lru_cache(maxsize=8)
-def _cached_checkpoint(path: str):
-    return load_checkpoint(path)
 
 
 @functools.lru_cache(maxsize=4)
@@ -97,7 +92,7 @@ def run_aco(
     else:
         if heatmap == "learned":
             path = Path(checkpoint) if checkpoint is not None else nearest_checkpoint(instance.size)
-            loaded = _cached_checkpoint(str(path.resolve()))
+            loaded = cached_checkpoint(path)
             # A machine-independent label for stored results.
             model, label = loaded.model, (str(path) if checkpoint is not None else f"shipped:{path.name}")
             info["checkpoint_size"] = loaded.metadata.get("size")

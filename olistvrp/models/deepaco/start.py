@@ -15,7 +15,6 @@ checkpoint load and torch's first pass are the process's one-time set-up
 
 from __future__ import annotations
 
-import functools
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,18 +24,13 @@ import torch
 from olistvrp.core.instance import Instance, Solution
 from olistvrp.initializers.result import InitResult, check_arguments, make_result
 from olistvrp.models.deepaco.ants import AntParams, construct, instance_tensors, log_weights
-from olistvrp.models.deepaco.model import heatmaps, load_checkpoint, nearest_checkpoint
+from olistvrp.models.deepaco.model import cached_checkpoint, heatmaps, nearest_checkpoint
 from olistvrp.models.deepaco.solver import AcoParams
 from olistvrp.models.local_search import DEEPACO_POLISH, PolishSearch
 from olistvrp.models.threads import one_thread
 
 NAME = "deepaco"
 MIN_ANTS = 4  # fewer ants rarely give one start within a tight fleet
-
-
-@functools.lru_cache(maxsize=8)
-def _model(path: str, _mtime_ns: int):
-    return load_checkpoint(path)
 
 
 def _checkpoint(instance: Instance, checkpoint: str | Path | None) -> Path:
@@ -61,7 +55,7 @@ def deepaco_initializer(
 
     setup = time.perf_counter()
     path = _checkpoint(instance, checkpoint)
-    loaded = _model(str(path.resolve()), path.stat().st_mtime_ns)
+    loaded = cached_checkpoint(path)
     identity = checkpoint_identity(path)
     setup_s = time.perf_counter() - setup
     with one_thread():  # the harness's one thread per job
