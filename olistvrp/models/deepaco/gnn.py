@@ -95,10 +95,15 @@ def concat_graphs(node_x: list[np.ndarray], edge_x: list[np.ndarray], graphs: li
     )
 
 
-def _mean_by_index(values: torch.Tensor, index: torch.Tensor, size: int) -> torch.Tensor:
-    total = torch.zeros((size, values.shape[1]), dtype=values.dtype).index_add_(0, index, values)
-    count = torch.zeros(size, dtype=values.dtype).index_add_(0, index, torch.ones_like(index, dtype=values.dtype))
-    return total / count.clamp_min(1.0)[:, None]
+def _counts(index: torch.Tensor, size: int, dtype: torch.dtype) -> torch.Tensor:
+    """(size, 1): how many entries of `index` name each row, at least 1 (the divisor of `_mean_by_index`)."""
+    count = torch.zeros(size, dtype=dtype).index_add_(0, index, torch.ones_like(index, dtype=dtype))
+    return count.clamp_min(1.0)[:, None]
+
+
+def _mean_by_index(values: torch.Tensor, index: torch.Tensor, counts: torch.Tensor) -> torch.Tensor:
+    total = torch.zeros((counts.shape[0], values.shape[1]), dtype=values.dtype).index_add_(0, index, values)
+    return total / counts
 
 
 class HeatmapGNN(nn.Module):
@@ -122,16 +127,18 @@ class HeatmapGNN(nn.Module):
         act = nn.functional.silu
         h = act(self.node_in(batch.node_x))
         e = act(self.edge_in(batch.edge_x))
-        n_nodes = h.shape[0]
+        counts = _counts(batch.src, h.shape[0], h.dtype)  # the same for every layer
+        # Row gathers by index_select: the same values as x[index], several times faster on the CPU.
+        src, dst = batch.src, batch.dst
         for layer in range(self.config.depth):
-            message = torch.sigmoid(e) * self.node_msg[layer](h)[batch.dst]
-            aggregated = _mean_by_index(message, batch.src, n_nodes)
+            message = torch.sigmoid(e) * self.node_msg[layer](h).index_select(0, dst)
+            aggregated = _mean_by_index(message, src, counts)
             h_new = h + act(self.node_norm[layer](self.node_self[layer](h) + aggregated))
             e = e + act(
                 self.edge_norm[layer](
                     self.edge_self[layer](e)
-                    + self.edge_from_src[layer](h)[batch.src]
-                    + self.edge_from_dst[layer](h)[batch.dst]
+                    + self.edge_from_src[layer](h).index_select(0, src)
+                    + self.edge_from_dst[layer](h).index_select(0, dst)
                 )
             )
             h = h_new
