@@ -76,8 +76,30 @@ def _start(tmp_path: Path, budgets: str = "0.1,60") -> tuple[subprocess.Popen, P
     ]  # fmt: skip
     env = {**os.environ, "SLEEPER_MARK": str(tmp_path / "mark")}
     proc = subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)  # fmt: skip
+                            text=True, start_new_session=True, preexec_fn=_as_from_a_shell)  # fmt: skip
     return proc, out, command
+
+
+def _as_from_a_shell() -> None:
+    """The signal state a command typed in a terminal starts with. A child inherits its parent's signal
+    mask and ignored signals, and this test process may hold either (an earlier test's leftovers, the
+    runner's own handling): a driver started with SIGINT blocked or ignored would sleep through Ctrl-C."""
+    signal.pthread_sigmask(signal.SIG_SETMASK, [])
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+
+
+def _signal_state(pid: int) -> str:
+    """The blocked, ignored and caught signal masks of `pid` and of each of its threads, for a failure message."""
+    try:
+        lines = [
+            f"{task.name}: " + " ".join(line for line in (task / "status").read_text().splitlines()
+                                        if line.startswith(("SigBlk", "SigIgn", "SigCgt", "State")))
+            for task in Path(f"/proc/{pid}/task").iterdir()
+        ]  # fmt: skip
+    except OSError as error:
+        return f"(no /proc state: {error})"
+    return "; ".join(lines)
 
 
 def _wait_mid_job(proc: subprocess.Popen, tmp_path: Path, out: Path) -> int:
@@ -96,9 +118,10 @@ def _stopped(proc: subprocess.Popen) -> tuple[int, str]:
     try:
         _, err = proc.communicate(timeout=60)
     except subprocess.TimeoutExpired:
+        state = _signal_state(proc.pid)
         os.killpg(proc.pid, signal.SIGKILL)
         _, err = proc.communicate()
-        pytest.fail(f"the driver did not stop: {err[-2000:]}")
+        pytest.fail(f"the driver did not stop: {err[-2000:]}\nits threads' signal state: {state}")
     return proc.returncode, err
 
 

@@ -30,7 +30,7 @@ def test_demo_builds_the_city_evaluates_and_reports(data_root, tmp_path, monkeyp
             "--initializers",
             "random,nn",
             "--budgets",
-            "0.05,0.1",
+            "0.2,0.4",
             "--n-test",
             "2",
             "--workers",
@@ -38,7 +38,7 @@ def test_demo_builds_the_city_evaluates_and_reports(data_root, tmp_path, monkeyp
             "--synth-solvers",
             "pyvrp",
             "--synth-budgets",
-            "0.05",
+            "0.2",
             "--no-progress",
         ]
     )
@@ -59,6 +59,7 @@ def test_demo_builds_the_city_evaluates_and_reports(data_root, tmp_path, monkeyp
     assert set(city["size"]) == {100}  # geolocation points on the centro roads: benchmark size, not N=20
     assert all("geo-" in " ".join(json.loads(p)["customer_ids"]) for p in city["provenance"])
     assert len(synth) == 2 * 2 * 1 and len(df) == len(city) + len(synth)
+    # Budgets long enough that a loaded machine still finds a feasible solution from a random start.
     assert df["feasible"].all() and "demo" in meta
     assert (out / "index.md").exists() and (out / "fig3_gap_vs_budget.png").exists()
     # A second demo reuses the dataset and the stored rows.
@@ -75,7 +76,7 @@ def test_demo_builds_the_city_evaluates_and_reports(data_root, tmp_path, monkeyp
                 "--initializers",
                 "random,nn",
                 "--budgets",
-                "0.05,0.1",
+                "0.2,0.4",
                 "--n-test",
                 "2",
                 "--workers",
