@@ -82,8 +82,8 @@ def _start(tmp_path: Path, budgets: str = "0.1,60") -> tuple[subprocess.Popen, P
 
 def _as_from_a_shell() -> None:
     """The signal state a command typed in a terminal starts with. A child inherits its parent's signal
-    mask and ignored signals, and this test process may hold either (an earlier test's leftovers, the
-    runner's own handling): a driver started with SIGINT blocked or ignored would sleep through Ctrl-C."""
+    mask and ignored signals: a test run started in the background by a shell (`pytest &`, nohup) has
+    SIGINT ignored, and so would the driver, which then sleeps through the Ctrl-C this test sends."""
     signal.pthread_sigmask(signal.SIG_SETMASK, [])
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, signal.SIG_DFL)
