@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import json
 import os
 import re
 import tempfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 
 @contextlib.contextmanager
@@ -133,3 +134,27 @@ def sha256_file(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
         for block in iter(lambda: handle.read(chunk), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+T = TypeVar("T")
+
+
+def per_file_version(maxsize: int) -> Callable[[Callable[[Path], T]], Callable[[str | os.PathLike], T]]:
+    """Cache a function of one existing file on the file's version (resolved path, modification time and
+    size): a file rewritten in place is read again, an unchanged one once per process."""
+
+    def wrap(read: Callable[[Path], T]) -> Callable[[str | os.PathLike], T]:
+        @functools.lru_cache(maxsize=maxsize)
+        def cached(path: str, _mtime_ns: int, _size: int) -> T:
+            return read(Path(path))
+
+        @functools.wraps(read)
+        def call(path: str | os.PathLike) -> T:
+            path = Path(path)
+            stat = path.stat()
+            return cached(str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+
+        call.cache_clear = cached.cache_clear  # type: ignore[attr-defined]
+        return call
+
+    return wrap

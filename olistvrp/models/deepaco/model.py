@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import io
 import json
 from dataclasses import dataclass
@@ -13,7 +12,7 @@ import numpy as np
 import torch
 
 from olistvrp.core.instance import Instance
-from olistvrp.core.io import write_bytes_atomic
+from olistvrp.core.io import per_file_version, write_bytes_atomic
 from olistvrp.models.deepaco.gnn import GNNConfig, HeatmapGNN, build_batch, uniform_heatmap
 from olistvrp.models.deepaco.graph import default_k, knn_graph
 
@@ -78,16 +77,16 @@ def save_checkpoint(
 
 
 def cached_checkpoint(path: str | Path) -> Checkpoint:
-    """`load_checkpoint` of a DeepACO checkpoint, cached per file version (its path and modification time),
+    """`load_checkpoint` of a DeepACO checkpoint, cached per file version (its path, modification time and size),
     for the solver and the start alike."""
     path = Path(path)
     if not path.exists():
         return load_checkpoint(path)  # raises, naming the file
-    return _cached_checkpoint(str(path.resolve()), path.stat().st_mtime_ns)
+    return _cached_checkpoint(path)
 
 
-@functools.lru_cache(maxsize=8)
-def _cached_checkpoint(path: str, _mtime_ns: int) -> Checkpoint:
+@per_file_version(maxsize=8)
+def _cached_checkpoint(path: Path) -> Checkpoint:
     return load_checkpoint(path)
 
 

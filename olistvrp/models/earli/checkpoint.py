@@ -14,10 +14,9 @@ error naming the file.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import pickle
-from functools import cache, lru_cache
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +24,7 @@ import torch
 from torch.torch_version import TorchVersion
 
 from olistvrp.core.instance import Instance
-from olistvrp.core.io import atomic_path
+from olistvrp.core.io import atomic_path, per_file_version, sha256_file
 from olistvrp.models.earli.policy import AttentionPolicy, PolicyConfig
 
 FORMAT = "olistvrp-earli-1"
@@ -90,20 +89,13 @@ def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> tup
     return policy.to(device), payload["meta"]
 
 
-@lru_cache(maxsize=32)
-def _sha256(path: str, mtime_ns: int, size: int) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+_sha256 = per_file_version(maxsize=32)(sha256_file)
 
 
 def checkpoint_identity(path: str | Path) -> dict[str, str]:
     """{"name", "sha256"} of a checkpoint file (hashed once per file version)."""
     path = Path(path)
-    stat = path.stat()
-    return {"name": path.name, "sha256": _sha256(str(path.resolve()), stat.st_mtime_ns, stat.st_size)}
+    return {"name": path.name, "sha256": _sha256(path)}
 
 
 def instance_kind(instance: Instance) -> str:

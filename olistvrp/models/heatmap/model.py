@@ -10,13 +10,13 @@ graph does not hold). The shipped one lives in `olistvrp/checkpoints/`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
+from olistvrp.core.io import per_file_version
 from olistvrp.models.deepaco.gnn import HeatmapGNN
 from olistvrp.models.deepaco.model import load_checkpoint, save_checkpoint
 from olistvrp.models.heatmap.features import feature_batch, split_edges
@@ -56,17 +56,17 @@ def load(path: str | Path) -> SavingsHeatmap:
         raise FileNotFoundError(
             f"{path}: heat-savings checkpoint not found (train one with `olistvrp train --model heat-savings`)"
         )
-    return _load(str(path.resolve()), path.stat().st_mtime_ns)
+    return _load(path)
 
 
-@lru_cache(maxsize=4)
-def _load(path: str, _mtime_ns: int) -> SavingsHeatmap:
+@per_file_version(maxsize=4)
+def _load(path: Path) -> SavingsHeatmap:
     loaded = load_checkpoint(path, FORMAT, "heat-savings")
     meta = loaded.metadata
     for key in ("beta", "k", "floor"):
         if key not in meta:
             raise ValueError(f"{path}: heat-savings checkpoint without {key!r}")
-    return SavingsHeatmap(loaded.model, Path(path), float(meta["beta"]), int(meta["k"]), float(meta["floor"]), meta)
+    return SavingsHeatmap(loaded.model, path, float(meta["beta"]), int(meta["k"]), float(meta["floor"]), meta)
 
 
 def edge_logits(model: HeatmapGNN, costs, demands, capacities, k: int) -> tuple[list[np.ndarray], list]:
