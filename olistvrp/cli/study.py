@@ -1,4 +1,5 @@
-"""`olistvrp study run FILE`: a study end to end (best-known, grids, report), resumable; `--dry-run` plans it."""
+"""`olistvrp study run FILE`: a study end to end (best-known, grids, report), resumable; `--dry-run` plans it;
+`olistvrp study compare`: whether a rerun reproduces a committed result."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 EXAMPLES = (
     "olistvrp study list",
     "olistvrp study run studies/smoke-sample-roads-50.toml --dry-run",
+    "olistvrp study compare docs/results-headline-sp-roads-200 reports/studies/headline-sp-roads-200",
 )
 
 
@@ -28,6 +30,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     ls = actions.add_parser("list", help="the study files of a folder, with their status")
     ls.add_argument("folder", type=Path, nargs="?", default=Path("studies"), help="default studies/")
     ls.set_defaults(func=run_list)
+    cmp = actions.add_parser(
+        "compare", help="does a rerun reproduce a committed result? the same rows, means within the seed spread"
+    )
+    cmp.add_argument("committed", type=Path, help="the committed result folder, e.g. docs/results-headline-...")
+    cmp.add_argument("rerun", type=Path, help="the rerun's result folder (its report written)")
+    cmp.add_argument(
+        "--tolerance",
+        type=float,
+        default=2.0,
+        help="allowed difference, in committed seed-to-seed standard deviations (default 2)",
+    )
+    cmp.set_defaults(func=run_compare)
 
 
 def run_list(args: argparse.Namespace) -> int:
@@ -39,6 +53,15 @@ def run_list(args: argparse.Namespace) -> int:
     if not studies:
         print(f"{args.folder}: no study files (*.toml)")
     return 0 if studies else 1
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    from olistvrp.evaluation.reproduction import compare_reports
+
+    result = compare_reports(args.committed, args.rerun, tolerance=args.tolerance)
+    for line in result.lines():
+        print(line)
+    return 0 if result.reproduced else 1
 
 
 def run_study(args: argparse.Namespace) -> int:

@@ -18,6 +18,8 @@ Definitions (the paper's, section 4.6):
 - paired difference of a focus start (e.g. earli) against another start of the
   same solver: gap(focus) - gap(other) per instance, its mean with a bootstrap
   CI over instances, and how many instances each side won.
+- seed-to-seed spread of a mean gap (two or more seeds): the sample standard
+  deviation over seeds of each seed's mean gap over the same common instances.
 - no interval is given from fewer than two values (it would be a point).
 """
 
@@ -189,13 +191,8 @@ def mean_gaps(
     records = []
     scope, by = list(scope), list(by)
     for scope_key, group in df.groupby(scope, sort=True) if scope else [((), df)]:
-        methods = group.groupby(by, sort=True)
-        n_methods = methods.ngroups
-        per = group.groupby(UNIT + by)[value].agg(lambda g: g.notna().all())
-        ok_units = per.groupby(level=list(range(len(UNIT)))).agg(lambda s, n=n_methods: bool(s.all()) and len(s) == n)
-        common = set(ok_units.index[ok_units.to_numpy()])
-        total = len(ok_units)
-        for method_key, rows in methods:
+        common, total = _common_units(group, by, value)
+        for method_key, rows in group.groupby(by, sort=True):
             rows = rows[[u in common for u in zip(*(rows[c] for c in UNIT), strict=False)]]
             values = rows.groupby(UNIT)[value].mean().to_numpy()
             lo, hi = bootstrap_ci(values, seed=seed, n_resamples=n_resamples)
@@ -213,6 +210,48 @@ def mean_gaps(
     return pd.DataFrame.from_records(
         records, columns=[*scope, *by, "mean_gap", "ci_lo", "ci_hi", "n_instances", "excluded"]
     )
+
+
+def _common_units(group: pd.DataFrame, by: list[str], value: str) -> tuple[set, int]:
+    """The units (instances) where every `by` value of the group has `value` on every stored row, and
+    how many units the group has in all."""
+    n_methods = group.groupby(by, sort=True).ngroups
+    per = group.groupby(UNIT + by)[value].agg(lambda g: g.notna().all())
+    ok_units = per.groupby(level=list(range(len(UNIT)))).agg(lambda s, n=n_methods: bool(s.all()) and len(s) == n)
+    return set(ok_units.index[ok_units.to_numpy()]), len(ok_units)
+
+
+def seed_spread(
+    df: pd.DataFrame, *, scope: Sequence[str] = ("budget_s",), by: Sequence[str] = ("method",), value: str = "gap"
+) -> pd.DataFrame:
+    """How much the mean gap moves from seed to seed: per `by` within each `scope` group run with two or
+    more seeds, the mean `value` of each seed over the group's common instances (those `mean_gaps`
+    averages over), their sample standard deviation (`sd`) and their lowest and highest value. This
+    is the spread a rerun's means are judged against; groups with one seed have no row."""
+    records = []
+    scope, by = list(scope), list(by)
+    columns = [*scope, *by, "n_seeds", "seeds", "seed_means", "sd", "lowest", "highest", "n_instances"]
+    for scope_key, group in df.groupby(scope, sort=True) if scope else [((), df)]:
+        common, _ = _common_units(group, by, value)
+        for method_key, rows in group.groupby(by, sort=True):
+            rows = rows[[u in common for u in zip(*(rows[c] for c in UNIT), strict=False)]]
+            per_seed = rows.groupby("seed")[value].mean().sort_index()
+            if len(per_seed) < 2:
+                continue
+            records.append(
+                {
+                    **dict(zip(scope, _as_tuple(scope_key), strict=False)),
+                    **dict(zip(by, _as_tuple(method_key), strict=False)),
+                    "n_seeds": int(len(per_seed)),
+                    "seeds": " ".join(str(int(s)) for s in per_seed.index),
+                    "seed_means": " ".join(f"{m:.6g}" for m in per_seed.to_numpy()),
+                    "sd": float(per_seed.std(ddof=1)),
+                    "lowest": float(per_seed.min()),
+                    "highest": float(per_seed.max()),
+                    "n_instances": int(rows.groupby(UNIT).ngroups),
+                }
+            )
+    return pd.DataFrame.from_records(records, columns=columns)
 
 
 def _as_tuple(key) -> tuple:

@@ -33,6 +33,7 @@ from olistvrp.reporting.maps import RoadGeometry
 TABLES = (
     "leaderboard",
     "mean_gap",
+    "seed_spread",
     "paired_difference",
     "primal_integral",
     "win_ratio",
@@ -203,6 +204,7 @@ def tables(df: pd.DataFrame, focus: str = FOCUS) -> dict[str, pd.DataFrame]:
     return {
         "leaderboard": leaderboard(main),
         "mean_gap": stats.mean_gaps(main, scope=scope, by=("method",)),
+        "seed_spread": stats.seed_spread(main, scope=scope, by=("method",)),
         "paired_difference": stats.paired_differences(main, focus, scope=(*SCOPE, "solver")),
         "primal_integral": stats.mean_gaps(main, scope=scope, by=("method",), value="primal_integral").rename(
             columns={"mean_gap": "mean_primal_integral"}
@@ -568,6 +570,7 @@ def _blocks(results, df, meta, parts, made, captions, has_external, focus: str =
     ]
     excl = parts["mean_gap"].groupby([*SCOPE, "solver", "budget_s"])[["n_instances", "excluded"]].max().reset_index()
     blocks += [Table(excl, "Instances used / excluded per budget")]
+    blocks += _spread_blocks(parts["seed_spread"], df)
     blocks += _paired_blocks(parts["paired_difference"], focus)
 
     def integral_cells(part):
@@ -626,6 +629,36 @@ def _blocks(results, df, meta, parts, made, captions, has_external, focus: str =
             blocks.append(FigureBlock(webpage.Figure(name, title, why=got)))
     blocks += [Heading(2, "Tables (CSV)"), Text(" ".join(f"[{name}.csv]({name}.csv)" for name in parts))]
     return blocks
+
+
+def _spread_blocks(table: pd.DataFrame, df: pd.DataFrame) -> list[Any]:
+    """How far the mean gap moved from seed to seed: what a rerun's means are judged against."""
+    blocks: list[Any] = [Heading(2, "Seed-to-seed spread of the mean gap (points)")]
+    if table.empty:
+        seeds = ", ".join(str(s) for s in sorted(df["seed"].unique()))
+        return [
+            *blocks,
+            Text(
+                "One seed per run (seed {seeds}): no seed-to-seed spread; the intervals above are over instances.",
+                {"seeds": seeds},
+            ),
+        ]
+    blocks.append(
+        Text(
+            "Per method and budget, each seed's mean gap over the same instances as the table above: their standard "
+            "deviation over seeds, then (lowest to highest seed mean). `olistvrp study compare` judges a rerun's "
+            "means against this spread."
+        )
+    )
+
+    def cells(part):
+        spread = [
+            f"{100 * sd:.2f} ({100 * lo:.2f} to {100 * hi:.2f})"
+            for sd, lo, hi in zip(part["sd"], part["lowest"], part["highest"], strict=True)
+        ]
+        return _budget_pivot(part, ["solver", "method"], spread)
+
+    return [*blocks, *_per_scope(table, cells)]
 
 
 def _message_blocks(df: pd.DataFrame) -> list[Any]:

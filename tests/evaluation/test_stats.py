@@ -143,6 +143,34 @@ def test_mean_gap_excludes_instances_where_any_method_failed():
     assert out.loc["s+random", "mean_gap"] == pytest.approx((0.1 + 0) / 2)
 
 
+def test_seed_spread_is_the_spread_of_per_seed_means_over_the_common_instances():
+    table = rows(
+        [
+            ("i1", "s", "nn", 1.0, 1, True, 100),
+            ("i1", "s", "nn", 1.0, 2, True, 110),
+            ("i2", "s", "nn", 1.0, 1, True, 120),
+            ("i2", "s", "nn", 1.0, 2, True, 100),
+            ("i1", "s", "random", 1.0, 1, True, 130),
+            ("i1", "s", "random", 1.0, 2, True, 100),
+            ("i2", "s", "random", 1.0, 1, True, 100),
+            ("i2", "s", "random", 1.0, 2, True, 100),
+            ("i3", "s", "nn", 1.0, 1, True, 100),
+            ("i3", "s", "nn", 1.0, 2, True, 100),
+            ("i3", "s", "random", 1.0, 1, True, 100),
+            ("i3", "s", "random", 1.0, 2, False, None),  # i3 leaves the common set for both methods
+            ("i1", "s", "nn", 2.0, 1, True, 100),  # one seed at 2 s: no spread row
+        ]
+    )
+    table = stats.add_gaps(table, stats.best_known(table))
+    out = stats.seed_spread(table, scope=("budget_s",), by=("method",)).set_index("method")
+    assert out["budget_s"].tolist() == [1.0, 1.0] and out["n_instances"].tolist() == [2, 2]
+    # nn: seed 1 gaps (0, 0.2) -> 0.1, seed 2 gaps (0.1, 0) -> 0.05
+    assert out.loc["s+nn", "seeds"] == "1 2" and out.loc["s+nn", "seed_means"] == "0.1 0.05"
+    assert out.loc["s+nn", "sd"] == pytest.approx(np.std([0.1, 0.05], ddof=1))
+    assert (out.loc["s+nn", "lowest"], out.loc["s+nn", "highest"]) == pytest.approx((0.05, 0.1))
+    assert out.loc["s+random", "seed_means"] == "0.15 0"  # seed 1 (0.3, 0), seed 2 (0, 0)
+
+
 def test_paired_differences_pair_instances_and_compare_the_own_start_at_longer_budgets():
     table = rows(
         [

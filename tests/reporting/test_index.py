@@ -157,6 +157,7 @@ def test_every_figure_with_data_is_written(report):
     for table in (
         "mean_gap",
         "paired_difference",
+        "seed_spread",
         "primal_integral",
         "win_ratio",
         "feasibility",
@@ -164,6 +165,7 @@ def test_every_figure_with_data_is_written(report):
         "best_known",
     ):
         assert (out / f"{table}.csv").exists() and f"({table}.csv)" in index
+    assert "One seed per run (seed 1): no seed-to-seed spread" in index
     for name in ALL:  # vector versions beside every PNG
         assert (out / f"{name}.pdf").read_bytes().startswith(b"%PDF") and b"<svg" in (out / f"{name}.svg").read_bytes()
     assert "cuopt: no GPU" in index  # skipped solvers are reported

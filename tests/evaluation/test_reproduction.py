@@ -1,0 +1,119 @@
+"""Does a rerun reproduce a committed result: on a committed study's report, and on two reports
+written from stored results with two seeds (so the committed side has a seed-to-seed spread)."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from olistvrp.core.errors import InputError
+from olistvrp.evaluation import reproduction as R
+from olistvrp.evaluation.store import ResultStore
+from olistvrp.reporting.index import write_report
+from tests.reporting.test_index import make_rows
+
+ROOT = Path(__file__).resolve().parents[2]
+COMMITTED = ROOT / "docs/results-headline-sp-roads-200"
+
+
+def _copy_means(tmp_path: Path) -> Path:
+    out = tmp_path / "rerun"
+    out.mkdir()
+    shutil.copy(COMMITTED / "mean_gap.csv", out / "mean_gap.csv")
+    return out
+
+
+def test_a_committed_report_reproduces_itself():
+    result = R.compare_reports(COMMITTED, COMMITTED)
+    assert result.reproduced and result.missing.empty and result.extra.empty
+    assert len(result.cells) == len(pd.read_csv(COMMITTED / "mean_gap.csv"))
+    assert result.lines()[-1] == "reproduced"
+
+
+def test_a_moved_mean_and_a_missing_row_are_named(tmp_path):
+    rerun = _copy_means(tmp_path)
+    table = pd.read_csv(rerun / "mean_gap.csv")
+    hit = (table["method"] == "pyvrp+savings") & (table["budget_s"] == 1.0)
+    row = table[hit].iloc[0]
+    table.loc[hit, "mean_gap"] = row["ci_hi"] + 0.001  # just outside the committed interval
+    dropped = (table["method"] == "hgs+earli") & (table["budget_s"] == 2.0)
+    table[~dropped].to_csv(rerun / "mean_gap.csv", index=False)
+    result = R.compare_reports(COMMITTED, rerun)
+    assert not result.reproduced
+    text = "\n".join(result.lines())
+    assert "outside: sp-roads-200@1.0 N-1=199 pyvrp+savings at 1 s" in text
+    assert "missing from the rerun: sp-roads-200@1.0 N-1=199 hgs+earli at 2 s" in text
+    assert text.count("outside:") == 1 and "one seed: no spread" in text
+    done = subprocess.run(
+        [sys.executable, "-m", "olistvrp", "study", "compare", str(COMMITTED), str(rerun)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 1 and "NOT reproduced" in done.stdout
+
+
+def test_a_bad_value_is_named_by_line_and_column(tmp_path):
+    rerun = _copy_means(tmp_path)
+    lines = (rerun / "mean_gap.csv").read_text().splitlines()
+    fields = lines[3].split(",")
+    fields[5] = "lots"
+    lines[3] = ",".join(fields)
+    (rerun / "mean_gap.csv").write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError, match=r"mean_gap.csv: line 4, column 'mean_gap'"):
+        R.compare_reports(COMMITTED, rerun)
+    with pytest.raises(ValueError, match="tolerance must be positive"):
+        R.compare_reports(COMMITTED, COMMITTED, tolerance=0)
+
+
+def _store(path: Path, rows: list[dict], meta: dict) -> Path:
+    store = ResultStore(path)
+    store.append(rows, "x")
+    store.save_meta({"instances": meta["instances"]})
+    store.compact()
+    return path
+
+
+def test_with_two_seeds_means_are_judged_against_the_seed_spread(tmp_path):
+    base, meta = make_rows(np.random.default_rng(1))
+    base = [r for r in base if r["dataset"] == "sp" and r["size"] == 21 and r["tags"] == "{}"]
+    rng = np.random.default_rng(7)
+    two_seeds = []
+    for r in base:
+        for seed in (1, 2):
+            moved = dict(r, seed=seed)
+            if moved["cost"] is not None and seed == 2:
+                moved["cost"] = int(moved["cost"] * (1 + 0.01 * rng.random()))
+            two_seeds.append(moved)
+    write_report(_store(tmp_path / "a.parquet", two_seeds, meta), tmp_path / "a", say=lambda m: None)
+    spread = pd.read_csv(tmp_path / "a" / "seed_spread.csv")
+    assert not spread.empty and (spread["n_seeds"] == 2).all() and (spread["sd"] > 0).any()
+    index = (tmp_path / "a" / "index.md").read_text()
+    assert "## Seed-to-seed spread of the mean gap (points)" in index
+
+    # A rerun whose seed-2 costs are one tenth of a per cent higher: within 2 sd of a 1 % spread.
+    rerun = [dict(r, cost=int(r["cost"] * 1.001)) if r["cost"] is not None and r["seed"] == 2 else r for r in two_seeds]
+    write_report(_store(tmp_path / "b.parquet", rerun, meta), tmp_path / "b", say=lambda m: None)
+    near = R.compare_reports(tmp_path / "a", tmp_path / "b")
+    judged = near.cells[near.cells["basis"] == "2 x seed spread"]
+    assert len(judged) == len(spread)
+    spread_key = spread.set_index(R.KEY)["sd"]
+    cells = near.cells.set_index(R.KEY)
+    assert (cells.loc[spread_key.index, "allowed"] == 2 * spread_key).all()
+    assert near.reproduced, near.lines()
+
+    # One method 5 % worse on every instance and seed: far outside its spread.
+    worse = [
+        dict(r, cost=int(r["cost"] * 1.05)) if r["cost"] is not None and r["initializer"] == "nn" else r
+        for r in two_seeds
+    ]
+    write_report(_store(tmp_path / "c.parquet", worse, meta), tmp_path / "c", say=lambda m: None)
+    far = R.compare_reports(tmp_path / "a", tmp_path / "c")
+    outside = far.cells[~far.cells["within"]]
+    assert not far.reproduced and set(outside["method"]) >= {"pyvrp+nn"}
