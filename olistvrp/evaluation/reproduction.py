@@ -2,7 +2,9 @@
 
 Both sides are report folders (`mean_gap.csv`, and `seed_spread.csv` where the committed run had
 two or more seeds). A mean is reproduced when it differs from the committed one by at most
-`tolerance` x the committed seed-to-seed standard deviation of that cell. A cell the committed
+`tolerance` x the committed seed-to-seed standard deviation of that cell, or of its solver and
+budget pooled over the starts where that is larger (a cell's own spread from two or three seeds
+may be near zero by chance). A cell the committed
 run holds with one seed has no such spread: it is judged against the committed 95 % CI over
 instances instead, a far looser test, and the comparison says so per row.
 """
@@ -76,7 +78,8 @@ def compare_means(
     extra = both.loc[both["_merge"] == "right_only", KEY].reset_index(drop=True)
     cells = both[both["_merge"] == "both"].drop(columns="_merge").reset_index(drop=True)
     if spread is not None and not spread.empty:
-        cells = cells.merge(spread[[*KEY, "sd"]], on=KEY, how="left")
+        cells = cells.merge(spread[[*KEY, "sd", "pooled_sd"]], on=KEY, how="left")
+        cells["sd"] = cells[["sd", "pooled_sd"]].max(axis=1, skipna=False)
     else:
         cells["sd"] = np.nan
     cells["difference"] = cells["rerun"] - cells["committed"]
@@ -114,7 +117,7 @@ def read_report(folder: str | Path) -> tuple[pd.DataFrame, pd.DataFrame | None]:
     folder = Path(folder)
     means = _read_table(folder / "mean_gap.csv", "mean-gap table", ["mean_gap", "ci_lo", "ci_hi"])
     spread_file = folder / "seed_spread.csv"
-    spread = _read_table(spread_file, "seed-spread table", ["sd"]) if spread_file.exists() else None
+    spread = _read_table(spread_file, "seed-spread table", ["sd", "pooled_sd"]) if spread_file.exists() else None
     return means, spread
 
 

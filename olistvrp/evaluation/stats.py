@@ -19,7 +19,8 @@ Definitions (the paper's, section 4.6):
   same solver: gap(focus) - gap(other) per instance, its mean with a bootstrap
   CI over instances, and how many instances each side won.
 - seed-to-seed spread of a mean gap (two or more seeds): the sample standard
-  deviation over seeds of each seed's mean gap over the same common instances.
+  deviation over seeds of each seed's mean gap over the same common instances,
+  and its root mean square over the methods compared (the pooled spread).
 - no interval is given from fewer than two values (it would be a point).
 """
 
@@ -28,6 +29,7 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -226,13 +228,16 @@ def seed_spread(
 ) -> pd.DataFrame:
     """How much the mean gap moves from seed to seed: per `by` within each `scope` group run with two or
     more seeds, the mean `value` of each seed over the group's common instances (those `mean_gaps`
-    averages over), their sample standard deviation (`sd`) and their lowest and highest value. This
-    is the spread a rerun's means are judged against; groups with one seed have no row."""
-    records = []
+    averages over), their sample standard deviation (`sd`) and their lowest and highest value, and
+    `pooled_sd`: the root mean variance over every `by` value of the scope group (one estimate per
+    group from all its methods' seeds, steadier than one cell's from a few seeds). This is the
+    spread a rerun's means are judged against; groups with one seed have no row."""
+    records: list[dict[str, Any]] = []
     scope, by = list(scope), list(by)
-    columns = [*scope, *by, "n_seeds", "seeds", "seed_means", "sd", "lowest", "highest", "n_instances"]
+    columns = [*scope, *by, "n_seeds", "seeds", "seed_means", "sd", "pooled_sd", "lowest", "highest", "n_instances"]
     for scope_key, group in df.groupby(scope, sort=True) if scope else [((), df)]:
         common, _ = _common_units(group, by, value)
+        first = len(records)
         for method_key, rows in group.groupby(by, sort=True):
             rows = rows[[u in common for u in zip(*(rows[c] for c in UNIT), strict=False)]]
             per_seed = rows.groupby("seed")[value].mean().sort_index()
@@ -251,6 +256,9 @@ def seed_spread(
                     "n_instances": int(rows.groupby(UNIT).ngroups),
                 }
             )
+        pooled = float(np.sqrt(np.mean([r["sd"] ** 2 for r in records[first:]]))) if len(records) > first else 0.0
+        for record in records[first:]:
+            record["pooled_sd"] = pooled
     return pd.DataFrame.from_records(records, columns=columns)
 
 

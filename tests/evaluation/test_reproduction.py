@@ -103,9 +103,10 @@ def test_with_two_seeds_means_are_judged_against_the_seed_spread(tmp_path):
     near = R.compare_reports(tmp_path / "a", tmp_path / "b")
     judged = near.cells[near.cells["basis"] == "2 x seed spread"]
     assert len(judged) == len(spread)
-    spread_key = spread.set_index(R.KEY)["sd"]
+    spread_key = spread.set_index(R.KEY)[["sd", "pooled_sd"]].max(axis=1)  # a cell's own, or its pooled spread
     cells = near.cells.set_index(R.KEY)
     assert (cells.loc[spread_key.index, "allowed"] == 2 * spread_key).all()
+    assert (spread["pooled_sd"] > spread["sd"]).any()  # the pooled spread widens the cells with a narrow own one
     assert near.reproduced, near.lines()
 
     # One method 5 % worse on every instance and seed: far outside its spread.

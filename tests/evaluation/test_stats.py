@@ -169,6 +169,8 @@ def test_seed_spread_is_the_spread_of_per_seed_means_over_the_common_instances()
     assert out.loc["s+nn", "sd"] == pytest.approx(np.std([0.1, 0.05], ddof=1))
     assert (out.loc["s+nn", "lowest"], out.loc["s+nn", "highest"]) == pytest.approx((0.05, 0.1))
     assert out.loc["s+random", "seed_means"] == "0.15 0"  # seed 1 (0.3, 0), seed 2 (0, 0)
+    pooled = np.sqrt((np.var([0.1, 0.05], ddof=1) + np.var([0.15, 0.0], ddof=1)) / 2)
+    assert out["pooled_sd"].tolist() == pytest.approx([pooled, pooled])
 
 
 def test_paired_differences_pair_instances_and_compare_the_own_start_at_longer_budgets():
