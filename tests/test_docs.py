@@ -83,7 +83,8 @@ def test_one_version_everywhere():
     version = project["version"]
     assert olistvrp.__version__ == version
     changelog = (ROOT / "CHANGELOG.md").read_text(encoding="utf-8")
-    (latest,) = re.findall(r"^## \[([^\]]+)\]", changelog, flags=re.M)[:1]
+    releases = [r for r in re.findall(r"^## \[([^\]]+)\]", changelog, flags=re.M) if r != "Unreleased"]
+    (latest,) = releases[:1]  # an [Unreleased] section above it collects what is not released yet
     assert latest == version, "the newest CHANGELOG.md release is the package version"
     assert re.search(rf"^version: {re.escape(version)}$", (ROOT / "CITATION.cff").read_text(), flags=re.M)
     assert f"version = {{{version}}}" in (ROOT / "README.md").read_text(encoding="utf-8")
