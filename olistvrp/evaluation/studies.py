@@ -21,6 +21,7 @@ budget separately (its trajectory depends on the budget: docs/solvers.md).
 from __future__ import annotations
 
 import hashlib
+import json
 import resource
 import shutil
 import time
@@ -29,6 +30,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from olistvrp.core.io import write_json_atomic
 
 STATUSES = ("current", "superseded", "planned")
 STUDY_COPY = "study.toml"
@@ -397,6 +400,7 @@ def run_study(
     shutil.copyfile(study.path, copy)
     suite, instances = _suite_instances(study)
     cpu0, wall0 = _cpu_s(), time.perf_counter()
+    worker0 = results_worker_s(out / RESULTS)  # the rows a run extends are not its work
     stages: dict[str, Any] = {}
     known = out / "best-known"
     _seed_best_known(suite, known)
@@ -443,14 +447,7 @@ def run_study(
         say(line)
     if not verdict.ok:
         raise StudyError(f"{out / RESULTS}: {len(verdict.problems)} check failure(s), e.g. {verdict.problems[0]}")
-    if report:
-        from olistvrp.api import report as write_report
-
-        cpu = _cpu_s()
-        write_report(out / RESULTS, out, best_known=known / bk.TABLE, focus=study.focus, say=say)
-        _append_command(out / "index.md", study, command)
-        stages["report"] = {"cpu_s": round(_cpu_s() - cpu, 2)}
-    worker_s = results_worker_s(out / RESULTS)
+    worker_s = results_worker_s(out / RESULTS) - worker0
     record = {
         "study": study.name,
         "study_sha256": study.sha256,
@@ -472,19 +469,41 @@ def run_study(
         "measured": {
             "cpu_s": round(work_cpu, 1),
             "worker_s": round(worker_s, 1),
+            "worker_s_all_rows": round(worker_s + worker0, 1),
             "wall_s": round(time.perf_counter() - wall0, 1),
             "load_average": [round(v, 2) for v in _load()],
             "stages": stages,
         },
+        "earlier": _earlier_runs(out / RUN_RECORD),
     }
-    from olistvrp.core.io import write_json_atomic
-
+    # Written before the report, so a report that fails loses no measurement.
     write_json_atomic(out / RUN_RECORD, record)
+    if report:
+        from olistvrp.api import report as write_report
+
+        cpu = _cpu_s()
+        write_report(out / RESULTS, out, best_known=known / bk.TABLE, focus=study.focus, say=say)
+        _append_command(out / "index.md", study, command)
+        stages["report"] = {"cpu_s": round(_cpu_s() - cpu, 2)}
+        write_json_atomic(out / RUN_RECORD, record)
     say(
         f"study {study.name}: {worker_s:,.1f} worker-s, {work_cpu:,.1f} CPU-s for best-known and grids "
         f"(estimated {estimate.cpu_s:,.1f}; budgets {estimate.budget_s:,.1f} s); {out}"
     )
     return record
+
+
+def _earlier_runs(path: Path) -> list[dict[str, Any]]:
+    """The records of the runs before this one into the same folder, oldest first (a run that extends a
+    study keeps the measurements of the runs it extends)."""
+    if not path.exists():
+        return []
+    try:
+        previous = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as error:
+        raise StudyError(f"{path}: unreadable run record ({error}); move it aside to start a new one") from error
+    earlier = previous.pop("earlier", [])
+    return [*earlier, previous]
 
 
 def results_worker_s(results: Path) -> float:

@@ -140,6 +140,14 @@ def test_study_run_resumes_after_a_kill(suite_env):
     assert (out / "study.toml").read_bytes() == path.read_bytes()
     # Done: a dry run now has nothing left.
     assert St.plan_study(St.read_study(path), out).runs == ()
+    # A rerun with nothing to do measures no work, and keeps the record of the run before it.
+    third = _run(args, env)
+    text, _ = third.communicate(timeout=300)
+    assert third.returncode == 0, text
+    again = json.loads((out / St.RUN_RECORD).read_text())
+    assert again["measured"]["worker_s"] == 0 and again["estimate"]["runs"] == 0
+    assert again["measured"]["worker_s_all_rows"] == pytest.approx(record["measured"]["worker_s"], abs=0.1)
+    assert record["earlier"] == [] and again["earlier"] == [{k: v for k, v in record.items() if k != "earlier"}]
 
 
 def test_an_edited_study_may_extend_a_run_but_not_change_it(suite_env):
