@@ -19,7 +19,8 @@ from olistvrp.reporting.index import write_report
 from tests.reporting.test_index import make_rows
 
 ROOT = Path(__file__).resolve().parents[2]
-COMMITTED = ROOT / "docs/results-headline-sp-roads-200"
+COMMITTED = ROOT / "docs/results-headline-sp-roads-200"  # two seeds
+ONE_SEED = ROOT / "docs/results-headline-synthetic-200"
 
 
 def _copy_means(tmp_path: Path) -> Path:
@@ -34,14 +35,16 @@ def test_a_committed_report_reproduces_itself():
     assert result.reproduced and result.missing.empty and result.extra.empty
     assert len(result.cells) == len(pd.read_csv(COMMITTED / "mean_gap.csv"))
     assert result.lines()[-1] == "reproduced"
+    # A study run with one seed has no spread: every cell is judged against its interval, and says so.
+    one_seed = R.compare_reports(ONE_SEED, ONE_SEED)
+    assert one_seed.reproduced and set(one_seed.cells["basis"]) == {R.INTERVAL}
 
 
 def test_a_moved_mean_and_a_missing_row_are_named(tmp_path):
     rerun = _copy_means(tmp_path)
     table = pd.read_csv(rerun / "mean_gap.csv")
     hit = (table["method"] == "pyvrp+savings") & (table["budget_s"] == 1.0)
-    row = table[hit].iloc[0]
-    table.loc[hit, "mean_gap"] = row["ci_hi"] + 0.001  # just outside the committed interval
+    table.loc[hit, "mean_gap"] += 0.05  # 5 points: outside its seed spread and its interval
     dropped = (table["method"] == "hgs+earli") & (table["budget_s"] == 2.0)
     table[~dropped].to_csv(rerun / "mean_gap.csv", index=False)
     result = R.compare_reports(COMMITTED, rerun)
@@ -49,7 +52,7 @@ def test_a_moved_mean_and_a_missing_row_are_named(tmp_path):
     text = "\n".join(result.lines())
     assert "outside: sp-roads-200@1.0 N-1=199 pyvrp+savings at 1 s" in text
     assert "missing from the rerun: sp-roads-200@1.0 N-1=199 hgs+earli at 2 s" in text
-    assert text.count("outside:") == 1 and "one seed: no spread" in text
+    assert text.count("outside:") == 1 and "difference +5.00 points" in text
     done = subprocess.run(
         [sys.executable, "-m", "olistvrp", "study", "compare", str(COMMITTED), str(rerun)],
         capture_output=True,

@@ -71,8 +71,9 @@ def test_report_over_two_datasets_in_one_results_file(two_datasets, tmp_path):
     # per-dataset tables: each (dataset, size) its own heading and rows, in every table
     for dataset, customers in (("small", 7), ("large", 11)):
         heading = f"**{md_escape(f'{two_datasets.parent / dataset}, N-1 = {customers} customers')}**"
-        assert index.count(heading) == 4, heading  # mean gap, primal integral, win ratio, feasibility
-    for name in ("mean_gap", "primal_integral", "win_ratio", "feasibility"):
+        # mean gap, seed spread (two seeds), primal integral, win ratio, feasibility
+        assert index.count(heading) == 5, heading
+    for name in ("mean_gap", "seed_spread", "primal_integral", "win_ratio", "feasibility"):
         table = pd.read_csv(out / f"{name}.csv")
         assert {"dataset", "customers"} <= set(table.columns)
         assert table.groupby(["dataset", "customers"]).ngroups == 2, name
