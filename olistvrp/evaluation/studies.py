@@ -401,6 +401,7 @@ def run_study(
     suite, instances = _suite_instances(study)
     cpu0, wall0 = _cpu_s(), time.perf_counter()
     worker0 = results_worker_s(out / RESULTS)  # the rows a run extends are not its work
+    earlier = _earlier_runs(out / RUN_RECORD)  # read first: an unreadable record stops the run before its grids
     stages: dict[str, Any] = {}
     known = out / "best-known"
     _seed_best_known(suite, known)
@@ -474,7 +475,7 @@ def run_study(
             "load_average": [round(v, 2) for v in _load()],
             "stages": stages,
         },
-        "earlier": _earlier_runs(out / RUN_RECORD),
+        "earlier": earlier,
     }
     # Written before the report, so a report that fails loses no measurement.
     write_json_atomic(out / RUN_RECORD, record)
