@@ -785,6 +785,68 @@ def info(dataset: PathLike, *, plot: PathLike | None = None) -> DatasetInfo:
 
 
 @dataclass(frozen=True)
+class SuiteImprovement:
+    """What `improve_suite` did: per study, its instances whose best-known solution it lowered."""
+
+    suite: str  # the suite key
+    entered: Mapping[str, int]  # study name -> instances it improved
+    mean_before: float
+    mean_after: float
+
+
+def improve_suite(
+    suite: PathLike, studies: Sequence[PathLike], *, say: Callable[[str], None] = _say
+) -> SuiteImprovement:
+    """Lower a released suite's best-known solutions from the rows of study runs on it, then seal it again.
+
+    Each study folder's `results.parquet` is checked against its `study.toml` as a submission is (routes
+    re-verified on the suite's own instances, costs re-computed, the suite version matched); the lowest
+    checked solution per instance replaces the shipped one where it is lower. `imported.csv` in the
+    best-known folder records the run that found each; the card and SHA256SUMS are rewritten. The
+    instances, and so the suite version, are unchanged (as CVRPLIB updates a best-known solution).
+    """
+    import numpy as np
+
+    from olistvrp.evaluation.studies import RESULTS, STUDY_COPY, read_study
+    from olistvrp.evaluation.submissions import study_solutions
+    from olistvrp.instances import best_known as bk
+    from olistvrp.instances.suites import find_suite, load_suite, seal
+
+    found_suite = find_suite(suite if isinstance(suite, str) else Path(suite))
+    instances = load_suite(found_suite.folder)
+    folder = found_suite.best_known_dir
+
+    def mean_cost() -> float:
+        table = bk.read_table(folder / bk.TABLE)
+        return float(np.mean([table[i.name].cost for i in instances if i.name in table]))
+
+    before = mean_cost()
+    entered: dict[str, int] = {}
+    for study_dir in map(Path, studies):
+        study_file = study_dir / STUDY_COPY
+        if not study_file.is_file():
+            raise FileNotFoundError(f"{study_dir}: no {STUDY_COPY}: not the folder of a study run")
+        study = read_study(study_file)
+        if study.suite_key != found_suite.key:
+            raise ValueError(f"{study_file}: the study is on {study.suite_key}, not {found_suite.key}")
+        found, verdict = study_solutions(study_dir / RESULTS, study_file)
+        if verdict.problems:
+            say(f"improve: {study_dir}: {len(verdict.problems)} row problem(s), left out:")
+            for problem in verdict.problems:
+                say(f"  {problem}")
+        made = bk.import_found(instances, folder, found, say=say)
+        entered[study.name] = len(made)
+        say(
+            f"improve: {study.name}: {len(found)} instances with a checked solution, "
+            f"{len(made)} lower than the best-known one"
+        )
+    seal(found_suite.folder)
+    after = mean_cost()
+    say(f"improve: {found_suite.key}: mean best-known cost {before:,.1f} -> {after:,.1f} ({after / before - 1:+.2%})")
+    return SuiteImprovement(found_suite.key, entered, before, after)
+
+
+@dataclass(frozen=True)
 class BksResult:
     """What `bks` made: the reference folder, its cost table, and how many of the instances it covers."""
 
@@ -851,7 +913,7 @@ def bks(
         say(f"bks: {merged} published costs from {published} merged into {folder / bk.TABLE}")
     table = bk.improve(instances, folder, solver, budget_s, seed, progress=progress)
     names = {i.name for i in instances}
-    solved = sum(e.name in names and e.source == "solved" for e in table.values())
+    solved = sum(e.name in names and e.has_routes for e in table.values())
     known = sum(e.name in names for e in table.values())
     root = Path(dataset)
     if root.is_dir() and read_manifest(root).get("dataset") and folder.parent.resolve() == root.resolve():

@@ -10,6 +10,7 @@ EXAMPLES = (
     "olistvrp study list",
     "olistvrp study run studies/smoke-sample-roads-50.toml --dry-run",
     "olistvrp study compare docs/results-headline-sp-roads-200 reports/studies/headline-sp-roads-200",
+    "olistvrp study reproduce studies/smoke-sample-roads-50.toml",
 )
 
 
@@ -42,14 +43,31 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="allowed difference, in committed seed-to-seed standard deviations (default 2)",
     )
     cmp.set_defaults(func=run_compare)
+    rep = actions.add_parser(
+        "reproduce", help="rerun a committed study into a fresh folder and compare it with the committed result"
+    )
+    rep.add_argument("file", type=Path, help="a study file, e.g. studies/headline-sp-roads-200.toml")
+    rep.add_argument(
+        "--committed",
+        type=Path,
+        default=None,
+        help="the committed result folder (default: the docs/results-* folder of this study)",
+    )
+    rep.add_argument("--out", type=Path, default=None, help="the rerun's folder (default reports/reproduce/<name>/)")
+    rep.add_argument("--tolerance", type=float, default=2.0, help="as for compare (default 2)")
+    rep.add_argument("--workers", type=int, default=None, help="worker processes (default: the study's)")
+    rep.add_argument("--dry-run", action="store_true", help="print the runs a reproduction does; run nothing")
+    rep.add_argument("--no-progress", action="store_true", help="no progress bars")
+    rep.set_defaults(func=run_reproduce)
 
 
 def run_list(args: argparse.Namespace) -> int:
-    from olistvrp.evaluation.studies import list_studies, study_summary
+    from olistvrp.evaluation.studies import committed_folder, list_studies, study_summary
 
     studies = list_studies(args.folder)
     for study in studies:
-        print(study_summary(study))
+        folder = committed_folder(study)
+        print(study_summary(study) + (f"; committed result: {folder}" if folder else ""))
     if not studies:
         print(f"{args.folder}: no study files (*.toml)")
     return 0 if studies else 1
@@ -64,25 +82,50 @@ def run_compare(args: argparse.Namespace) -> int:
     return 0 if result.reproduced else 1
 
 
-def run_study(args: argparse.Namespace) -> int:
+def _run_into(args: argparse.Namespace, study, out: Path, action: str) -> bool:
+    """Run (or with --dry-run only plan) a study into `out`, recording the command line; False on a dry run."""
     import shlex
 
-    from olistvrp.evaluation.studies import plan_study, read_study
+    from olistvrp.evaluation.studies import plan_study
     from olistvrp.evaluation.studies import run_study as run
 
-    study = read_study(args.file)
-    out = args.out or Path("reports") / "studies" / study.name
     if args.dry_run:
         for line in plan_study(study, out, workers=args.workers).lines():
             print(line)
-        return 0
-    parts = ["olistvrp", "study", "run", str(args.file)] + (["--out", str(args.out)] if args.out else [])
+        return False
+    parts = ["olistvrp", "study", action, str(args.file)] + (["--out", str(args.out)] if args.out else [])
     run(
         study,
         out,
         workers=args.workers,
         progress=not args.no_progress,
-        report=not args.no_report,
+        report=not getattr(args, "no_report", False),
         command=shlex.join(parts),
     )
+    return True
+
+
+def run_study(args: argparse.Namespace) -> int:
+    from olistvrp.evaluation.studies import read_study
+
+    study = read_study(args.file)
+    _run_into(args, study, args.out or Path("reports") / "studies" / study.name, "run")
     return 0
+
+
+def run_reproduce(args: argparse.Namespace) -> int:
+    from olistvrp.evaluation.reproduction import compare_reports
+    from olistvrp.evaluation.studies import StudyError, check_reproducible, committed_folder, read_study
+
+    study = read_study(args.file)
+    committed = args.committed or committed_folder(study)
+    if committed is None:
+        raise StudyError(f"{args.file}: no committed result folder (docs/results-*/study.toml) names {study.name}")
+    check_reproducible(study, committed)
+    out = args.out or Path("reports") / "reproduce" / study.name
+    if not _run_into(args, study, out, "reproduce"):
+        return 0
+    result = compare_reports(committed, out, tolerance=args.tolerance)
+    for line in result.lines():
+        print(line)
+    return 0 if result.reproduced else 1

@@ -12,6 +12,7 @@ EXAMPLES = (
     "--out datasets/suites/sp-roads-200",
     "olistvrp suites recipe --size 100 --seed 1 --name synth-100 --version 1.0 --title TITLE --out DIR",
     "olistvrp suites seal --suite datasets/suites/sp-roads-200",
+    "olistvrp suites improve --suite sp-roads-200 --from docs/results-headline-sp-roads-200",
 )
 
 
@@ -46,6 +47,22 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     seal.add_argument("--suite", type=Path, required=True, dest="folder", help="the suite folder")
     seal.set_defaults(func=run_seal)
+
+    improve = actions.add_parser(
+        "improve",
+        help="lower the best-known solutions from the checked rows of study runs on the suite, then seal it",
+    )
+    improve.add_argument("--suite", required=True, help="a released suite's name (or NAME@VERSION, or its folder)")
+    improve.add_argument(
+        "--from",
+        dest="studies",
+        type=Path,
+        action="append",
+        required=True,
+        metavar="DIR",
+        help="a study's result folder (study.toml and results.parquet); repeatable",
+    )
+    improve.set_defaults(func=run_improve)
 
 
 def _naming(p: argparse.ArgumentParser) -> None:
@@ -164,4 +181,13 @@ def run_seal(args: argparse.Namespace) -> int:
 
     suite = seal(args.folder)
     print(f"{suite.folder}: {suite.key} sealed: README.md and SHA256SUMS written")
+    return 0
+
+
+def run_improve(args: argparse.Namespace) -> int:
+    from olistvrp.api import improve_suite
+
+    made = improve_suite(args.suite, args.studies, say=print)
+    lowered = sum(made.entered.values())
+    print(f"{made.suite}: {lowered} best-known solution(s) lowered; README.md and SHA256SUMS written")
     return 0

@@ -646,6 +646,7 @@ def run_grid(
             "instances": {f"{config.dataset}::{inst.name}": instance_geometry(inst) for inst in instances},
             "skipped_solvers": report.skipped_solvers,
             "skipped_initializers": report.skipped_initializers,
+            # An invocation with nothing left to run adds no run record (a study rerun that only reports).
             "runs": [
                 {
                     "dataset": config.dataset,
@@ -663,7 +664,9 @@ def run_grid(
                     # As the workers see it (their thread settings), where the backend can say.
                     "machine": backend.machine_facts() if hasattr(backend, "machine_facts") else machine_facts(),
                 }
-            ],
+            ]
+            if solve_jobs
+            else [],
         }
     )
     say(

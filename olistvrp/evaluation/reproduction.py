@@ -48,13 +48,21 @@ class Reproduction:
         ]
         for what, rows in (("missing from the rerun", self.missing), ("not in the committed run", self.extra)):
             out += [f"{what}: {_key_text(r)}" for r in rows.to_dict("records")]
-        for r in cells[~cells["within"]].to_dict("records"):
-            out.append(
-                f"outside: {_key_text(r)}: committed {100 * r['committed']:.2f} %, rerun {100 * r['rerun']:.2f} %, "
-                f"difference {100 * r['difference']:+.2f} points, allowed {100 * r['allowed']:.2f} ({r['basis']})"
-            )
+        out += [f"outside: {_cell_text(r)}" for r in cells[~cells["within"]].to_dict("records")]
+        inside = cells[cells["within"] & (cells["allowed"] > 0)]
+        if not inside.empty:  # how close a passing rerun came: the cell nearest its allowance
+            used = (inside["difference"].abs() / inside["allowed"]).rename("used")
+            r = inside.loc[used.idxmax()].to_dict()
+            out.append(f"closest: {_cell_text(r)}, {used.max():.2f} of it")
         out.append("reproduced" if self.reproduced else "NOT reproduced")
         return out
+
+
+def _cell_text(r: dict) -> str:
+    return (
+        f"{_key_text(r)}: committed {100 * r['committed']:.2f} %, rerun {100 * r['rerun']:.2f} %, "
+        f"difference {100 * r['difference']:+.2f} points, allowed {100 * r['allowed']:.2f} ({r['basis']})"
+    )
 
 
 def _key_text(row: dict) -> str:

@@ -39,7 +39,11 @@ RUN_RECORD = "study-run.json"
 RESULTS = "results.parquet"
 # Seconds a run spends beyond its budget in the worker (solver set-up, verification, storing the row),
 # measured on the smoke study (docs/studies.md); worker start-up is not counted.
-PER_RUN_CPU_S = 0.08
+# What a run takes beyond its budget, in worker-seconds (initializer time included), measured over the
+# 15,000 runs of the committed studies: PyVRP, OR-Tools and DeepACO use their budget and 0.01-0.04 s
+# more; HGS ends 0.04-0.09 s early (it skips a last CPU slice shorter than MIN_SLICE_CPU_S).
+RUN_EXCESS_S = {"hgs": -0.07}
+DEFAULT_RUN_EXCESS_S = 0.02
 
 
 class StudyError(ValueError):
@@ -225,7 +229,7 @@ class PlannedRuns:
 
     @property
     def cpu_s(self) -> float:
-        return self.count * (self.budget_s + PER_RUN_CPU_S)
+        return self.count * max(0.0, self.budget_s + RUN_EXCESS_S.get(self.solver, DEFAULT_RUN_EXCESS_S))
 
 
 @dataclass(frozen=True)
@@ -239,7 +243,7 @@ class StudyPlan:
 
     @property
     def cpu_s(self) -> float:
-        """Estimated CPU-seconds of what is left: each run's budget plus its overhead in the worker."""
+        """Estimated CPU-seconds of what is left: each run's budget and what its solver takes beyond it."""
         return sum(r.cpu_s for r in self.runs)
 
     @property
@@ -356,13 +360,12 @@ def _cpu_s() -> float:
     return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def _seed_best_known(suite: Any, folder: Path) -> None:
-    """Start the study's best-known folder from the suite's shipped one (files not there yet only)."""
-    folder.mkdir(parents=True, exist_ok=True)
-    if suite.best_known_dir.is_dir():
-        for path in sorted(suite.best_known_dir.iterdir()):
-            if path.is_file() and not (folder / path.name).exists():
-                shutil.copyfile(path, folder / path.name)
+def _seed_best_known(suite: Any, folder: Path) -> list[str]:
+    """Bring the suite's shipped best-known solutions into the study's folder where they are lower (all of
+    them on a first run; on a rerun the ones `olistvrp suites improve` lowered since). Returns those taken."""
+    from olistvrp.instances import best_known as bk
+
+    return bk.merge_lower(suite.best_known_dir, folder)
 
 
 def run_study(
@@ -404,11 +407,14 @@ def run_study(
     earlier = _earlier_runs(out / RUN_RECORD)  # read first: an unreadable record stops the run before its grids
     stages: dict[str, Any] = {}
     known = out / "best-known"
-    _seed_best_known(suite, known)
+    taken = _seed_best_known(suite, known)
+    if taken and (out / RESULTS).exists():
+        say(f"best-known: {len(taken)} lower solution(s) from the suite's best-known folder taken into {known}")
     spec = study.best_known
     for seed in spec.seeds:
         bk.improve(instances, known, spec.solver, spec.budget_s, seed, say=say, progress=progress)
-    stages["best-known"] = {"cpu_s": round(_cpu_s() - cpu0, 2)}
+    # How many of the suite's (lowered) best-known solutions this run took: why a rerun's gaps can move.
+    stages["best-known"] = {"cpu_s": round(_cpu_s() - cpu0, 2), "taken_from_suite": len(taken)}
     meta = {
         "study": {
             "name": study.name,
@@ -583,3 +589,25 @@ def study_summary(study: Study) -> str:
         for g in study.grids
     )
     return f"{study.name} [{study.status}] on {study.suite_key}: {grids}"
+
+
+def committed_folder(study: Study, root: str | Path = "docs") -> Path | None:
+    """The committed result folder of a study: the `root/results-*` folder whose study.toml names it."""
+    for copy in sorted(Path(root).glob(f"results-*/{STUDY_COPY}")):
+        try:
+            if read_study(copy).name == study.name:
+                return copy.parent
+        except StudyError:
+            continue
+    return None
+
+
+def check_reproducible(study: Study, committed: Path) -> None:
+    """Refuse a reproduction whose committed folder was run from another version of the study file."""
+    copy = committed / STUDY_COPY
+    if not copy.is_file():
+        raise StudyError(f"{committed}: no {STUDY_COPY}: not the folder of a study run")
+    if hashlib.sha256(copy.read_bytes()).hexdigest() != study.sha256:
+        raise StudyError(
+            f"{copy}: another version of {study.path} (sha256 differs): its result is not what this file runs"
+        )

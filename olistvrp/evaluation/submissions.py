@@ -218,3 +218,31 @@ def checked_results(results: str | Path, study_file: str | Path) -> tuple[Any, S
     verdict = check_submission(results, study_file)
     df, _ = read_results(results)
     return df.reset_index(drop=True)[verdict.passed], verdict
+
+
+def study_solutions(results: str | Path, study_file: str | Path) -> tuple[list[Any], SubmissionVerdict]:
+    """(the lowest-cost checked solution per instance, the verdict): what a study's rows can give the suite's
+    best-known solutions. Only rows with routes of their own that pass `check_submission` count."""
+    from olistvrp.evaluation.studies import read_study
+    from olistvrp.instances.best_known import Found
+
+    df, verdict = checked_results(results, study_file)
+    study = read_study(study_file)
+    own = df[df["routes"].notna() & df["cost"].notna() & ~df["trace_derived"].fillna(False).astype(bool)]
+    if own.empty:
+        return [], verdict
+    lowest = own.loc[own.groupby("instance")["cost"].idxmin()]
+    found = [
+        Found(
+            str(r["instance"]),
+            int(r["cost"]),
+            Solution(_routes(r["routes"])),
+            str(r["solver"]),
+            str(r["initializer"]),
+            float(r["budget_s"]),
+            int(r["seed"]),
+            study.name,
+        )
+        for r in lowest.to_dict("records")
+    ]
+    return found, verdict

@@ -44,8 +44,12 @@ class Entry:
     solver: str
     budget_s: float
     seed: int
-    source: str  # "solved" (routes in `sol`, checked) or "published" (cost only)
+    source: str  # "solved" (a run of `olistvrp bks`), "study" (a checked study row) or "published" (cost only)
     sol: str = ""  # file name of the .sol inside the folder, "" when there are no routes
+
+    @property
+    def has_routes(self) -> bool:
+        return bool(self.sol)
 
 
 def reference_dir(dataset: str | Path) -> Path:
@@ -214,6 +218,111 @@ def _runs(folder: Path) -> set[tuple[str, str, float, int]]:
         (r["name"], r["solver"], float(r["budget_s"]), int(r["seed"]))
         for r in csv.DictReader(io.StringIO(path.read_text()))
     }
+
+
+# -- solutions found elsewhere: checked study rows, another reference folder -------------------
+
+IMPORTS = "imported.csv"  # every solution taken from a study's rows: which run found it
+IMPORT_FIELDS = ("name", "cost", "solver", "initializer", "budget_s", "seed", "study")
+
+
+@dataclass(frozen=True)
+class Found:
+    """A solution a study run found: the candidate `import_found` checks before it becomes a reference."""
+
+    name: str
+    cost: int
+    solution: Solution
+    solver: str
+    initializer: str
+    budget_s: float
+    seed: int
+    study: str
+
+
+def import_found(
+    instances: Sequence[Instance],
+    folder: str | Path,
+    found: Iterable[Found],
+    *,
+    say: Callable[[str], None] = print,
+) -> list[Found]:
+    """Enter found solutions that beat the table (the lowest per instance), each re-checked by `check_entry`;
+    write each .sol, the table and `imported.csv` atomically. Returns the ones entered."""
+    from olistvrp.formats.cvrplib import write_cvrplib_solution
+
+    folder = _open(folder)
+    table = read_table(folder / TABLE)
+    by_name = {i.name: i for i in instances}
+    best: dict[str, Found] = {}
+    for f in found:
+        if f.name not in by_name:
+            raise ValueError(f"{f.study}: instance {f.name!r} is not one of the {len(by_name)} instances given")
+        if f.name not in best or f.cost < best[f.name].cost:
+            best[f.name] = f
+    entered = []
+    for name, f in sorted(best.items()):
+        old = table.get(name)
+        if old is not None and f.cost >= old.cost:
+            continue
+        problems = check_entry(by_name[name], f.solution, f.cost)
+        if problems:
+            say(f"bks: {name}: the solution from {f.study} is rejected: {'; '.join(problems)}")
+            continue
+        sol = safe_file_name(name, "instance name") + ".sol"
+        entry = Entry(name, f.cost, f.solver, f.budget_s, f.seed, "study", sol)
+        write_cvrplib_solution(folder / entry.sol, f.solution, f.cost)
+        table[name] = entry
+        entered.append(f)
+    if entered:
+        write_bytes_atomic(folder / TABLE, table_bytes(table.values()))
+        path = folder / IMPORTS
+        text = path.read_text() if path.exists() else ",".join(IMPORT_FIELDS) + "\n"
+        for f in entered:
+            text += f"{f.name},{f.cost},{f.solver},{f.initializer},{f.budget_s:g},{f.seed},{f.study}\n"
+        write_bytes_atomic(path, text.encode())
+    return entered
+
+
+def imported_in_use(folder: str | Path) -> list[dict[str, str]]:
+    """The `imported.csv` rows whose solution is still the table's (a later, lower cost replaces one)."""
+    folder = Path(folder)
+    path = folder / IMPORTS
+    if not path.is_file():
+        return []
+    table = read_table(folder / TABLE)
+    rows = list(csv.DictReader(io.StringIO(path.read_text())))
+    return [
+        r
+        for r in rows
+        if (e := table.get(r["name"])) is not None and e.source == "study" and _number(r["cost"]) == e.cost
+    ]
+
+
+def merge_lower(source: str | Path, target: str | Path) -> list[str]:
+    """Take every entry of `source` (with its .sol) that is missing from `target` or lower there;
+    other files of `source` only where `target` lacks them. Returns the instances taken."""
+    import shutil
+
+    source, target = Path(source), _open(target)
+    if not source.is_dir():
+        return []
+    for path in sorted(source.iterdir()):
+        if path.is_file() and path.name != TABLE and path.suffix != ".sol" and not (target / path.name).exists():
+            shutil.copyfile(path, target / path.name)
+    theirs, ours = read_table(source / TABLE), read_table(target / TABLE)
+    taken = []
+    for name, entry in sorted(theirs.items()):
+        mine = ours.get(name)
+        if mine is not None and mine.cost <= entry.cost:
+            continue
+        if entry.sol:
+            write_bytes_atomic(target / entry.sol, (source / entry.sol).read_bytes())
+        ours[name] = entry
+        taken.append(name)
+    if taken or not (target / TABLE).exists():
+        write_bytes_atomic(target / TABLE, table_bytes(ours.values()))
+    return taken
 
 
 # -- published costs ----------------------------------------------------------------

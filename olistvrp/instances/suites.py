@@ -513,6 +513,11 @@ def best_known_facts(suite: Suite) -> dict[str, Any]:
     groups: dict[tuple[str, float, int], set[str]] = {}
     for r in runs:
         groups.setdefault((r["solver"], float(r["budget_s"]), int(r["seed"])), set()).add(r["name"])
+    from olistvrp.instances.best_known import imported_in_use
+
+    studies: dict[tuple[str, str, float], set[str]] = {}
+    for r in imported_in_use(suite.best_known_dir):
+        studies.setdefault((r["study"], r["solver"], float(r["budget_s"])), set()).add(r["name"])
     return {
         "solvers": sorted({r["solver"] for r in runs}),
         "budget_s": sorted({float(r["budget_s"]) for r in runs}),
@@ -522,6 +527,16 @@ def best_known_facts(suite: Suite) -> dict[str, Any]:
         "groups": [
             {"solver": k[0], "budget_s": k[1], "seed": k[2], "instances": len(v)} for k, v in sorted(groups.items())
         ],
+        **(
+            {
+                "from_studies": [
+                    {"study": k[0], "solver": k[1], "budget_s": k[2], "instances": len(v)}
+                    for k, v in sorted(studies.items())
+                ]
+            }
+            if studies
+            else {}
+        ),
     }
 
 
@@ -629,6 +644,16 @@ LICENCES = {
 }
 
 
+def _by_study(groups: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """The card's view of `from_studies`: one line per study and solver, its longest budget."""
+    merged: dict[tuple[str, str], dict[str, Any]] = {}
+    for g in groups:
+        m = merged.setdefault((g["study"], g["solver"]), {**g, "instances": 0, "budget_s": 0.0})
+        m["instances"] += g["instances"]
+        m["budget_s"] = max(m["budget_s"], g["budget_s"])
+    return list(merged.values())
+
+
 def card_text(suite: Suite, instances: Sequence[Instance]) -> str:
     """The suite's README.md: what, how built, licences, overlap, best-known runs, files, how to use and cite."""
     meta = suite.meta
@@ -693,6 +718,17 @@ def card_text(suite: Suite, instances: Sequence[Instance]) -> str:
                 if gap
                 else ""
             )
+            + (
+                " Where a checked run of a committed study found a lower cost, its solution replaced the run's "
+                "(`olistvrp suites improve`; `best-known/imported.csv` names the run): "
+                + "; ".join(
+                    f"{g['instances']} from study {g['study']} ({g['solver']} at up to {g['budget_s']:g} s)"
+                    for g in _by_study(bkf["from_studies"])
+                )
+                + "."
+                if bkf.get("from_studies")
+                else ""
+            )
             + " These are short runs: expect better solutions from longer ones (`olistvrp bks` keeps the lower "
             "cost on reruns; `best-known/runs.csv` lists every run).",
             "",
@@ -706,7 +742,8 @@ def card_text(suite: Suite, instances: Sequence[Instance]) -> str:
         "",
         "- `suite.json`: name, version, kind, size, count, build, overlap, best-known runs",
         *(["- `instances.npz`: the pool and the instances (numpy, no pickles)"] if suite.kind == "pool" else []),
-        "- `best-known/`: best-known.csv, runs.csv, `<instance>.sol`",
+        "- `best-known/`: best-known.csv, runs.csv, `<instance>.sol`"
+        + (", imported.csv (the study runs behind improved solutions)" if bkf.get("from_studies") else ""),
         "- `SHA256SUMS`: sha256 of every other file (`sha256sum -c SHA256SUMS`)",
         "",
         "## How to cite",

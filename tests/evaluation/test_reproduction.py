@@ -111,6 +111,9 @@ def test_with_two_seeds_means_are_judged_against_the_seed_spread(tmp_path):
     assert (cells.loc[spread_key.index, "allowed"] == 2 * spread_key).all()
     assert (spread["pooled_sd"] > spread["sd"]).any()  # the pooled spread widens the cells with a narrow own one
     assert near.reproduced, near.lines()
+    (closest,) = [line for line in near.lines() if line.startswith("closest: ")]
+    used = (near.cells["difference"].abs() / near.cells["allowed"]).max()
+    assert closest.endswith(f", {used:.2f} of it")
 
     # One method 5 % worse on every instance and seed: far outside its spread.
     worse = [

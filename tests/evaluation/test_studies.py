@@ -140,12 +140,25 @@ def test_study_run_resumes_after_a_kill(suite_env):
     assert (out / "study.toml").read_bytes() == path.read_bytes()
     # Done: a dry run now has nothing left.
     assert St.plan_study(St.read_study(path), out).runs == ()
-    # A rerun with nothing to do measures no work, and keeps the record of the run before it.
+    # A rerun with nothing to do measures no work, and keeps the record of the run before it. It takes
+    # the suite's best-known solution where that is lower than the study's copy (as after `suites improve`).
+    from olistvrp.instances import best_known as bk
+
+    table = bk.read_table(out / "best-known" / bk.TABLE)
+    name = sorted(table)[0]
+    shipped = table[name]
+    table[name] = bk.Entry(name, shipped.cost + 10**6, "hgs", 9.0, 3, "solved", shipped.sol)
+    (out / "best-known" / bk.TABLE).write_bytes(bk.table_bytes(table.values()))
+    runs_before = len(read_results(out / "results.parquet")[1]["runs"])
     third = _run(args, env)
     text, _ = third.communicate(timeout=300)
     assert third.returncode == 0, text
     again = json.loads((out / St.RUN_RECORD).read_text())
     assert again["measured"]["worker_s"] == 0 and again["estimate"]["runs"] == 0
+    assert again["measured"]["stages"]["best-known"]["taken_from_suite"] == 1
+    assert len(read_results(out / "results.parquet")[1]["runs"]) == runs_before  # no empty invocation recorded
+    suite_table = bk.read_table(suite_env / "suites" / "test-roads-8" / "best-known" / bk.TABLE)
+    assert bk.read_table(out / "best-known" / bk.TABLE)[name] == suite_table[name]
     assert again["measured"]["worker_s_all_rows"] == pytest.approx(record["measured"]["worker_s"], abs=0.1)
     assert record["earlier"] == [] and again["earlier"] == [{k: v for k, v in record.items() if k != "earlier"}]
 
@@ -171,3 +184,35 @@ def test_an_edited_study_may_extend_a_run_but_not_change_it(suite_env):
     assert "grid 1" in St.extension_problem(old, other_checkpoint)
     other_bks = edited(text.replace("budget_s = 0.05", "budget_s = 0.1"))
     assert "best_known" in St.extension_problem(old, other_bks)
+
+
+def test_study_reproduce_reruns_into_a_fresh_folder_and_compares(suite_env, monkeypatch, capsys):
+    from olistvrp.cli import main
+
+    monkeypatch.chdir(suite_env)
+    path = write_study(suite_env, limit=2)
+    committed = suite_env / "docs" / "results-tiny"
+    St.run_study(St.read_study(path), committed, progress=False, say=lambda _: None)
+    study = St.read_study(path)
+    assert St.committed_folder(study) == Path("docs/results-tiny")
+    # The default folders: the committed one found by the study's name, the rerun under reports/reproduce/.
+    assert main(["study", "reproduce", str(path), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert out.rstrip().endswith("reproduced")
+    rerun = suite_env / "reports" / "reproduce" / "tiny"
+    assert (rerun / "mean_gap.csv").is_file() and (rerun / "study.toml").read_bytes() == path.read_bytes()
+    # An edited study file is not what the committed folder ran: refused before any run.
+    path.write_text(path.read_text().replace("budgets = [0.05, 0.1]", "budgets = [0.05, 0.2]"))
+    assert main(["study", "reproduce", str(path), "--out", "reports/other"]) == 2
+    assert "another version of" in capsys.readouterr().err and not (suite_env / "reports" / "other").exists()
+
+
+def test_study_list_names_each_study_and_its_committed_result(capsys, monkeypatch):
+    from olistvrp.cli import main
+
+    monkeypatch.chdir(Path(__file__).resolve().parents[2])
+    assert main(["study", "list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    headline = next(line for line in lines if line.startswith("headline-sp-roads-200 [current]"))
+    assert headline.endswith("committed result: docs/results-headline-sp-roads-200")
+    assert len(lines) == len(list(Path("studies").glob("*.toml")))
