@@ -807,7 +807,7 @@ def improve_suite(
     """
     import numpy as np
 
-    from olistvrp.evaluation.studies import RESULTS, STUDY_COPY, read_study
+    from olistvrp.evaluation.studies import RESULTS, read_study, study_copy
     from olistvrp.evaluation.submissions import study_solutions
     from olistvrp.instances import best_known as bk
     from olistvrp.instances.suites import find_suite, load_suite, seal
@@ -823,9 +823,7 @@ def improve_suite(
     before = mean_cost()
     entered: dict[str, int] = {}
     for study_dir in map(Path, studies):
-        study_file = study_dir / STUDY_COPY
-        if not study_file.is_file():
-            raise FileNotFoundError(f"{study_dir}: no {STUDY_COPY}: not the folder of a study run")
+        study_file = study_copy(study_dir)
         study = read_study(study_file)
         if study.suite_key != found_suite.key:
             raise ValueError(f"{study_file}: the study is on {study.suite_key}, not {found_suite.key}")

@@ -602,11 +602,17 @@ def committed_folder(study: Study, root: str | Path = "docs") -> Path | None:
     return None
 
 
+def study_copy(folder: str | Path) -> Path:
+    """The study file a result folder was run from (its byte-for-byte copy), or a StudyError."""
+    copy = Path(folder) / STUDY_COPY
+    if not copy.is_file():
+        raise StudyError(f"{folder}: no {STUDY_COPY}: not the folder of a study run")
+    return copy
+
+
 def check_reproducible(study: Study, committed: Path) -> None:
     """Refuse a reproduction whose committed folder was run from another version of the study file."""
-    copy = committed / STUDY_COPY
-    if not copy.is_file():
-        raise StudyError(f"{committed}: no {STUDY_COPY}: not the folder of a study run")
+    copy = study_copy(committed)
     if hashlib.sha256(copy.read_bytes()).hexdigest() != study.sha256:
         raise StudyError(
             f"{copy}: another version of {study.path} (sha256 differs): its result is not what this file runs"

@@ -203,11 +203,15 @@ def improve(
 RUNS = "runs.csv"  # every run made, also those that did not improve: what a rerun skips
 
 
+def _append_lines(path: Path, header: str, lines: Iterable[str]) -> None:
+    """Append CSV lines to a log file (its header first when new), rewritten atomically."""
+    text = path.read_text() if path.exists() else header + "\n"
+    write_bytes_atomic(path, (text + "".join(f"{line}\n" for line in lines)).encode())
+
+
 def _remember(folder: Path, name: str, solver: str, budget_s: float, seed: int, cost: int, improved: bool) -> None:
-    path = folder / RUNS
-    text = path.read_text() if path.exists() else "name,solver,budget_s,seed,cost,improved\n"
-    text += f"{name},{solver},{budget_s:g},{seed},{cost},{int(improved)}\n"
-    write_bytes_atomic(path, text.encode())
+    line = f"{name},{solver},{budget_s:g},{seed},{cost},{int(improved)}"
+    _append_lines(folder / RUNS, "name,solver,budget_s,seed,cost,improved", [line])
 
 
 def _runs(folder: Path) -> set[tuple[str, str, float, int]]:
@@ -276,11 +280,11 @@ def import_found(
         entered.append(f)
     if entered:
         write_bytes_atomic(folder / TABLE, table_bytes(table.values()))
-        path = folder / IMPORTS
-        text = path.read_text() if path.exists() else ",".join(IMPORT_FIELDS) + "\n"
-        for f in entered:
-            text += f"{f.name},{f.cost},{f.solver},{f.initializer},{f.budget_s:g},{f.seed},{f.study}\n"
-        write_bytes_atomic(path, text.encode())
+        _append_lines(
+            folder / IMPORTS,
+            ",".join(IMPORT_FIELDS),
+            (f"{f.name},{f.cost},{f.solver},{f.initializer},{f.budget_s:g},{f.seed},{f.study}" for f in entered),
+        )
     return entered
 
 
