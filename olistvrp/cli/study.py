@@ -1,5 +1,6 @@
 """`olistvrp study run FILE`: a study end to end (best-known, grids, report), resumable; `--dry-run` plans it;
-`olistvrp study compare`: whether a rerun reproduces a committed result."""
+`olistvrp study report FILE`: its report rewritten from the stored results; `olistvrp study compare`:
+whether a rerun reproduces a committed result."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ EXAMPLES = (
     "olistvrp study run studies/smoke-sample-roads-50.toml --dry-run",
     "olistvrp study compare docs/results-headline-sp-roads-200 reports/studies/headline-sp-roads-200",
     "olistvrp study reproduce studies/smoke-sample-roads-50.toml",
+    "olistvrp study report studies/smoke-sample-roads-50.toml --out docs/results-smoke-sample-roads-50",
 )
 
 
@@ -28,6 +30,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--no-report", action="store_true", help="stop after the grids (no figures)")
     run.add_argument("--no-progress", action="store_true", help="no progress bars")
     run.set_defaults(func=run_study)
+    rpt = actions.add_parser(
+        "report",
+        help="rewrite a study folder's report from its stored results, running nothing (after suites improve)",
+    )
+    rpt.add_argument("file", type=Path, help="the study file the folder was run from")
+    rpt.add_argument("--out", type=Path, default=None, help="the study's folder (default reports/studies/<name>/)")
+    rpt.set_defaults(func=run_report)
     ls = actions.add_parser("list", help="the study files of a folder, with their status")
     ls.add_argument("folder", type=Path, nargs="?", default=Path("studies"), help="default studies/")
     ls.set_defaults(func=run_list)
@@ -39,8 +48,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     cmp.add_argument(
         "--tolerance",
         type=float,
-        default=2.0,
-        help="allowed difference, in committed seed-to-seed standard deviations (default 2)",
+        default=None,
+        help="allowed difference, in standard errors from the committed seed-to-seed spread (default: the "
+        "family-wise bound that a true reproduction passes on every cell 95 %% of the time, 3.08 for 24 cells)",
     )
     cmp.set_defaults(func=run_compare)
     rep = actions.add_parser(
@@ -54,7 +64,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="the committed result folder (default: the docs/results-* folder of this study)",
     )
     rep.add_argument("--out", type=Path, default=None, help="the rerun's folder (default reports/reproduce/<name>/)")
-    rep.add_argument("--tolerance", type=float, default=2.0, help="as for compare (default 2)")
+    rep.add_argument("--tolerance", type=float, default=None, help="as for compare (default: family-wise)")
     rep.add_argument("--workers", type=int, default=None, help="worker processes (default: the study's)")
     rep.add_argument("--dry-run", action="store_true", help="print the runs a reproduction does; run nothing")
     rep.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -110,6 +120,14 @@ def run_study(args: argparse.Namespace) -> int:
 
     study = read_study(args.file)
     _run_into(args, study, args.out or Path("reports") / "studies" / study.name, "run")
+    return 0
+
+
+def run_report(args: argparse.Namespace) -> int:
+    from olistvrp.evaluation.studies import read_study, report_study
+
+    study = read_study(args.file)
+    report_study(study, args.out or Path("reports") / "studies" / study.name)
     return 0
 
 

@@ -230,11 +230,27 @@ def seed_spread(
     more seeds, the mean `value` of each seed over the group's common instances (those `mean_gaps`
     averages over), their sample standard deviation (`sd`) and their lowest and highest value, and
     `pooled_sd`: the root mean variance over every `by` value of the scope group (one estimate per
-    group from all its methods' seeds, steadier than one cell's from a few seeds). This is the
-    spread a rerun's means are judged against; groups with one seed have no row."""
+    group from all its methods' seeds, steadier than one cell's from a few seeds), and `instance_sd`: the
+    same standard deviation of one seed's mean estimated from the instances' own seed-to-seed variation
+    (the root of the mean per-instance variance over seeds over the number of instances; seeds run
+    independently per instance, so it has (seeds - 1) x instances degrees of freedom where `sd` has
+    seeds - 1). These are the spread a rerun's means are judged against; groups with one seed have no
+    row."""
     records: list[dict[str, Any]] = []
     scope, by = list(scope), list(by)
-    columns = [*scope, *by, "n_seeds", "seeds", "seed_means", "sd", "pooled_sd", "lowest", "highest", "n_instances"]
+    columns = [
+        *scope,
+        *by,
+        "n_seeds",
+        "seeds",
+        "seed_means",
+        "sd",
+        "pooled_sd",
+        "instance_sd",
+        "lowest",
+        "highest",
+        "n_instances",
+    ]
     for scope_key, group in df.groupby(scope, sort=True) if scope else [((), df)]:
         common, _ = _common_units(group, by, value)
         first = len(records)
@@ -243,6 +259,8 @@ def seed_spread(
             per_seed = rows.groupby("seed")[value].mean().sort_index()
             if len(per_seed) < 2:
                 continue
+            per_instance = rows.groupby([*UNIT, "seed"])[value].mean().groupby(level=list(range(len(UNIT))))
+            variance = per_instance.var(ddof=1).dropna()
             records.append(
                 {
                     **dict(zip(scope, _as_tuple(scope_key), strict=False)),
@@ -251,6 +269,7 @@ def seed_spread(
                     "seeds": " ".join(str(int(s)) for s in per_seed.index),
                     "seed_means": " ".join(f"{m:.6g}" for m in per_seed.to_numpy()),
                     "sd": float(per_seed.std(ddof=1)),
+                    "instance_sd": float(np.sqrt(variance.mean() / len(variance))) if len(variance) else float("nan"),
                     "lowest": float(per_seed.min()),
                     "highest": float(per_seed.max()),
                     "n_instances": int(rows.groupby(UNIT).ngroups),

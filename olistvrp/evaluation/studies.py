@@ -500,6 +500,30 @@ def run_study(
     return record
 
 
+def report_study(study: Study, out: str | Path, *, say: Callable[[str], None] = print) -> int:
+    """Rewrite a study folder's report from its stored results, running nothing: after `olistvrp suites
+    improve` lowered the suite's best-known solutions (the lower ones are taken in first, as a run takes
+    them), or after a change to the report itself. Returns how many suite solutions it took."""
+    from olistvrp.api import report as write_report
+    from olistvrp.instances import best_known as bk
+    from olistvrp.instances.suites import find_suite
+
+    out = Path(out)
+    check_reproducible(study, out)
+    if not (out / RESULTS).is_file():
+        raise StudyError(f"{out}: no {RESULTS}: run the study first (olistvrp study run {study.path})")
+    known = out / "best-known"
+    taken = _seed_best_known(find_suite(study.suite), known)
+    record = json.loads((out / RUN_RECORD).read_text(encoding="utf-8")) if (out / RUN_RECORD).is_file() else {}
+    if taken and record:  # the gaps moved without a run: the record says so
+        record.setdefault("report_rewrites", []).append({"taken_from_suite": len(taken)})
+        write_json_atomic(out / RUN_RECORD, record)
+    say(f"best-known: {len(taken)} lower solution(s) taken from the suite's best-known folder into {known}")
+    write_report(out / RESULTS, out, best_known=known / bk.TABLE, focus=study.focus, say=say)
+    _append_command(out / "index.md", study, record.get("command"))
+    return len(taken)
+
+
 def _earlier_runs(path: Path) -> list[dict[str, Any]]:
     """The records of the runs before this one into the same folder, oldest first (a run that extends a
     study keeps the measurements of the runs it extends)."""

@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
 from olistvrp.core.io import sweep_temporaries, write_bytes_atomic
@@ -646,28 +645,21 @@ def _spread_blocks(table: pd.DataFrame, df: pd.DataFrame) -> list[Any]:
         ]
     blocks.append(
         Text(
-            "Per method and budget, each seed's mean gap over the same instances as the table above: their standard "
-            "deviation over seeds, then (lowest to highest seed mean); per solver, `pooled` is the root mean variance "
-            "over its starts. `olistvrp study compare` judges a rerun's means against the larger of a cell's own and "
-            "its pooled spread."
+            "Per method and budget, the standard deviation of one seed's mean gap over the same instances as the "
+            "table above: from the seed means, then from the instances' own seed-to-seed variation (root mean "
+            "per-instance variance over seeds, over the number of instances: many more degrees of freedom), then "
+            "(lowest to highest seed mean). `olistvrp study compare` judges a rerun's means against the larger "
+            "of the two."
         )
     )
 
     def cells(part):
+        floor = part["instance_sd"] if "instance_sd" in part else part["pooled_sd"]
         spread = [
-            f"{100 * sd:.2f} ({100 * lo:.2f} to {100 * hi:.2f})"
-            for sd, lo, hi in zip(part["sd"], part["lowest"], part["highest"], strict=True)
+            f"{100 * sd:.2f} / {100 * f:.2f} ({100 * lo:.2f} to {100 * hi:.2f})"
+            for sd, f, lo, hi in zip(part["sd"], floor, part["lowest"], part["highest"], strict=True)
         ]
-        pooled = part.groupby(["solver", "budget_s"], as_index=False)["pooled_sd"].first()
-        rows = pd.concat(
-            [
-                part.assign(cell=spread),
-                pooled.assign(method="pooled", cell=[f"{100 * v:.2f}" for v in pooled["pooled_sd"]]),
-            ]
-        )
-        table = _budget_pivot(rows, ["solver", "method"], list(rows["cell"]))
-        last = (table["method"] == "pooled").to_numpy()  # each solver's pooled row after its starts
-        return table.iloc[np.lexsort((last, table["solver"].to_numpy()))].reset_index(drop=True)
+        return _budget_pivot(part, ["solver", "method"], spread)
 
     return [*blocks, *_per_scope(table, cells)]
 

@@ -75,6 +75,11 @@ def test_a_bad_value_is_named_by_line_and_column(tmp_path):
         R.compare_reports(COMMITTED, COMMITTED, tolerance=0)
 
 
+def test_the_default_tolerance_is_family_wise_over_the_cells():
+    # A true reproduction passes every cell 95 % of the time: Bonferroni over the table's cells.
+    assert [round(R.family_tolerance(m), 2) for m in (1, 12, 24, 100)] == [1.96, 2.87, 3.08, 3.48]
+
+
 def _store(path: Path, rows: list[dict], meta: dict) -> Path:
     store = ResultStore(path)
     store.append(rows, "x")
@@ -104,13 +109,25 @@ def test_with_two_seeds_means_are_judged_against_the_seed_spread(tmp_path):
     rerun = [dict(r, cost=int(r["cost"] * 1.001)) if r["cost"] is not None and r["seed"] == 2 else r for r in two_seeds]
     write_report(_store(tmp_path / "b.parquet", rerun, meta), tmp_path / "b", say=lambda m: None)
     near = R.compare_reports(tmp_path / "a", tmp_path / "b")
-    judged = near.cells[near.cells["basis"] == "2 x seed spread"]
+    judged = near.cells[near.cells["basis"].str.contains("family-wise")]
     assert len(judged) == len(spread)
-    spread_key = spread.set_index(R.KEY)[["sd", "pooled_sd"]].max(axis=1)  # a cell's own, or its pooled spread
+    k = R.family_tolerance(len(spread))
+    # One seed's spread is a cell's own or the one from its instances, whichever is larger; with two seeds on
+    # each side the difference of the means has that standard error (sqrt(1/2 + 1/2) = 1).
+    spread_key = spread.set_index(R.KEY)[["sd", "instance_sd"]].max(axis=1)
     cells = near.cells.set_index(R.KEY)
-    assert (cells.loc[spread_key.index, "allowed"] == 2 * spread_key).all()
-    assert (spread["pooled_sd"] > spread["sd"]).any()  # the pooled spread widens the cells with a narrow own one
+    assert cells.loc[spread_key.index, "allowed"].to_numpy() == pytest.approx(k * spread_key.to_numpy())
+    assert (spread["instance_sd"] > 0).all()
     assert near.reproduced, near.lines()
+    assert f"{len(spread)} of {len(spread)} within 2 x (about 95 % expected by chance)" in near.lines()[0]
+    # Against a rerun of one seed, the rerun's mean is noisier: the standard error is sqrt(1/2 + 1) times it.
+    (means, committed_spread), (rerun_means, _) = R.read_report(tmp_path / "a"), R.read_report(tmp_path / "b")
+    one = R.compare_means(means, rerun_means, committed_spread, None)
+    ratio = one.cells.set_index(R.KEY).loc[spread_key.index, "se"] / spread_key
+    assert ratio.to_numpy() == pytest.approx(np.sqrt(1.5))
+    # An explicit tolerance is per cell, as stated.
+    strict = R.compare_reports(tmp_path / "a", tmp_path / "b", tolerance=0.01)
+    assert "0.01 x the seed spread's standard error" in strict.lines()[0] and not strict.reproduced
     (closest,) = [line for line in near.lines() if line.startswith("closest: ")]
     used = (near.cells["difference"].abs() / near.cells["allowed"]).max()
     assert closest.endswith(f", {used:.2f} of it")

@@ -171,6 +171,9 @@ def test_seed_spread_is_the_spread_of_per_seed_means_over_the_common_instances()
     assert out.loc["s+random", "seed_means"] == "0.15 0"  # seed 1 (0.3, 0), seed 2 (0, 0)
     pooled = np.sqrt((np.var([0.1, 0.05], ddof=1) + np.var([0.15, 0.0], ddof=1)) / 2)
     assert out["pooled_sd"].tolist() == pytest.approx([pooled, pooled])
+    # From the instances: nn moved 0 -> 0.1 on i1 and 0.2 -> 0 on i2 (variances 0.005, 0.02), over 2 instances.
+    assert out.loc["s+nn", "instance_sd"] == pytest.approx(np.sqrt((0.005 + 0.02) / 2 / 2))
+    assert out.loc["s+random", "instance_sd"] == pytest.approx(np.sqrt((0.045 + 0.0) / 2 / 2))
 
 
 def test_paired_differences_pair_instances_and_compare_the_own_start_at_longer_budgets():

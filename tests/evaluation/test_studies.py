@@ -207,6 +207,33 @@ def test_study_reproduce_reruns_into_a_fresh_folder_and_compares(suite_env, monk
     assert "another version of" in capsys.readouterr().err and not (suite_env / "reports" / "other").exists()
 
 
+def test_study_report_rewrites_the_report_with_the_suites_lower_solutions_and_runs_nothing(suite_env, capsys):
+    from olistvrp.cli import main
+    from olistvrp.instances import best_known as bk
+
+    path = write_study(suite_env, limit=2)
+    out = suite_env / "out"
+    St.run_study(St.read_study(path), out, progress=False, say=lambda _: None, command="olistvrp study run x")
+    rows_before = len(read_results(out / "results.parquet")[0])
+    record = json.loads((out / St.RUN_RECORD).read_text())
+    table = bk.read_table(out / "best-known" / bk.TABLE)
+    name = sorted(table)[0]
+    table[name] = bk.Entry(name, table[name].cost + 10**6, "hgs", 9.0, 3, "solved", table[name].sol)
+    (out / "best-known" / bk.TABLE).write_bytes(bk.table_bytes(table.values()))
+    (out / "mean_gap.csv").unlink()
+    assert main(["study", "report", str(path), "--out", str(out)]) == 0
+    assert "1 lower solution(s) taken" in capsys.readouterr().out
+    suite_table = bk.read_table(suite_env / "suites" / "test-roads-8" / "best-known" / bk.TABLE)
+    assert bk.read_table(out / "best-known" / bk.TABLE)[name] == suite_table[name]
+    assert (out / "mean_gap.csv").is_file() and len(read_results(out / "results.parquet")[0]) == rows_before
+    again = json.loads((out / St.RUN_RECORD).read_text())
+    assert again["report_rewrites"] == [{"taken_from_suite": 1}] and again["measured"] == record["measured"]
+    assert "```\nolistvrp study run x\n```" in (out / "index.md").read_text()
+    # A folder another study file ran, or one without results, is refused.
+    assert main(["study", "report", str(path), "--out", str(suite_env / "empty")]) == 2
+    assert "no study.toml" in capsys.readouterr().err
+
+
 def test_study_list_names_each_study_and_its_committed_result(capsys, monkeypatch):
     from olistvrp.cli import main
 
