@@ -104,6 +104,10 @@ def test_with_two_seeds_means_are_judged_against_the_seed_spread(tmp_path):
     assert not spread.empty and (spread["n_seeds"] == 2).all() and (spread["sd"] > 0).any()
     index = (tmp_path / "a" / "index.md").read_text()
     assert "## Seed-to-seed spread of the mean gap (points)" in index
+    # Each cell gives the seed means' spread, then the instances', in points.
+    first = spread.iloc[0]
+    cell = f"{100 * first['sd']:.2f} / {100 * first['instance_sd']:.2f} ({100 * first['lowest']:.2f} to"
+    assert cell in index.split("## Seed-to-seed spread")[1]
 
     # A rerun whose seed-2 costs are one tenth of a per cent higher: within 2 sd of a 1 % spread.
     rerun = [dict(r, cost=int(r["cost"] * 1.001)) if r["cost"] is not None and r["seed"] == 2 else r for r in two_seeds]
