@@ -128,16 +128,20 @@ def compare_means(
         cells["difference"] >= 0, cells["ci_hi"] - cells["committed"], cells["committed"] - cells["ci_lo"]
     )
     cells["allowed"] = np.where(has_spread, k * cells["se"], half_ci)
-    basis = f"{k:.2f} x the {SPREAD}'s standard error" + (" (5 % family-wise)" if tolerance is None else "")
+    basis = f"{k:.2f} x the {SPREAD}'s standard error" + (
+        f" ({100 * FAMILY_ALPHA:g} % family-wise)" if tolerance is None else ""
+    )
     cells["basis"] = np.where(has_spread, basis, INTERVAL)
     cells["within"] = cells["difference"].abs() <= cells["allowed"].fillna(0.0) + 1e-12
     columns = [*KEY, "committed", "rerun", "difference", "se", "allowed", "basis", "within"]
     return Reproduction(cells[columns], missing, extra)
 
 
-def _read_table(path: Path, what: str, numeric: list[str]) -> pd.DataFrame:
-    """A report CSV read strictly: KEY and `numeric` columns, each bad value named by file, line and column."""
-    _, rows = read_csv_rows(path, what, required=KEY + numeric)
+def _read_table(path: Path, what: str, numeric: list[str], optional: tuple[str, ...] = ()) -> pd.DataFrame:
+    """A report CSV read strictly: KEY and `numeric` columns (and those of `optional` the file has), each
+    bad value named by file, line and column."""
+    header, rows = read_csv_rows(path, what, required=KEY + numeric)
+    numeric = numeric + [c for c in optional if c in header]
     records = []
     for line, row in rows:
         record: dict[str, object] = {k: row[k] for k in ("dataset", "solver", "method")}
@@ -158,11 +162,11 @@ def read_report(folder: str | Path) -> tuple[pd.DataFrame, pd.DataFrame | None]:
     folder = Path(folder)
     means = _read_table(folder / "mean_gap.csv", "mean-gap table", ["mean_gap", "ci_lo", "ci_hi"])
     spread_file = folder / "seed_spread.csv"
-    spread = None
-    if spread_file.exists():
-        header = spread_file.read_text(encoding="utf-8").partition("\n")[0].split(",")
-        numeric = ["n_seeds", "sd", "pooled_sd"] + (["instance_sd"] if "instance_sd" in header else [])
-        spread = _read_table(spread_file, "seed-spread table", numeric)
+    spread = (
+        _read_table(spread_file, "seed-spread table", ["n_seeds", "sd", "pooled_sd"], optional=("instance_sd",))
+        if spread_file.exists()
+        else None
+    )
     return means, spread
 
 

@@ -486,11 +486,8 @@ def run_study(
     # Written before the report, so a report that fails loses no measurement.
     write_json_atomic(out / RUN_RECORD, record)
     if report:
-        from olistvrp.api import report as write_report
-
         cpu = _cpu_s()
-        write_report(out / RESULTS, out, best_known=known / bk.TABLE, focus=study.focus, say=say)
-        _append_command(out / "index.md", study, command)
+        _write_report(study, out, command, say)
         stages["report"] = {"cpu_s": round(_cpu_s() - cpu, 2)}
         write_json_atomic(out / RUN_RECORD, record)
     say(
@@ -504,8 +501,6 @@ def report_study(study: Study, out: str | Path, *, say: Callable[[str], None] = 
     """Rewrite a study folder's report from its stored results, running nothing: after `olistvrp suites
     improve` lowered the suite's best-known solutions (the lower ones are taken in first, as a run takes
     them), or after a change to the report itself. Returns how many suite solutions it took."""
-    from olistvrp.api import report as write_report
-    from olistvrp.instances import best_known as bk
     from olistvrp.instances.suites import find_suite
 
     out = Path(out)
@@ -519,9 +514,17 @@ def report_study(study: Study, out: str | Path, *, say: Callable[[str], None] = 
         record.setdefault("report_rewrites", []).append({"taken_from_suite": len(taken)})
         write_json_atomic(out / RUN_RECORD, record)
     say(f"best-known: {len(taken)} lower solution(s) taken from the suite's best-known folder into {known}")
-    write_report(out / RESULTS, out, best_known=known / bk.TABLE, focus=study.focus, say=say)
-    _append_command(out / "index.md", study, record.get("command"))
+    _write_report(study, out, record.get("command"), say)
     return len(taken)
+
+
+def _write_report(study: Study, out: Path, command: str | None, say: Callable[[str], None]) -> None:
+    """The study folder's report, against its best-known folder, and the command that made it."""
+    from olistvrp.api import report as write_report
+    from olistvrp.instances import best_known as bk
+
+    write_report(out / RESULTS, out, best_known=out / "best-known" / bk.TABLE, focus=study.focus, say=say)
+    _append_command(out / "index.md", study, command)
 
 
 def _earlier_runs(path: Path) -> list[dict[str, Any]]:

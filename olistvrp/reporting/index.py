@@ -654,10 +654,9 @@ def _spread_blocks(table: pd.DataFrame, df: pd.DataFrame) -> list[Any]:
     )
 
     def cells(part):
-        floor = part["instance_sd"] if "instance_sd" in part else part["pooled_sd"]
         spread = [
             f"{100 * sd:.2f} / {100 * f:.2f} ({100 * lo:.2f} to {100 * hi:.2f})"
-            for sd, f, lo, hi in zip(part["sd"], floor, part["lowest"], part["highest"], strict=True)
+            for sd, f, lo, hi in zip(part["sd"], part["instance_sd"], part["lowest"], part["highest"], strict=True)
         ]
         return _budget_pivot(part, ["solver", "method"], spread)
 
